@@ -1,0 +1,309 @@
+"""The pendubot with friction as a Gymnasium environment."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from pendubot_gym import kernel
+from pendubot_gym.config import FRICTION_OBS_HIGH, EnvConfig, Episode
+from pendubot_gym.params import PendubotParams
+from pendubot_gym.realism import DelayLine, pulse_torques
+from pendubot_gym.task import evaluate
+
+__all__ = ["PendubotEnv"]
+
+
+class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
+    """
+    ## Description
+
+    The pendubot of Eom & Chwa, "Robust swing-up and balancing control using a nonlinear
+    disturbance observer for the pendubot system with dynamic friction", IEEE T-RO 31(2), 2015:
+    a two-link pendulum in a vertical plane with a motor at the shoulder only, and the friction
+    model of their eq. (7) on the joints. The task is to swing the links up from hanging and
+    balance them upright (``swing_up``), or only to balance them (``balance``).
+
+    Coordinates are the paper's: ``qa`` is the shoulder link's angle from the horizontal
+    (counter-clockwise positive), ``qu`` the elbow angle relative to link 1. Hanging at rest is
+    ``(qa, qu) = (-pi/2, 0)``, upright ``(pi/2, 0)``. The dynamics are eq. (3),
+    ``M(q) ddq + C(q, dq) dq + G(q) + f(dq) = (tau + tau_ext_a, tau_ext_u)``, integrated with
+    classical RK4 at ``sim_dt`` with the torque held over each control period ``control_dt``.
+    When friction is so stiff near zero speed that RK4 would be unstable at ``sim_dt``, the
+    period is split into more substeps (see ``pendubot_gym.kernel.substeps_for``).
+
+    ## Action Space
+
+    ``Box(-1, 1, (1,), float32)``: the shoulder torque as a fraction of ``torque_limit``. Finite
+    actions outside ``[-1, 1]`` are clipped; non-finite or wrongly shaped actions raise
+    ``ValueError``.
+
+    ## Observation Space
+
+    ``Box((6,), float32)`` (``(18,)`` with ``observe_friction=True``):
+
+    | Num | Observation                  | Min           | Max           |
+    |-----|------------------------------|---------------|---------------|
+    | 0   | ``cos qa``                   | -1            | 1             |
+    | 1   | ``sin qa``                   | -1            | 1             |
+    | 2   | ``cos qu``                   | -1            | 1             |
+    | 3   | ``sin qu``                   | -1            | 1             |
+    | 4   | ``dqa`` (rad/s)              | -max_velocity | max_velocity  |
+    | 5   | ``dqu`` (rad/s)              | -max_velocity | max_velocity  |
+    | 6-17| friction ``g1..g6`` of each joint / ``(0.02, 200, 20, 0.05, 200, 0.005)`` | 0 | 100 |
+
+    The observation is what the sensors report: with the realism options it carries noise, the
+    filtered velocity estimate and the delay. The true state is in ``info["state"]``.
+
+    ## Rewards
+
+    Dense, per control step, from the true state after the step (weights: ``reward_weights``)::
+
+        r = height * h - velocity * (dqa^2 + dqu^2) - torque * a^2 + upright * [upright]
+
+    where ``h = (th4 sin qa + th5 sin(qa + qu)) / (th4 + th5)`` is the potential energy
+    normalised to ``[-1, 1]`` and ``a`` the normalised action. Defaults: ``height=1``,
+    ``velocity=1e-3``, ``torque=1e-2``, ``upright=1``. A diverging step gets ``-diverged``
+    (default 100); a fall in the balance task ``-fallen`` more (default 0).
+
+    ## Starting State
+
+    ``swing_up``: ``(-pi/2, 0, 0, 0)`` plus uniform noise of half-width 0.05 on each component.
+    ``balance``: ``(pi/2, 0, 0, 0)`` plus the same noise. ``initial_state`` and ``init_noise``
+    change them; ``reset(options={"state": (qa, qu, dqa, dqu)})`` starts exactly there.
+
+    ## Episode End
+
+    1. Termination (balance task, or ``terminate_on_fall=True``): the arm leaves the fall limits,
+       ``|wrap(qa - pi/2)| > 0.8`` or ``|wrap(qu)| > 0.8`` rad (``fall_limits``).
+    2. Termination: the integration diverges (a non-finite state or a speed above
+       ``max_velocity``); the state stays at the last finite one, the observation repeats the last
+       one, and ``info["diverged"]`` is ``True``.
+    3. Truncation: 10 s (1000 steps of the default 10 ms) through the registered ``TimeLimit``.
+       Pass ``max_episode_steps`` to ``gym.make`` when you change ``control_dt``.
+
+    ``info`` holds ``state`` (true ``(qa, qu, dqa, dqu)``, float64, angles unwrapped), ``time``
+    (s), ``upright`` (the switching region of the paper's section V-B,
+    ``|qa - pi/2| <= 0.35, |qu| <= 0.4, |dqa| <= 0.3, |dqu| <= 0.3``; ``upright_region``),
+    ``torque`` (applied shoulder torque, N m), ``external_torque`` (pulses on each joint, N m),
+    ``friction`` (``(2, 6)`` coefficients in force this episode, rows actuated/unactuated),
+    ``params`` (the :class:`PendubotParams` in force) and ``diverged``.
+
+    ## Arguments
+
+    | Argument            | Default        | Meaning |
+    |---------------------|----------------|---------|
+    | ``task``            | ``"swing_up"`` | ``"swing_up"`` or ``"balance"`` |
+    | ``params``          | ``"eom2015"``  | preset name (``"eom2015"``, ``"dfki_c1"``), a mapping of ``m1, m2, l1, lc1, lc2, I1, I2, g, l2`` (optionally with ``"preset"`` to override one), or ``PendubotParams`` |
+    | ``friction``        | paper-like on the shoulder | ``{"actuated": g1..g6 or None, "unactuated": g1..g6 or None}``; default ``(0.02, 200, 20, 0.05, 200, 0.005)`` on the shoulder, none on the elbow; ``"none"`` for a frictionless plant |
+    | ``torque_limit``    | 5.0            | N m |
+    | ``control_dt``      | 0.01           | s, control period (torque held) |
+    | ``sim_dt``          | 0.001          | s, largest RK4 substep |
+    | ``randomize``       | ``None``       | per-episode ranges, see ``pendubot_gym.randomize``; ``True`` is the default of the ``…Randomized`` ids |
+    | ``reward_weights``  | see Rewards    | mapping of ``height, velocity, torque, upright, diverged, fallen`` |
+    | ``initial_state``, ``init_noise`` | by task | start and uniform half-widths (rad, rad/s) |
+    | ``upright_region``  | ``(0.35, 0.4, 0.3, 0.3)`` | rad, rad, rad/s, rad/s |
+    | ``fall_limits``, ``terminate_on_fall`` | ``(0.8, 0.8)``, by task | rad |
+    | ``max_velocity``    | 200.0          | rad/s, observation bound and divergence limit |
+    | ``observe_friction``| ``False``      | append the 12 normalised friction coefficients |
+    | ``measurement_noise``| ``(0, 0)``    | Gaussian std of measured angles (rad) and velocities (rad/s) |
+    | ``velocity_filter`` | ``None``       | ``True`` (``wc=10 rad/s, zeta=0.7``) or ``{"wc", "zeta"}``: velocities from measured angles by eq. (50) |
+    | ``torque_noise``    | 0.0            | Gaussian std added to the commanded torque (N m) |
+    | ``torque_response`` | ``None``       | first-order response ``tau += k (tau_cmd - tau)`` per control step, ``k`` in (0, 2) |
+    | ``delay``           | 0              | measurement delay, control steps |
+    | ``torque_pulses``   | ``None``       | external pulses ``(t_start s, duration s, tau_a N m, tau_u N m)``, held per control step |
+    | ``render_mode``     | ``None``       | ``"human"`` or ``"rgb_array"`` |
+
+    ``reset(options=...)`` takes ``state``, ``friction`` (mapping of joints or ``(2, 6)``),
+    ``params`` and ``torque_pulses`` for that episode, overriding the randomised values.
+
+    ## Version History
+
+    * v0: first release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    def __init__(
+        self,
+        task: str = "swing_up",
+        params: str | Mapping[str, Any] | PendubotParams | None = "eom2015",
+        friction: Mapping[str, Any] | str | None = None,
+        torque_limit: float = 5.0,
+        control_dt: float = 0.01,
+        sim_dt: float = 0.001,
+        randomize: Mapping[str, Any] | bool | None = None,
+        render_mode: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        try:
+            self.config = EnvConfig.from_kwargs(
+                task=task, params=params, friction=friction, torque_limit=torque_limit,
+                control_dt=control_dt, sim_dt=sim_dt, randomize=randomize, **kwargs,
+            )
+        except TypeError as exc:  # an unknown keyword argument
+            raise ValueError(f"PendubotEnv: {exc}") from None
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.config.control_dt))}
+        cfg = self.config
+
+        vmax = np.float32(cfg.max_velocity)
+        high = np.array([1, 1, 1, 1, vmax, vmax], dtype=np.float32)
+        low = -high
+        if cfg.observe_friction:
+            low = np.concatenate([low, np.zeros(12, dtype=np.float32)])
+            high = np.concatenate([high, np.full(12, FRICTION_OBS_HIGH, dtype=np.float32)])
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self._obs_low = low.astype(np.float64)
+        self._obs_high = high.astype(np.float64)
+
+        self._x = np.zeros(4)
+        self._time = 0.0
+        self._torque = 0.0
+        self._ext = (0.0, 0.0)
+        self._delay = DelayLine(cfg.delay, (4,))
+        self._filter_state = np.zeros((2, 2))
+        self._last_obs: np.ndarray | None = None
+        self._renderer = None
+        self.episode: Episode = cfg.sample_episode(np.random.default_rng(0))
+
+    # -- Gymnasium API -------------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        cfg = self.config
+        self.episode = cfg.sample_episode(self.np_random, options)
+        self._x[:] = self.episode.state
+        self._time = 0.0
+        self._torque = 0.0
+        self._ext = (0.0, 0.0)
+        self._h = cfg.control_dt / self.episode.n_substeps
+        if self.config.velocity_filter is not None:
+            self._filter_state = cfg.velocity_filter.rest_state(self._x[:2])
+        measured = self._measure()
+        self._delay.fill(measured)
+        obs = self._observation(measured)
+        if self.render_mode == "human":
+            self.render()
+        return obs, self._info(upright=False, diverged=False)
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = _checked_action(action)
+        cfg = self.config
+        ep = self.episode
+        tau_cmd = a * cfg.torque_limit
+        if cfg.torque_response is None:
+            self._torque = tau_cmd
+        else:
+            self._torque += cfg.torque_response * (tau_cmd - self._torque)
+        tau = self._torque
+        if cfg.torque_noise > 0.0:
+            tau = min(max(tau + cfg.torque_noise * self.np_random.standard_normal(), -cfg.torque_limit),
+                      cfg.torque_limit)
+        ext_a = ext_u = 0.0
+        if ep.pulses.shape[0]:
+            ext_a, ext_u = (float(v) for v in pulse_torques(ep.pulses, self._time))
+        self._ext = (ext_a, ext_u)
+        self._applied = tau
+        status = kernel.integrate(
+            self._x, tau + ext_a, ext_u, ep.p, self._h, ep.n_substeps, cfg.max_velocity
+        )
+        self._time += cfg.control_dt
+        w = cfg.reward_weights
+        if status != kernel.STATUS_OK:
+            # The state stays at the last finite one; the observation repeats.
+            reward, upright, _ = evaluate(self._x, a, ep.p, w, cfg.upright_region, cfg.fall_limits, False)
+            info = self._info(upright=bool(upright), diverged=True)
+            info["divergence"] = "nonfinite" if status == kernel.STATUS_NONFINITE else "velocity_limit"
+            return self._last_obs.copy(), float(reward - w[4]), True, False, info
+        reward, upright, fallen = evaluate(
+            self._x, a, ep.p, w, cfg.upright_region, cfg.fall_limits, cfg.terminate_on_fall
+        )
+        obs = self._observation(self._delay.push(self._measure()))
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward), bool(fallen), False, self._info(upright=bool(upright), diverged=False)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. "
+                'Set render_mode at construction, e.g. gym.make("pendubot_gym/PendubotSwingUp-v0", '
+                'render_mode="rgb_array")'
+            )
+            return None
+        if self._renderer is None:
+            from pendubot_gym.render import PendubotRenderer
+
+            self._renderer = PendubotRenderer(self.episode.params, self.render_mode, self.metadata["render_fps"])
+        return self._renderer.render(self._x, self._torque, self.config.torque_limit, self._time)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- helpers ---------------------------------------------------------------------------------
+
+    @property
+    def state(self) -> np.ndarray:
+        """The true state ``(qa, qu, dqa, dqu)`` (a copy)."""
+        return self._x.copy()
+
+    def _measure(self) -> np.ndarray:
+        """What the sensors report this step: angles and velocities, before the delay."""
+        cfg = self.config
+        measured = self._x.copy()
+        sq, sv = cfg.measurement_noise
+        if sq > 0.0:
+            measured[:2] += sq * self.np_random.standard_normal(2)
+        if cfg.velocity_filter is not None:
+            measured[2:] = cfg.velocity_filter.step(self._filter_state, measured[:2])
+        elif sv > 0.0:
+            measured[2:] += sv * self.np_random.standard_normal(2)
+        return measured
+
+    def _observation(self, measured: np.ndarray) -> np.ndarray:
+        qa, qu, dqa, dqu = measured
+        vmax = self.config.max_velocity
+        obs = [math.cos(qa), math.sin(qa), math.cos(qu), math.sin(qu),
+               min(max(dqa, -vmax), vmax), min(max(dqu, -vmax), vmax)]
+        if self.config.observe_friction:
+            obs.extend(self.config.friction_observation(self.episode.friction))
+        self._last_obs = np.array(obs, dtype=np.float32)
+        return self._last_obs.copy()
+
+    def _info(self, upright: bool, diverged: bool) -> dict[str, Any]:
+        return {
+            "state": self._x.copy(),
+            "time": self._time,
+            "upright": upright,
+            "diverged": diverged,
+            "torque": getattr(self, "_applied", 0.0),
+            "external_torque": self._ext,
+            "friction": self.episode.friction.copy(),
+            "params": self.episode.params,
+        }
+
+
+def _checked_action(action: Any) -> float:
+    """The action as a float in ``[-1, 1]``; ``ValueError`` when it is not one finite number."""
+    arr = np.asarray(action, dtype=np.float64) if not isinstance(action, np.ndarray) else action
+    if arr.shape != (1,):
+        raise ValueError(f"action must have shape (1,), got shape {np.shape(action)}")
+    a = float(arr[0])
+    if not math.isfinite(a):
+        raise ValueError(f"action must be finite, got {a!r}")
+    return min(max(a, -1.0), 1.0)
+
+

@@ -1,0 +1,104 @@
+"""Joint friction, eq. (7) of Eom & Chwa (2015).
+
+``f(v) = g1 (tanh(g2 v) - tanh(g3 v)) + g4 tanh(g5 v) + g6 v``  (N m, ``v`` in rad/s)
+
+``g1`` is the height of the Stribeck hump (N m), ``g2 > g3`` its shape (s/rad), ``g4`` the smooth
+Coulomb level (N m), ``g5`` its sharpness (s/rad) and ``g6`` the viscous coefficient (N m s/rad).
+A coefficient of zero switches its term off. With ``g2 >= g3`` the law is odd, C1 and
+dissipative (``v f(v) >= 0``).
+
+The compiled kernel evaluates the same formula (:func:`pendubot_gym.kernel.friction_torque`);
+this module validates coefficients and evaluates them with numpy for tests and plots.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "COEFFICIENT_NAMES",
+    "PAPER_LIKE",
+    "JOINTS",
+    "validate_coefficients",
+    "resolve_friction",
+    "friction_torque",
+    "friction_slope_at_zero",
+]
+
+COEFFICIENT_NAMES: tuple[str, ...] = ("g1", "g2", "g3", "g4", "g5", "g6")
+JOINTS: tuple[str, ...] = ("actuated", "unactuated")
+
+#: Coefficients that reproduce the paper's qualitative result on the actuated joint (Table I is
+#: missing from the extracted text): the LQR alone limit-cycles at the top, the observer removes it.
+PAPER_LIKE: tuple[float, ...] = (0.02, 200.0, 20.0, 0.05, 200.0, 0.005)
+
+
+def validate_coefficients(coefficients: Sequence[float] | np.ndarray, name: str = "friction") -> np.ndarray:
+    """Check one joint's six coefficients; return them as float64 ``(6,)``.
+
+    Raises ``ValueError`` naming ``name`` and the coefficient when a value is not finite, is
+    negative, or when a Stribeck hump (``g1 > 0``) has ``g2 < g3`` (which would make the law
+    non-dissipative at low speed).
+    """
+    try:
+        arr = np.asarray(coefficients, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a sequence of 6 numbers g1..g6, got {coefficients!r}") from None
+    if arr.shape != (6,):
+        raise ValueError(f"{name} must have 6 coefficients g1..g6, got shape {arr.shape}")
+    for i, value in enumerate(arr):
+        if not np.isfinite(value):
+            raise ValueError(f"{name}.{COEFFICIENT_NAMES[i]} must be finite, got {value!r}")
+        if value < 0.0:
+            raise ValueError(f"{name}.{COEFFICIENT_NAMES[i]} must be >= 0, got {value!r}")
+    if arr[0] > 0.0 and arr[1] < arr[2]:
+        raise ValueError(
+            f"{name}: the Stribeck hump needs g2 >= g3 (got g2={arr[1]}, g3={arr[2]}); "
+            "otherwise friction pushes the joint at low speed"
+        )
+    return arr
+
+
+def resolve_friction(friction: Mapping[str, Any] | None | str) -> np.ndarray:
+    """Turn the env's ``friction`` argument into a ``(2, 6)`` float64 array (rows: joints).
+
+    ``friction`` is a mapping with keys ``"actuated"`` and/or ``"unactuated"``, each a 6-sequence
+    ``g1..g6`` or ``None`` (frictionless joint). A missing key means the default for that joint:
+    :data:`PAPER_LIKE` on the actuated joint, none on the unactuated one. ``None`` or
+    ``"default"`` gives the default for both; ``"none"`` makes both joints frictionless.
+    """
+    out = np.zeros((2, 6), dtype=np.float64)
+    out[0] = PAPER_LIKE
+    if friction is None or friction == "default":
+        return out
+    if friction == "none":
+        return np.zeros((2, 6), dtype=np.float64)
+    if not isinstance(friction, Mapping):
+        raise ValueError(
+            "friction must be a mapping {'actuated': g1..g6 or None, 'unactuated': g1..g6 or None}, "
+            f"got {friction!r}"
+        )
+    unknown = sorted(set(friction) - set(JOINTS))
+    if unknown:
+        raise ValueError(f"unknown friction key(s) {unknown}; known: {list(JOINTS)}")
+    for row, joint in enumerate(JOINTS):
+        if joint in friction:
+            value = friction[joint]
+            out[row] = 0.0 if value is None else validate_coefficients(value, f"friction.{joint}")
+    return out
+
+
+def friction_torque(v: np.ndarray | float, coefficients: Sequence[float] | np.ndarray) -> np.ndarray:
+    """Eq. (7) evaluated with numpy; ``v`` in rad/s of any shape, result in N m."""
+    g1, g2, g3, g4, g5, g6 = np.asarray(coefficients, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    return g1 * (np.tanh(g2 * v) - np.tanh(g3 * v)) + g4 * np.tanh(g5 * v) + g6 * v
+
+
+def friction_slope_at_zero(coefficients: Sequence[float] | np.ndarray) -> float:
+    """``f'(0) = g1 (g2 - g3) + g4 g5 + g6`` (N m s/rad): the stiffness the integrator must resolve."""
+    g1, g2, g3, g4, g5, g6 = np.asarray(coefficients, dtype=np.float64)
+    return float(g1 * (g2 - g3) + g4 * g5 + g6)

@@ -1,0 +1,140 @@
+"""Domain randomisation: ranges for friction and physical parameters, sampled once per episode.
+
+A specification (the env's ``randomize`` argument) is a mapping::
+
+    {
+        "friction": {
+            "actuated": (0.5, 2.0),                 # every coefficient scaled independently
+            "unactuated": {"g6": (1e-5, 1e-3)},     # absolute range for g6, others nominal
+        },
+        "params": {"m2": (0.9, 1.1), "I1": (0.8, 1.2)},   # scale factors
+        "distribution": "log-uniform",              # or "uniform"
+    }
+
+Per joint, a pair ``(lo, hi)`` scales each of ``g1..g6`` by its own factor drawn from
+``[lo, hi]``; a mapping may hold ``"scale": (lo, hi)`` and absolute ranges ``"g1".."g6": (lo, hi)``
+(an absolute range replaces the coefficient, so it can switch on friction a joint does not have).
+``"params"`` scales physical parameters by factors from their ranges. Log-uniform sampling needs
+``lo > 0``; a range with ``lo == 0`` is sampled uniformly. ``True`` means :data:`DEFAULT_RANDOMIZATION`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pendubot_gym.friction import COEFFICIENT_NAMES, JOINTS, validate_coefficients
+from pendubot_gym.params import PendubotParams
+
+__all__ = ["Randomization", "DEFAULT_RANDOMIZATION"]
+
+#: The ``…Randomized`` ids: each actuated-joint coefficient scaled log-uniformly in [0.5, 2];
+#: the unactuated joint stays frictionless, as in the paper's model.
+DEFAULT_RANDOMIZATION: dict[str, Any] = {"friction": {"actuated": (0.5, 2.0)}, "distribution": "log-uniform"}
+
+_PARAM_NAMES = ("m1", "m2", "l1", "lc1", "lc2", "I1", "I2", "g", "l2")
+
+
+def _range(value: Any, name: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"randomize.{name} must be a pair (lo, hi), got {value!r}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi)) or lo < 0 or hi < lo:
+        raise ValueError(f"randomize.{name} must satisfy 0 <= lo <= hi (finite), got {(lo, hi)}")
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Parsed ranges. ``friction_scale[j]`` and ``friction_absolute[j]`` are ``(6, 2)`` arrays of
+    ``(lo, hi)`` per coefficient of joint ``j`` (NaN rows: not randomised that way)."""
+
+    friction_scale: np.ndarray = field(default_factory=lambda: np.full((2, 6, 2), np.nan))
+    friction_absolute: np.ndarray = field(default_factory=lambda: np.full((2, 6, 2), np.nan))
+    params: dict[str, tuple[float, float]] = field(default_factory=dict)
+    log_uniform: bool = True
+
+    @classmethod
+    def from_spec(cls, spec: Mapping[str, Any] | bool | None) -> Randomization | None:
+        """Parse the env's ``randomize`` argument; ``None``/``False`` means no randomisation."""
+        if spec is None or spec is False:
+            return None
+        if spec is True:
+            spec = DEFAULT_RANDOMIZATION
+        if not isinstance(spec, Mapping):
+            raise ValueError(f"randomize must be a mapping, True or None, got {spec!r}")
+        unknown = sorted(set(spec) - {"friction", "params", "distribution"})
+        if unknown:
+            raise ValueError(f"unknown randomize key(s) {unknown}; known: ['distribution', 'friction', 'params']")
+        distribution = spec.get("distribution", "log-uniform")
+        if distribution not in ("log-uniform", "uniform"):
+            raise ValueError(f"randomize.distribution must be 'log-uniform' or 'uniform', got {distribution!r}")
+        scale = np.full((2, 6, 2), np.nan)
+        absolute = np.full((2, 6, 2), np.nan)
+        friction = spec.get("friction") or {}
+        if not isinstance(friction, Mapping):
+            raise ValueError(f"randomize.friction must be a mapping of joints, got {friction!r}")
+        unknown = sorted(set(friction) - set(JOINTS))
+        if unknown:
+            raise ValueError(f"unknown randomize.friction key(s) {unknown}; known: {list(JOINTS)}")
+        for j, joint in enumerate(JOINTS):
+            joint_spec = friction.get(joint)
+            if joint_spec is None:
+                continue
+            if not isinstance(joint_spec, Mapping):
+                joint_spec = {"scale": joint_spec}
+            unknown = sorted(set(joint_spec) - {"scale", *COEFFICIENT_NAMES})
+            if unknown:
+                raise ValueError(f"unknown randomize.friction.{joint} key(s) {unknown}")
+            if "scale" in joint_spec:
+                scale[j, :] = _range(joint_spec["scale"], f"friction.{joint}.scale")
+            for c, name in enumerate(COEFFICIENT_NAMES):
+                if name in joint_spec:
+                    absolute[j, c] = _range(joint_spec[name], f"friction.{joint}.{name}")
+        params = {}
+        for name, value in (spec.get("params") or {}).items():
+            if name not in _PARAM_NAMES:
+                raise ValueError(f"unknown randomize.params key {name!r}; known: {list(_PARAM_NAMES)}")
+            lo, hi = _range(value, f"params.{name}")
+            if lo <= 0:
+                raise ValueError(f"randomize.params.{name}: scale factors must be > 0, got {(lo, hi)}")
+            params[name] = (lo, hi)
+        return cls(scale, absolute, params, distribution == "log-uniform")
+
+    def _draw(self, rng: np.random.Generator, lo: float, hi: float) -> float:
+        if self.log_uniform and lo > 0:
+            return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+        return float(rng.uniform(lo, hi))
+
+    def sample(
+        self, rng: np.random.Generator, params: PendubotParams, friction: np.ndarray
+    ) -> tuple[PendubotParams, np.ndarray]:
+        """Draw one episode's parameters and friction ``(2, 6)`` around the nominal ones.
+
+        The draws are made in a fixed order (joints, coefficients, then parameters in the order of
+        ``PendubotParams``), so the same generator state gives the same episode.
+        """
+        out = np.array(friction, dtype=np.float64, copy=True)
+        for j in range(2):
+            for c in range(6):
+                lo, hi = self.friction_absolute[j, c]
+                if not np.isnan(lo):
+                    out[j, c] = self._draw(rng, lo, hi)
+                    continue
+                lo, hi = self.friction_scale[j, c]
+                if not np.isnan(lo):
+                    out[j, c] *= self._draw(rng, lo, hi)
+        for j, joint in enumerate(JOINTS):
+            validate_coefficients(out[j], f"randomized friction.{joint}")
+        if self.params:
+            changes = {
+                name: getattr(params, name) * self._draw(rng, *self.params[name])
+                for name in _PARAM_NAMES
+                if name in self.params
+            }
+            params = params.replace(**changes)
+        return params, out

@@ -1,0 +1,136 @@
+"""Realism options: sensor noise, the paper's derivative filter, delay, torque effects and pulses.
+
+Every function works on arrays with any leading batch shape, so the single env and a batched env
+share them. Randomness always comes from a caller's ``numpy.random.Generator``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import signal
+
+__all__ = [
+    "DerivativeFilter",
+    "DelayLine",
+    "validate_pulses",
+    "pulse_torques",
+]
+
+
+@dataclass(frozen=True)
+class DerivativeFilter:
+    """Velocity estimation from measured angles, eq. (50): ``DF(s) = wc^2 s / (s^2 + 2 zeta wc s + wc^2)``.
+
+    Discretised at the control period ``dt`` (s) with a first-order hold, which is exact for
+    angles that vary linearly between samples and adds no sample of delay. ``wc`` in rad/s.
+    The filter state of one angle is a 2-vector; a state array has shape ``(..., n_angles, 2)``.
+    """
+
+    dt: float
+    wc: float = 10.0
+    zeta: float = 0.7
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.wc) and self.wc > 0):
+            raise ValueError(f"velocity_filter.wc must be > 0 rad/s, got {self.wc!r}")
+        if not (np.isfinite(self.zeta) and self.zeta > 0):
+            raise ValueError(f"velocity_filter.zeta must be > 0, got {self.zeta!r}")
+        wc, zeta = self.wc, self.zeta
+        a = np.array([[0.0, 1.0], [-(wc**2), -2.0 * zeta * wc]])
+        b = np.array([[0.0], [wc**2]])
+        c = np.array([[0.0, 1.0]])
+        ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, np.zeros((1, 1))), self.dt, method="foh")
+        object.__setattr__(self, "_ad", ad)
+        object.__setattr__(self, "_bd", bd[:, 0])
+        object.__setattr__(self, "_cd", cd[0])
+        object.__setattr__(self, "_dd", float(dd[0, 0]))
+        # Steady state for a constant angle y: z* = (I - Ad)^-1 Bd y.
+        object.__setattr__(self, "_rest", np.linalg.solve(np.eye(2) - ad, bd[:, 0]))
+
+    @classmethod
+    def from_spec(cls, spec: bool | Mapping[str, Any] | None, dt: float) -> DerivativeFilter | None:
+        """``None``/``False``: off; ``True``: the paper's ``wc = 10, zeta = 0.7``; a mapping: those keys."""
+        if spec is None or spec is False:
+            return None
+        if spec is True:
+            return cls(dt=dt)
+        if isinstance(spec, Mapping):
+            unknown = sorted(set(spec) - {"wc", "zeta"})
+            if unknown:
+                raise ValueError(f"unknown velocity_filter key(s) {unknown}; known: ['wc', 'zeta']")
+            return cls(dt=dt, **{k: float(v) for k, v in spec.items()})
+        raise ValueError(f"velocity_filter must be None, a bool or a mapping {{wc, zeta}}, got {spec!r}")
+
+    def rest_state(self, angles: np.ndarray) -> np.ndarray:
+        """Filter state at rest on ``angles`` ``(..., n)`` -> ``(..., n, 2)`` (output 0)."""
+        return np.asarray(angles, dtype=np.float64)[..., None] * self._rest
+
+    def step(self, z: np.ndarray, angles: np.ndarray) -> np.ndarray:
+        """Feed one sample of ``angles`` ``(..., n)``; update ``z`` in place; return velocities ``(..., n)``."""
+        velocity = z @ self._cd + self._dd * angles
+        z[...] = z @ self._ad.T + angles[..., None] * self._bd
+        return velocity
+
+
+class DelayLine:
+    """A measurement delay of ``delay`` control steps over arrays of shape ``shape``."""
+
+    def __init__(self, delay: int, shape: tuple[int, ...]) -> None:
+        if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+            raise ValueError(f"delay must be an integer number of control steps >= 0, got {delay!r}")
+        self.delay = int(delay)
+        self._buffer = np.zeros((self.delay + 1, *shape))
+        self._head = 0
+
+    def fill(self, value: np.ndarray) -> None:
+        """Start an episode: every delayed sample equals ``value``."""
+        self._buffer[...] = value
+        self._head = 0
+
+    def push(self, value: np.ndarray) -> np.ndarray:
+        """Store the newest sample; return the one from ``delay`` steps ago (a view, copy to keep)."""
+        if self.delay == 0:
+            return value
+        self._buffer[self._head] = value
+        self._head = (self._head + 1) % (self.delay + 1)
+        return self._buffer[self._head]
+
+
+def validate_pulses(pulses: Sequence[Any] | np.ndarray | None) -> np.ndarray:
+    """External torque pulses as a ``(K, 4)`` float64 array: ``t_start`` (s), ``duration`` (s),
+    ``tau_a`` (N m, on the actuated joint), ``tau_u`` (N m, on the unactuated joint).
+
+    Accepts ``None``, a sequence of 4-sequences, or of mappings with those keys.
+    """
+    if pulses is None:
+        return np.zeros((0, 4))
+    rows = []
+    for i, pulse in enumerate(pulses):
+        if isinstance(pulse, Mapping):
+            unknown = sorted(set(pulse) - {"t_start", "duration", "tau_a", "tau_u"})
+            if unknown:
+                raise ValueError(f"torque_pulses[{i}]: unknown key(s) {unknown}")
+            pulse = (pulse.get("t_start"), pulse.get("duration"), pulse.get("tau_a", 0.0), pulse.get("tau_u", 0.0))
+        try:
+            row = np.asarray(pulse, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"torque_pulses[{i}] must be (t_start, duration, tau_a, tau_u), got {pulse!r}") from None
+        if row.shape != (4,) or not np.all(np.isfinite(row)):
+            raise ValueError(f"torque_pulses[{i}] must be 4 finite numbers (t_start, duration, tau_a, tau_u)")
+        if row[0] < 0 or row[1] <= 0:
+            raise ValueError(f"torque_pulses[{i}]: t_start must be >= 0 and duration > 0 s, got {row[:2]}")
+        rows.append(row)
+    return np.array(rows).reshape(-1, 4)
+
+
+def pulse_torques(pulses: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sum of the pulses active at time ``t`` (s): ``pulses`` ``(..., K, 4)``, ``t`` broadcast to
+    ``(...)``. A pulse is active for ``t_start <= t < t_start + duration``. Returns ``(tau_a, tau_u)``.
+    """
+    t = np.asarray(t, dtype=np.float64)[..., None] + 1e-9
+    active = (pulses[..., 0] <= t) & (t < pulses[..., 0] + pulses[..., 1])
+    return (active * pulses[..., 2]).sum(-1), (active * pulses[..., 3]).sum(-1)

@@ -43,6 +43,8 @@ def validate_coefficients(coefficients: Sequence[float] | np.ndarray, name: str 
     negative, or when a Stribeck hump (``g1 > 0``) has ``g2 < g3`` (which would make the law
     non-dissipative at low speed).
     """
+    if any(isinstance(c, bool) for c in np.ravel(np.asarray(coefficients, dtype=object))):
+        raise ValueError(f"{name} must be numbers g1..g6, not booleans: {coefficients!r}")
     try:
         arr = np.asarray(coefficients, dtype=np.float64)
     except (TypeError, ValueError):
@@ -72,9 +74,9 @@ def resolve_friction(friction: Mapping[str, Any] | None | str) -> np.ndarray:
     """
     out = np.zeros((2, 6), dtype=np.float64)
     out[0] = PAPER_LIKE
-    if friction is None or friction == "default":
+    if friction is None or (isinstance(friction, str) and friction == "default"):
         return out
-    if friction == "none":
+    if isinstance(friction, str) and friction == "none":
         return np.zeros((2, 6), dtype=np.float64)
     if not isinstance(friction, Mapping):
         raise ValueError(

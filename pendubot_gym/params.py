@@ -43,15 +43,17 @@ class PendubotParams:
     l2: float | None = None
 
     def __post_init__(self) -> None:
-        if self.l2 is None:
-            object.__setattr__(self, "l2", 2.0 * self.lc2)
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
+            if field.name == "l2" and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
                 raise ValueError(f"params.{field.name} must be a real number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"params.{field.name} must be finite, got {value!r}")
             object.__setattr__(self, field.name, float(value))
+        if self.l2 is None:
+            object.__setattr__(self, "l2", 2.0 * self.lc2)
         for name in ("m1", "m2", "l1", "lc1", "lc2", "I1", "I2", "g", "l2"):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"params.{name} must be > 0, got {getattr(self, name)!r}")
@@ -84,7 +86,11 @@ class PendubotParams:
         )
 
     def replace(self, **changes: float) -> PendubotParams:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        When ``lc2`` changes and ``l2`` was the default ``2 * lc2``, ``l2`` follows it."""
+        if "lc2" in changes and "l2" not in changes and self.l2 == 2.0 * self.lc2:
+            changes["l2"] = None
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict[str, float]:

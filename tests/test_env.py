@@ -263,3 +263,16 @@ def test_render_rgb_array_shape():
     assert frame.shape == (500, 500, 3) and frame.dtype == np.uint8
     env.close()
     env.close()
+
+
+def test_record_video_writes_a_file(tmp_path):
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gym.make("pendubot_gym/PendubotSwingUp-v0", render_mode="rgb_array"),
+                      video_folder=str(tmp_path / "videos"), episode_trigger=lambda k: k == 0, disable_logger=True)
+    env.reset(seed=0)
+    for _ in range(30):
+        env.step(np.ones(1, dtype=np.float32))
+    env.close()
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000

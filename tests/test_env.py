@@ -276,3 +276,14 @@ def test_record_video_writes_a_file(tmp_path):
     env.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_observation_space_covers_the_frictionless_whirl_from_the_top():
+    env = gym.make("pendubot_gym/PendubotSwingUp-v0", friction="none")
+    obs, _ = env.reset(seed=0, options={"state": (np.pi / 2 - 1e-3, 1e-3, 0.0, 0.0)})
+    peak = 0.0
+    for _ in range(1000):
+        obs, _, terminated, truncated, info = env.step(np.zeros(1, dtype=np.float32))
+        assert env.observation_space.contains(obs) and not terminated
+        peak = max(peak, float(np.abs(info["state"][2:]).max()))
+    assert truncated and peak > 60.0

@@ -1,0 +1,1 @@
+"""Evaluation of pendubot policies: trajectory metrics (and, later, protocols and reports)."""

@@ -1,0 +1,123 @@
+"""The controllers' nominal model: the rigid-body pendubot the controllers believe in.
+
+Every term here is computed by :mod:`pendubot_gym.kernel` (the one implementation of ``M``, ``C``,
+``G``) called with the *nominal* lumped parameters and **zero friction**. A controller built from
+an env reads only the env's configured preset, torque limit and control period
+(``env.unwrapped.config``), never the friction or parameters drawn for an episode.
+
+Terms (paper, eq. (4)): ``ddqa = Fa + Ga tau``, ``ddqu = Fu + Gu tau`` (frictionless), the total
+energy ``E`` with ``E_top = th4 + th5``, and the linearisation at the top, eq. (35).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+from pendubot_gym import kernel
+from pendubot_gym.params import PendubotParams, resolve_params
+
+__all__ = ["NominalModel", "wrap"]
+
+HALF_PI = 0.5 * math.pi
+
+
+def wrap(a: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to ``[-pi, pi)``."""
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class NominalModel:
+    """Nominal lumped parameters ``th1..th5`` plus the actuator's limit and the control period.
+
+    ``p`` is the kernel's model vector with all friction coefficients zero.
+    """
+
+    theta: np.ndarray
+    torque_limit: float = 5.0
+    control_dt: float = 0.001
+    p: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        theta = np.array(self.theta, dtype=np.float64)
+        if theta.shape != (5,) or not np.all(np.isfinite(theta)) or np.any(theta <= 0):
+            raise ValueError(f"theta must be 5 positive finite numbers, got {self.theta!r}")
+        theta.flags.writeable = False
+        object.__setattr__(self, "theta", theta)
+        p = kernel.model_vector(theta, np.zeros((2, 6)))
+        p.flags.writeable = False
+        object.__setattr__(self, "p", p)
+        if not (math.isfinite(self.torque_limit) and self.torque_limit > 0):
+            raise ValueError(f"torque_limit must be > 0, got {self.torque_limit!r}")
+        if not (math.isfinite(self.control_dt) and self.control_dt > 0):
+            raise ValueError(f"control_dt must be > 0, got {self.control_dt!r}")
+
+    # -- construction ----------------------------------------------------------------------------
+
+    @classmethod
+    def from_params(cls, params: str | PendubotParams | None = "eom2015", torque_limit: float = 5.0,
+                    control_dt: float = 0.001) -> NominalModel:
+        return cls(resolve_params(params).theta, float(torque_limit), float(control_dt))
+
+    @classmethod
+    def from_env(cls, env) -> NominalModel:
+        """The nominal model of ``env`` (any wrapper of a ``PendubotEnv``): its configured preset,
+        torque limit and control period. The friction and any per-episode draw are not read."""
+        config = env.unwrapped.config
+        return cls(config.params.theta, float(config.torque_limit), float(config.control_dt))
+
+    # -- terms -----------------------------------------------------------------------------------
+
+    @property
+    def e_top(self) -> float:
+        """Energy at the upright equilibrium, ``th4 + th5`` (J)."""
+        return float(self.theta[3] + self.theta[4])
+
+    def terms(self, x: np.ndarray) -> np.ndarray:
+        """``(N, 4)`` columns ``Fa, Ga, Fu, Gu`` of the frictionless model at the states ``x`` ``(N, 4)``."""
+        return kernel.model_terms_batch(np.ascontiguousarray(x, dtype=np.float64), self.p)
+
+    def energy(self, x: np.ndarray) -> np.ndarray:
+        """Total energy ``E`` (J) of each row of ``x`` ``(N, 4)``."""
+        return kernel.energy_batch(np.ascontiguousarray(x, dtype=np.float64), self.p)
+
+    # -- linearisation at the top, eq. (35) -------------------------------------------------------
+
+    def linearization(self) -> tuple[np.ndarray, np.ndarray]:
+        """``A`` ``(4, 4)``, ``B`` ``(4, 1)`` of eq. (35): ``de/dt = A e + B tau`` about ``(pi/2, 0, 0, 0)``
+        with ``e = (qa - pi/2, qu, dqa, dqu)`` and ``Y = th1 th2 - th3^2``."""
+        th1, th2, th3, th4, th5 = self.theta
+        y = th1 * th2 - th3**2
+        a = np.zeros((4, 4))
+        a[0, 2] = a[1, 3] = 1.0
+        a[2, 0] = (th2 * th4 - th3 * th5) / y
+        a[2, 1] = -th3 * th5 / y
+        a[3, 0] = ((th1 + th3) * th5 - (th2 + th3) * th4) / y
+        a[3, 1] = (th1 + th3) * th5 / y
+        b = np.array([[0.0], [0.0], [th2 / y], [-(th2 + th3) / y]])
+        return a, b
+
+    def numerical_linearization(self, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+        """``A``, ``B`` at the top by central differences of the kernel's :func:`~pendubot_gym.kernel.rhs`."""
+        x0 = np.array([HALF_PI, 0.0, 0.0, 0.0])
+        a = np.empty((4, 4))
+        for j in range(4):
+            d = np.zeros(4)
+            d[j] = eps
+            a[:, j] = (kernel.rhs(x0 + d, 0.0, 0.0, self.p) - kernel.rhs(x0 - d, 0.0, 0.0, self.p)) / (2 * eps)
+        b = ((kernel.rhs(x0, eps, 0.0, self.p) - kernel.rhs(x0, -eps, 0.0, self.p)) / (2 * eps))[:, None]
+        return a, b
+
+    def discrete_linearization(self, dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Exact zero-order-hold discretisation of eq. (35) at ``dt`` (default: the control period)."""
+        dt = self.control_dt if dt is None else float(dt)
+        a, b = self.linearization()
+        m = np.zeros((5, 5))
+        m[:4, :4] = a
+        m[:4, 4:] = b
+        em = expm(m * dt)
+        return em[:4, :4], em[:4, 4:]

@@ -1,0 +1,115 @@
+"""Reproduce the seed paper's section V on our env: four figures and results.json.
+
+    python scripts/reproduce_paper.py --out results/paper          # full run, about 2 min on 2 cores
+    python scripts/reproduce_paper.py --out /tmp/paper --quick     # smoke test, a few episodes
+
+Claims (figures 1-4), the headline success rate of the reference policy on
+PendubotSwingUpRandomized-v0 at 1 ms (100 seeded episodes), the control-period sweep, the
+elbow-friction report and the measured-angles option (fig. 5 summarises the sweep and the elbow
+report). The experiments live in ``agents/paper.py``; this script runs them and prints the numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from agents import paper  # noqa: E402
+
+PERIODS = (0.001, 0.002, 0.005, 0.01)
+
+
+def _cost(task: dict) -> float:
+    return len(task["seeds"]) * task["seconds"] / task["dt"]
+
+
+def _json_default(obj):
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--quick", action="store_true", help="a few episodes per experiment (smoke test)")
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    args = parser.parse_args(argv)
+
+    if args.quick:
+        counts = {"n_main": 2, "n_variants": 1, "n_sweep": 1, "n_elbow": 1, "n_pulses": 1}
+        seconds = 5.0
+    else:
+        counts = {"n_main": 100, "n_variants": 100, "n_sweep": 100, "n_elbow": 40, "n_pulses": 20}
+        seconds = paper.EPISODE_SECONDS
+    tasks = paper.plan(periods=PERIODS, quick=args.quick, seconds=seconds, **counts)
+    tasks.sort(key=_cost, reverse=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    if args.workers > 1:
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            outputs = list(pool.map(paper.run_task, tasks))
+    else:
+        outputs = [paper.run_task(t) for t in tasks]
+    results = {o["name"]: o for o in outputs}
+    report = paper.summarize(results, PERIODS)
+    report["meta"] = {"quick": args.quick, "episodes": counts, "episode_seconds": seconds,
+                      "wall_seconds": round(time.perf_counter() - t0, 1), "workers": args.workers}
+    figures = paper.make_figures(results, report, args.out)
+    report["meta"]["figures"] = figures
+    report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    with open(args.out / "results.json", "w") as fh:
+        json.dump(report, fh, indent=2, default=_json_default)
+
+    h = report["headline"]
+    print(f"headline: {h['successes']}/{h['n']} episodes of {paper.RANDOMIZED_ID} at 1 ms succeed "
+          f"({100 * h['success_rate']:.0f} %); median time to balance {h['median_time_to_balance']} s, "
+          f"median time to the switch {h['median_time_to_switch']} s")
+    a1 = report["claim1_lqr_limit_cycle"]["amplitude_rad"]
+    c2 = report["claim2_observer_balancing"]
+    print(f"claim 1: LQR alone limit cycle amplitude qa {a1['qa']:.2e} rad, qu {a1['qu']:.2e} rad")
+    print(f"claim 2: observer-based amplitude qa {c2['amplitude_rad']['qa']:.2e}, qu {c2['amplitude_rad']['qu']:.2e}"
+          f" rad; ratio {c2['ratio_max']:.2e} (<= 0.1: {c2['meets_one_tenth']})")
+    print("claim 3: swing-up variants (randomised friction):")
+    for k, v in report["claim3_swing_up"]["randomized_100"].items():
+        print(f"  {k:26s} success {100 * v['success_rate']:5.1f} % of {v['n']}, median switch "
+              f"{v['median_time_to_switch']} s, reached region {100 * v['reached_region_rate']:.0f} %, "
+              f"diverged {v['diverged']}")
+    for k, v in report["claim3_swing_up"]["nominal_friction_seed0"].items():
+        print(f"  {k:26s} success {v['success']}, switch at {v['time_to_switch']} s, final Dhat {v['dhat_final']:.3f}")
+    for k, v in report["claim4_pulses"].items():
+        if k == "pulses":
+            continue
+        rec = [p["recovery_time"] for p in v["per_pulse"]]
+        print(f"claim 4: {k:10s} nominal success {v['nominal_success']}, recovery times {rec} s; "
+              f"randomised {100 * v['randomized_success_rate']:.0f} % of {v['randomized_n']}")
+    print("control-period sweep (success %, median time to balance s):")
+    for design, row in report["control_period_sweep"].items():
+        cells = "  ".join(f"{k}: {100 * v['success_rate']:5.1f} % / {v['median_time_to_balance']}"
+                          for k, v in row.items())
+        print(f"  {design:10s} {cells}")
+    print("elbow friction (success %):")
+    for kind, row in report["elbow_friction"].items():
+        print(f"  {kind:8s} " + "  ".join(f"{k}: {100 * v['success_rate']:.0f} %" for k, v in row.items()))
+    print("measured angles only (velocities from the derivative filter (50), zeta = 0.7):")
+    for k, v in report["measured_angles"].items():
+        print(f"  {k:9s} balance from the paper's start {'ok' if v['balance_from_paper_start_success'] else 'fails'}"
+              f"{' (diverged)' if v['balance_diverged'] else ''}; swing-up success "
+              f"{100 * v['swing_up_success_rate']:.0f} % of {v['swing_up_n']}")
+    print(f"wrote {args.out / 'results.json'} and {', '.join(figures)} in {report['meta']['wall_seconds']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

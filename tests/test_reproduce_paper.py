@@ -1,0 +1,35 @@
+"""End-to-end smoke test of scripts/reproduce_paper.py in its quick mode (one short episode per task)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load_script():
+    spec = importlib.util.spec_from_file_location("reproduce_paper", ROOT / "scripts" / "reproduce_paper.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_quick_run_writes_the_figures_and_results(tmp_path, capsys):
+    script = _load_script()
+    assert script.main(["--out", str(tmp_path), "--quick", "--workers", "1"]) == 0
+    report = json.loads((tmp_path / "results.json").read_text())
+    for key in ("headline", "claim1_lqr_limit_cycle", "claim2_observer_balancing", "claim3_swing_up",
+                "claim4_pulses", "control_period_sweep", "elbow_friction", "measured_angles", "meta"):
+        assert key in report, key
+    assert set(report["control_period_sweep"]) == {"continuous", "discrete"}
+    assert set(report["control_period_sweep"]["discrete"]) == {"1ms", "2ms", "5ms", "10ms"}
+    c2 = report["claim2_observer_balancing"]
+    assert c2["meets_one_tenth"] and c2["ratio_max"] <= 0.1
+    assert report["claim1_lqr_limit_cycle"]["amplitude_rad"]["qa"] > 1e-3
+    for name in report["meta"]["figures"]:
+        data = (tmp_path / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    assert len(report["meta"]["figures"]) == 5
+    assert "headline:" in capsys.readouterr().out

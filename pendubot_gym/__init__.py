@@ -9,6 +9,9 @@ Importing the package registers four ids, each with 10 s episodes (1000 steps of
   log-uniformly in [0.5, 2]).
 
 ``gym.make("pendubot_gym:pendubot_gym/PendubotSwingUp-v0")`` imports the package first.
+``gym.make_vec(id, num_envs=N)`` builds the batched :class:`PendubotVectorEnv` (compiled loops
+step all ``N``); ``pendubot_gym.sb3.make_sb3_vec_env(id, n_envs=N)`` presents it to
+Stable-Baselines3.
 """
 
 from __future__ import annotations
@@ -19,8 +22,17 @@ from pendubot_gym.env import PendubotEnv
 from pendubot_gym.friction import PAPER_LIKE
 from pendubot_gym.params import PRESETS, PendubotParams
 from pendubot_gym.randomize import DEFAULT_RANDOMIZATION
+from pendubot_gym.vector_env import PendubotVectorEnv
 
-__all__ = ["PendubotEnv", "PendubotParams", "PRESETS", "PAPER_LIKE", "ENV_IDS", "DEFAULT_RANDOMIZATION"]
+__all__ = [
+    "PendubotEnv",
+    "PendubotVectorEnv",
+    "PendubotParams",
+    "PRESETS",
+    "PAPER_LIKE",
+    "ENV_IDS",
+    "DEFAULT_RANDOMIZATION",
+]
 __version__ = "0.1.0"
 
 #: Registered ids and the keyword arguments they pass to :class:`PendubotEnv`.
@@ -38,6 +50,7 @@ def _register() -> None:
             gym.register(
                 id=env_id,
                 entry_point="pendubot_gym.env:PendubotEnv",
+                vector_entry_point="pendubot_gym.vector_env:PendubotVectorEnv",
                 max_episode_steps=1000,
                 kwargs=dict(kwargs),
             )

@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
+import numba as nb
 import numpy as np
 from gymnasium import spaces
 
@@ -16,7 +17,129 @@ from pendubot_gym.params import PendubotParams
 from pendubot_gym.realism import DelayLine, pulse_torques
 from pendubot_gym.task import evaluate
 
-__all__ = ["PendubotEnv"]
+__all__ = [
+    "PendubotEnv",
+    "make_spaces",
+    "task_vector",
+    "advance",
+    "step_outcome",
+    "finish_batch",
+    "finish_batch_parallel",
+    "observe",
+    "observe_batch",
+    "observe_batch_parallel",
+]
+
+_jit = nb.njit(cache=True, nogil=True)
+_pjit = nb.njit(cache=True, nogil=True, parallel=True)
+
+
+# -- the compiled step, shared by PendubotEnv and PendubotVectorEnv -----------------------------
+#
+# One control step of the true plant and its task: kernel.integrate, then task.evaluate with the
+# divergence rule (step_outcome: state kept, not fallen, -w_diverged, terminated). The batched env
+# runs kernel.integrate_batch[_parallel] and then finish_batch[_parallel], which call the same
+# scalar functions per row, so a sub-env of the batched env steps exactly like a single env.
+
+
+@_jit
+def step_outcome(x: np.ndarray, status: int, a: float, p: np.ndarray, task: np.ndarray, falls: bool):
+    """Reward, upright flag and termination of a step that ended in ``x`` with integration ``status``.
+
+    ``task`` is :func:`task_vector` (reward weights, upright region, fall limits in one array). On
+    divergence (``status`` not :data:`kernel.STATUS_OK`; ``x`` then holds the last finite state)
+    the reward is the step's without the fall penalty minus the ``diverged`` weight, and the
+    episode terminates.
+    """
+    weights = task[0:6]
+    region = task[6:10]
+    fall = task[10:12]
+    if status != kernel.STATUS_OK:
+        reward, upright, _ = evaluate(x, a, p, weights, region, fall, False)
+        return reward - weights[4], upright, True
+    return evaluate(x, a, p, weights, region, fall, falls)
+
+
+@_jit
+def advance(
+    x: np.ndarray, a: float, ua: float, uu: float, p: np.ndarray, h: float, n_substeps: int, v_max: float,
+    task: np.ndarray, falls: bool,
+):
+    """One control step of one pendubot: ``kernel.integrate`` (``x`` in place), then :func:`step_outcome`.
+
+    Returns ``(status, reward, upright, terminated)``.
+    """
+    status = kernel.integrate(x, ua, uu, p, h, n_substeps, v_max)
+    reward, upright, terminated = step_outcome(x, status, a, p, task, falls)
+    return status, reward, upright, terminated
+
+
+@_jit
+def _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs):
+    reward[i], upright[i], terminated[i] = step_outcome(x[i], status[i], a[i], p[i], task, falls)
+    if write_obs and status[i] == kernel.STATUS_OK:
+        observe(x[i], v_max, obs[i])
+
+
+@_jit
+def finish_batch(x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs) -> None:
+    """After ``kernel.integrate_batch``: :func:`step_outcome` of each row into ``reward, upright,
+    terminated``, and with ``write_obs`` (sensors without noise, filter or delay) the observation
+    of each row that did not diverge into ``obs`` ``(N, D)``; a diverged row keeps its last one.
+
+    (A second pass rather than one loop with the integration: measured faster, the fused loop
+    body compiles worse.)
+    """
+    for i in range(x.shape[0]):
+        _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs)
+
+
+@_pjit
+def finish_batch_parallel(x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs) -> None:
+    """:func:`finish_batch` with the rows shared out over numba's threads (same results)."""
+    for i in nb.prange(x.shape[0]):
+        _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs)
+
+
+@_jit
+def observe(measured: np.ndarray, v_max: float, out: np.ndarray) -> None:
+    """The observation's first six entries from a measured ``(qa, qu, dqa, dqu)``, written to ``out`` (float32)."""
+    out[0] = math.cos(measured[0])
+    out[1] = math.sin(measured[0])
+    out[2] = math.cos(measured[1])
+    out[3] = math.sin(measured[1])
+    out[4] = min(max(measured[2], -v_max), v_max)
+    out[5] = min(max(measured[3], -v_max), v_max)
+
+
+@_jit
+def observe_batch(measured: np.ndarray, v_max: float, out: np.ndarray) -> None:
+    """:func:`observe` for each row of ``measured`` ``(N, 4)`` into ``out`` ``(N, D)``."""
+    for i in range(measured.shape[0]):
+        observe(measured[i], v_max, out[i])
+
+
+@_pjit
+def observe_batch_parallel(measured: np.ndarray, v_max: float, out: np.ndarray) -> None:
+    """:func:`observe_batch` over numba's threads."""
+    for i in nb.prange(measured.shape[0]):
+        observe(measured[i], v_max, out[i])
+
+
+def task_vector(cfg: EnvConfig) -> np.ndarray:
+    """The task settings :func:`advance` takes: ``(reward weights (6), upright region (4), fall limits (2))``."""
+    return np.concatenate([cfg.reward_weights, cfg.upright_region, cfg.fall_limits]).astype(np.float64)
+
+
+def make_spaces(cfg: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
+    """The observation and action spaces of one pendubot env with settings ``cfg``."""
+    vmax = np.float32(cfg.max_velocity)
+    high = np.array([1, 1, 1, 1, vmax, vmax], dtype=np.float32)
+    low = -high
+    if cfg.observe_friction:
+        low = np.concatenate([low, np.zeros(12, dtype=np.float32)])
+        high = np.concatenate([high, np.full(12, FRICTION_OBS_HIGH, dtype=np.float32)])
+    return spaces.Box(low, high, dtype=np.float32), spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
 
 
 class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -154,24 +277,24 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self.config.control_dt))}
         cfg = self.config
 
-        vmax = np.float32(cfg.max_velocity)
-        high = np.array([1, 1, 1, 1, vmax, vmax], dtype=np.float32)
-        low = -high
-        if cfg.observe_friction:
-            low = np.concatenate([low, np.zeros(12, dtype=np.float32)])
-            high = np.concatenate([high, np.full(12, FRICTION_OBS_HIGH, dtype=np.float32)])
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
-        self._obs_low = low.astype(np.float64)
-        self._obs_high = high.astype(np.float64)
+        self.observation_space, self.action_space = make_spaces(cfg)
 
         self._x = np.zeros(4)
         self._time = 0.0
         self._torque = 0.0
+        self._applied = 0.0
         self._ext = (0.0, 0.0)
+        self._h = cfg.control_dt
+        self._task = task_vector(cfg)
         self._delay = DelayLine(cfg.delay, (4,))
         self._filter_state = np.zeros((2, 2))
-        self._last_obs: np.ndarray | None = None
+        # Preallocated per-step buffers: the observation (also the last one, repeated on
+        # divergence), the measurement and the sensor noise draws.
+        self._obs = np.zeros(self.observation_space.shape, dtype=np.float32)
+        self._measured = np.zeros(4)
+        self._noise = np.zeros(2)
+        sq, sv = cfg.measurement_noise
+        self._plain_sensors = sq == 0.0 and sv == 0.0 and cfg.velocity_filter is None
         self._renderer = None
         self.episode: Episode = cfg.sample_episode(np.random.default_rng(0))
 
@@ -186,16 +309,19 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._x[:] = self.episode.state
         self._time = 0.0
         self._torque = 0.0
+        self._applied = 0.0
         self._ext = (0.0, 0.0)
         self._h = cfg.control_dt / self.episode.n_substeps
-        if self.config.velocity_filter is not None:
+        if cfg.observe_friction:
+            self._obs[6:] = cfg.friction_observation(self.episode.friction)
+        if cfg.velocity_filter is not None:
             self._filter_state = cfg.velocity_filter.rest_state(self._x[:2])
         measured = self._measure()
         self._delay.fill(measured)
-        obs = self._observation(measured)
+        observe(measured, cfg.max_velocity, self._obs)
         if self.render_mode == "human":
             self.render()
-        return obs, self._info(upright=False, diverged=False)
+        return self._obs.copy(), self._info(upright=False, diverged=False)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = _checked_action(action)
@@ -213,26 +339,25 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         ext_a = ext_u = 0.0
         if ep.pulses.shape[0]:
             ext_a, ext_u = (float(v) for v in pulse_torques(ep.pulses, self._time))
-        self._ext = (ext_a, ext_u)
+            self._ext = (ext_a, ext_u)
         self._applied = tau
-        status = kernel.integrate(
-            self._x, tau + ext_a, ext_u, ep.p, self._h, ep.n_substeps, cfg.max_velocity
+        status, reward, upright, terminated = advance(
+            self._x, a, tau + ext_a, ext_u, ep.p, self._h, ep.n_substeps, cfg.max_velocity,
+            self._task, cfg.terminate_on_fall,
         )
         self._time += cfg.control_dt
-        w = cfg.reward_weights
         if status != kernel.STATUS_OK:
             # The state stays at the last finite one; the observation repeats.
-            reward, upright, _ = evaluate(self._x, a, ep.p, w, cfg.upright_region, cfg.fall_limits, False)
             info = self._info(upright=bool(upright), diverged=True)
             info["divergence"] = "nonfinite" if status == kernel.STATUS_NONFINITE else "velocity_limit"
-            return self._last_obs.copy(), float(reward - w[4]), True, False, info
-        reward, upright, fallen = evaluate(
-            self._x, a, ep.p, w, cfg.upright_region, cfg.fall_limits, cfg.terminate_on_fall
-        )
-        obs = self._observation(self._delay.push(self._measure()))
+            return self._obs.copy(), float(reward), True, False, info
+        measured = self._measure()
+        if cfg.delay:
+            measured = self._delay.push(measured)
+        observe(measured, cfg.max_velocity, self._obs)
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward), bool(fallen), False, self._info(upright=bool(upright), diverged=False)
+        return self._obs.copy(), float(reward), bool(terminated), False, self._info(upright=bool(upright), diverged=False)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -261,27 +386,24 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._x.copy()
 
     def _measure(self) -> np.ndarray:
-        """What the sensors report this step: angles and velocities, before the delay."""
+        """What the sensors report this step: angles and velocities, before the delay.
+
+        Returns the true state itself when no sensor option is on, else a reused buffer. The
+        draws from ``np_random`` are, in order: angle noise (2), then velocity noise (2).
+        """
+        if self._plain_sensors:
+            return self._x
         cfg = self.config
-        measured = self._x.copy()
+        measured = self._measured
+        measured[:] = self._x
         sq, sv = cfg.measurement_noise
         if sq > 0.0:
-            measured[:2] += sq * self.np_random.standard_normal(2)
+            measured[:2] += sq * self.np_random.standard_normal(out=self._noise)
         if cfg.velocity_filter is not None:
             measured[2:] = cfg.velocity_filter.step(self._filter_state, measured[:2])
         elif sv > 0.0:
-            measured[2:] += sv * self.np_random.standard_normal(2)
+            measured[2:] += sv * self.np_random.standard_normal(out=self._noise)
         return measured
-
-    def _observation(self, measured: np.ndarray) -> np.ndarray:
-        qa, qu, dqa, dqu = measured
-        vmax = self.config.max_velocity
-        obs = [math.cos(qa), math.sin(qa), math.cos(qu), math.sin(qu),
-               min(max(dqa, -vmax), vmax), min(max(dqu, -vmax), vmax)]
-        if self.config.observe_friction:
-            obs.extend(self.config.friction_observation(self.episode.friction))
-        self._last_obs = np.array(obs, dtype=np.float32)
-        return self._last_obs.copy()
 
     def _info(self, upright: bool, diverged: bool) -> dict[str, Any]:
         return {
@@ -289,7 +411,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
             "time": self._time,
             "upright": upright,
             "diverged": diverged,
-            "torque": getattr(self, "_applied", 0.0),
+            "torque": self._applied,
             "external_torque": self._ext,
             "friction": self.episode.friction.copy(),
             "params": self.episode.params,

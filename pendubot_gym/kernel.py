@@ -37,6 +37,7 @@ __all__ = [
     "rk4_step",
     "integrate",
     "integrate_batch",
+    "integrate_batch_parallel",
     "stiffness_bound",
     "substeps_for",
     "rhs",
@@ -62,12 +63,23 @@ def model_vector(theta: np.ndarray, friction: np.ndarray) -> np.ndarray:
 
 @_jit
 def friction_torque(v: float, p: np.ndarray, offset: int) -> float:
-    """Eq. (7) with coefficients ``p[offset:offset + 6]``; ``v`` in rad/s, result in N m."""
-    return (
-        p[offset] * (math.tanh(p[offset + 1] * v) - math.tanh(p[offset + 2] * v))
-        + p[offset + 3] * math.tanh(p[offset + 4] * v)
-        + p[offset + 5] * v
-    )
+    """Eq. (7) with coefficients ``p[offset:offset + 6]``; ``v`` in rad/s, result in N m.
+
+    Two shortcuts that leave every result bit-identical (finite ``v``, coefficients not ``-0.0``):
+    a frictionless joint (all six coefficients zero, where the formula gives exactly ``+0.0``)
+    costs no ``tanh``, and equal rates ``g2 == g5`` (as in the paper-like default) share one.
+    """
+    g1 = p[offset]
+    g2 = p[offset + 1]
+    g3 = p[offset + 2]
+    g4 = p[offset + 3]
+    g5 = p[offset + 4]
+    g6 = p[offset + 5]
+    if g1 == 0.0 and g2 == 0.0 and g3 == 0.0 and g4 == 0.0 and g5 == 0.0 and g6 == 0.0:
+        return 0.0
+    t2 = math.tanh(g2 * v)
+    t5 = t2 if g5 == g2 else math.tanh(g5 * v)
+    return g1 * (t2 - math.tanh(g3 * v)) + g4 * t5 + g6 * v
 
 
 @_jit
@@ -169,6 +181,27 @@ def integrate_batch(
     ``p`` ``(N, 17)``; ``status`` ``(N,)`` int receives each row's status.
     """
     for i in range(x.shape[0]):
+        status[i] = integrate(x[i], ua[i], uu[i], p[i], h[i], n_substeps[i], v_max)
+
+
+@nb.njit(cache=True, fastmath=False, nogil=True, parallel=True)
+def integrate_batch_parallel(
+    x: np.ndarray,
+    ua: np.ndarray,
+    uu: np.ndarray,
+    p: np.ndarray,
+    h: np.ndarray,
+    n_substeps: np.ndarray,
+    v_max: float,
+    status: np.ndarray,
+) -> None:
+    """:func:`integrate_batch` with the rows shared out over numba's threads (``prange``).
+
+    Each row runs the same scalar :func:`integrate`, so the results equal the serial loop's bit
+    for bit. Launching the threads costs a few microseconds, which the rows repay from about
+    eight on (10 substeps each, idle cores).
+    """
+    for i in nb.prange(x.shape[0]):
         status[i] = integrate(x[i], ua[i], uu[i], p[i], h[i], n_substeps[i], v_max)
 
 

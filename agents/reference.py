@@ -35,7 +35,7 @@ import yaml
 from agents.balance import LQRBalancer, balance_error
 from agents.model import NominalModel, wrap
 from agents.observer import DisturbanceObserver
-from agents.policy import Policy, as_batch
+from agents.policy import Policy, as_batch, as_policy
 from agents.swing_up import EnergySwingUp
 from pendubot_gym.realism import DerivativeFilter
 
@@ -110,6 +110,7 @@ class ReferencePolicy(Policy):
         design: str | None = None,
         config: Mapping[str, Any] | str | Path | None = None,
         overrides: Mapping[str, Any] | None = None,
+        swing_up_policy: Any = None,
     ) -> None:
         raw = load_reference_config(config) if not isinstance(config, Mapping) else dict(config)
         design = design or raw.get("default_design", "continuous")
@@ -147,6 +148,9 @@ class ReferencePolicy(Policy):
             raise ValueError(f"supervisor.fallback must be None or (|qa - pi/2|, |qu|) limits, got {fb!r}")
         vf = dict(settings.get("velocity_filter", {}))
         self.velocity_filter = DerivativeFilter(dt=dt, **{k: float(v) for k, v in vf.items()})
+        # A policy (anything with SB3-style predict) that replaces the energy law in swing-up mode:
+        # the hybrid's hook. Supervisor, observer and balancing stay the reference's.
+        self.swing_up_policy = None if swing_up_policy is None else as_policy(swing_up_policy)
         self._state: np.ndarray | None = None
 
     @classmethod
@@ -159,6 +163,8 @@ class ReferencePolicy(Policy):
 
     def reset(self) -> None:
         self._state = None
+        if self.swing_up_policy is not None:
+            self.swing_up_policy.reset()
 
     def initial_state(self, n: int) -> np.ndarray:
         """A fresh state for ``n`` rows (initialised at their first observation)."""
@@ -239,9 +245,13 @@ class ReferencePolicy(Policy):
         if np.all(balancing):
             tau = tau_bal
         else:
-            tau_sw = self.swing_up.sampled_torque(
-                x, dhat, omega_hat if self.compensate_swing_up else None, self.swing_up_lead * dt
-            )
+            if self.swing_up_policy is not None:
+                learned, _ = self.swing_up_policy.predict(obs, deterministic=True)
+                tau_sw = np.clip(np.asarray(learned, dtype=np.float64).reshape(-1), -1.0, 1.0) * self.model.torque_limit
+            else:
+                tau_sw = self.swing_up.sampled_torque(
+                    x, dhat, omega_hat if self.compensate_swing_up else None, self.swing_up_lead * dt
+                )
             tau = np.where(balancing, tau_bal, tau_sw)
         lim = self.model.torque_limit
         tau = np.clip(np.nan_to_num(tau, nan=0.0, posinf=lim, neginf=-lim), -lim, lim)

@@ -1,0 +1,55 @@
+"""One way to get every policy of the project behind the same interface (``agents.policy``).
+
+``load_policy(spec, env)``:
+
+* ``"reference"``: the paper's controller, observer-based balancing (``ReferencePolicy.from_env``);
+  ``"reference:lqr"`` the same without the observer;
+* a model folder (``models/ppo_PendubotBalanceRandomized-v0``) or a ``.zip`` inside one: a saved
+  SB3 model with its ``VecNormalize`` statistics (:class:`agents.sb3_policy.SB3ModelPolicy`);
+  ``<folder>:best`` takes ``best_model.zip``;
+* ``"hybrid:<folder>"``: that model as the swing-up, handing over to the reference balancing
+  (:class:`agents.hybrid.HybridPolicy`);
+* an object that already is a policy, or anything with ``predict``: returned as a policy.
+
+``env`` is any env (or wrapper) of the id the policy will run on; the reference parts read only
+its nominal description (preset, torque limit, control period).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from agents.policy import Policy, as_policy
+
+__all__ = ["load_policy"]
+
+
+def _model(spec: str) -> Policy:
+    from agents.sb3_policy import SB3ModelPolicy
+
+    file = "model.zip"
+    if spec.endswith(":best"):
+        spec, file = spec[: -len(":best")], "best_model.zip"
+    path = Path(spec)
+    if path.suffix == ".zip":
+        path, file = path.parent, path.name
+    if not (path / file).exists():
+        raise FileNotFoundError(f"no SB3 model at {path / file} (policy spec {spec!r})")
+    return SB3ModelPolicy.load(path, file)
+
+
+def load_policy(spec: Any, env: Any) -> Policy:
+    """The policy named by ``spec`` for ``env`` (see the module docstring)."""
+    if not isinstance(spec, str | Path):
+        return as_policy(spec)
+    spec = str(spec)
+    if spec in ("reference", "reference:observer", "reference:lqr"):
+        from agents.reference import ReferencePolicy
+
+        return ReferencePolicy.from_env(env, use_observer=spec != "reference:lqr")
+    if spec.startswith("hybrid:"):
+        from agents.hybrid import HybridPolicy
+
+        return HybridPolicy.from_env(_model(spec[len("hybrid:"):]), env)
+    return _model(spec)

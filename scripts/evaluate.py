@@ -1,0 +1,178 @@
+"""Evaluate a policy over N seeded episodes of any id: success rate, return, swing-up time.
+
+    python scripts/evaluate.py models/ppo_PendubotBalanceRandomized-v0 \
+        --env pendubot_gym/PendubotBalanceRandomized-v0 --episodes 100 --json out.json
+    python scripts/evaluate.py reference --env pendubot_gym/PendubotSwingUpRandomized-v0
+    python scripts/evaluate.py hybrid:models/ppo_PendubotSwingUpReach-v0 --env ...
+
+The policy spec is anything ``agents.loader.load_policy`` takes: a model folder, ``reference``,
+``hybrid:<folder>``. Episode ``i`` is reset with seed ``seed + i``; all episodes run in lockstep
+with one batched ``predict`` per step.
+
+Success (the reference controller's definition, ``agents.rollout.success_and_time``): the episode
+runs its full length without diverging and the true state is in the upright region (the env's
+``info["upright"]``, the paper's switching region) at the end and at every step of the last
+``--hold`` seconds (2 s). Swing-up time: the first time of the final uninterrupted upright stretch
+of a successful episode; the median is over successful episodes. Return: the env's reward summed
+over the episode (with the env kwargs given, e.g. shaped reward weights).
+
+``--video FOLDER`` records the first ``--video-episodes`` episodes with ``RecordVideo`` (moviepy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import pendubot_gym  # noqa: E402,F401  (registers the ids)
+from agents.rollout import Rollout, success_and_time  # noqa: E402
+
+
+def _load(spec: Any, env_id: str, env_kwargs: dict[str, Any]):
+    from agents.loader import load_policy
+
+    if not isinstance(spec, str):
+        return spec
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        return load_policy(spec, env)
+    finally:
+        env.close()
+
+
+def run_episodes(policy, env_id: str, seeds: list[int], env_kwargs: dict[str, Any] | None = None):
+    """Lockstep rollouts: ``(Rollout, returns (B,))``."""
+    env_kwargs = dict(env_kwargs or {})
+    envs = [gym.make(env_id, **env_kwargs) for _ in seeds]
+    try:
+        n_steps = envs[0].spec.max_episode_steps
+        dt = float(envs[0].unwrapped.config.control_dt)
+        b = len(seeds)
+        obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds, strict=True)]).astype(np.float64)
+        upright = np.zeros((b, n_steps), dtype=bool)
+        length = np.zeros(b, dtype=int)
+        diverged = np.zeros(b, dtype=bool)
+        returns = np.zeros(b)
+        active = np.ones(b, dtype=bool)
+        friction = np.stack([env.unwrapped.episode.friction for env in envs])
+        policy.reset()
+        state, start = None, np.ones(b, dtype=bool)
+        for k in range(n_steps):
+            actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+            start = np.zeros(b, dtype=bool)
+            actions = np.asarray(actions, dtype=np.float32).reshape(b, -1)
+            for i in np.flatnonzero(active):
+                o, r, terminated, truncated, info = envs[i].step(actions[i])
+                obs[i] = o
+                returns[i] += r
+                upright[i, k] = info["upright"]
+                length[i] = k + 1
+                diverged[i] |= bool(info["diverged"])
+                if terminated or truncated:
+                    active[i] = False
+            if not active.any():
+                break
+    finally:
+        for env in envs:
+            env.close()
+    return Rollout(dt, list(seeds), upright, length, diverged, friction), returns
+
+
+def evaluate(spec: Any, env_id: str, episodes: int = 100, seed: int = 0, env_kwargs: dict[str, Any] | None = None,
+             hold: float = 2.0, video: str | None = None, video_episodes: int = 1) -> dict[str, Any]:
+    """The report (a JSON-able dict) of ``spec`` over ``episodes`` seeded episodes of ``env_id``."""
+    env_kwargs = dict(env_kwargs or {})
+    policy = _load(spec, env_id, env_kwargs)
+    seeds = [seed + i for i in range(episodes)]
+    rollout, returns = run_episodes(policy, env_id, seeds, env_kwargs)
+    success, t_up = success_and_time(rollout, hold=hold)
+    ok = t_up[success]
+    report = {
+        "policy": spec if isinstance(spec, str) else type(spec).__name__,
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "episodes": episodes,
+        "seeds": [seeds[0], seeds[-1]],
+        "hold_s": hold,
+        "success_rate": float(success.mean()),
+        "successes": int(success.sum()),
+        "mean_return": float(returns.mean()),
+        "std_return": float(returns.std()),
+        "median_swing_up_time_s": float(np.median(ok)) if ok.size else None,
+        "mean_swing_up_time_s": float(np.mean(ok)) if ok.size else None,
+        "diverged": int(rollout.diverged.sum()),
+        "mean_length": float(rollout.length.mean()),
+        "failed_seeds": [s for s, good in zip(seeds, success, strict=True) if not good][:20],
+    }
+    if video:
+        report["video"] = record_video(policy, env_id, seeds[:video_episodes], env_kwargs, video)
+    return report
+
+
+def record_video(policy, env_id: str, seeds: list[int], env_kwargs: dict[str, Any], folder: str) -> str:
+    """Render ``seeds``' episodes to mp4 files in ``folder`` (needs moviepy and pygame)."""
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gym.make(env_id, render_mode="rgb_array", **env_kwargs), folder,
+                      episode_trigger=lambda _: True, name_prefix=env_id.split("/")[-1], disable_logger=True)
+    try:
+        for s in seeds:
+            obs, _ = env.reset(seed=s)
+            policy.reset()
+            state, start, done = None, np.ones(1, dtype=bool), False
+            while not done:
+                action, state = policy.predict(obs[None], state=state, episode_start=start, deterministic=True)
+                start = np.zeros(1, dtype=bool)
+                obs, _, terminated, truncated, _ = env.step(np.asarray(action, dtype=np.float32).reshape(1))
+                done = terminated or truncated
+    finally:
+        env.close()
+    return folder
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    import yaml
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("policy", help="model folder, 'reference' or 'hybrid:<model folder>'")
+    p.add_argument("--env", default=None, help="id (default: the model's record.json env_id)")
+    p.add_argument("--env-kwargs", default=None, help="YAML/JSON mapping passed to gym.make")
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0, help="episode i uses seed + i")
+    p.add_argument("--hold", type=float, default=2.0, help="seconds upright at the end for a success")
+    p.add_argument("--video", default=None, help="folder for mp4 files of the first episodes")
+    p.add_argument("--video-episodes", type=int, default=1)
+    p.add_argument("--json", default=None, help="write the report there too")
+    args = p.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    env_id = args.env
+    if env_id is None:
+        record = Path(args.policy.split(":", 1)[-1]) / "record.json"
+        if not record.exists():
+            p.error("--env is required (no record.json to read it from)")
+        env_id = json.loads(record.read_text())["env_id"]
+    env_kwargs = yaml.safe_load(args.env_kwargs) if args.env_kwargs else {}
+    report = evaluate(args.policy, env_id, args.episodes, args.seed, env_kwargs, args.hold, args.video,
+                      args.video_episodes)
+    report["command"] = " ".join(["python", "scripts/evaluate.py", *(sys.argv[1:] if argv is None else argv)])
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.json:
+        Path(args.json).write_text(text + "\n")
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""scripts/evaluate.py: the success definition, the report, JSON output, any policy spec."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+
+from agents.policy import Policy
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("_script_evaluate", ROOT / "scripts" / "evaluate.py")
+evaluate = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(evaluate)
+
+
+class Constant(Policy):
+    def __init__(self, value: float) -> None:
+        self.value = value
+        self.resets = 0
+
+    def reset(self) -> None:
+        self.resets += 1
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(obs)
+        return np.full((*obs.shape[:-1], 1), self.value, dtype=np.float32), None
+
+
+def test_zero_torque_falls_in_the_balance_task():
+    report = evaluate.evaluate(Constant(0.0), "pendubot_gym/PendubotBalance-v0", episodes=4, seed=5)
+    assert report["episodes"] == 4 and report["seeds"] == [5, 8]
+    assert report["success_rate"] == 0.0 and report["median_swing_up_time_s"] is None
+    assert report["mean_length"] < 1000  # the balance task ends when the arm falls
+    assert report["failed_seeds"] == [5, 6, 7, 8]
+
+
+def test_zero_torque_never_swings_up():
+    report = evaluate.evaluate(Constant(0.0), "pendubot_gym/PendubotSwingUp-v0", episodes=2)
+    assert report["success_rate"] == 0.0 and report["mean_length"] == 1000
+    assert np.isfinite(report["mean_return"])
+
+
+def test_success_needs_the_last_two_seconds_upright():
+    from agents.rollout import Rollout, success_and_time
+
+    up = np.zeros((3, 1000), dtype=bool)
+    up[0, 300:] = True  # upright from 3 s on: success, swing-up time 3.0 s
+    up[1, 300:990] = True  # leaves before the end: failure
+    up[2, 100:200] = True
+    up[2, 850:] = True  # only the last 1.5 s: failure
+    r = Rollout(0.01, [0, 1, 2], up, np.full(3, 1000), np.zeros(3, dtype=bool), np.zeros((3, 2, 6)))
+    success, t = success_and_time(r, hold=2.0)
+    np.testing.assert_array_equal(success, [True, False, False])
+    assert t[0] == 3.0
+
+
+def test_main_writes_json_and_reads_the_model_record(tmp_path):
+    out = tmp_path / "report.json"
+    report = evaluate.main(["reference", "--env", "pendubot_gym/PendubotBalance-v0", "--episodes", "2",
+                            "--json", str(out)])
+    saved = json.loads(out.read_text())
+    assert saved["success_rate"] == report["success_rate"] and saved["policy"] == "reference"
+    assert saved["command"].startswith("python scripts/evaluate.py reference")
+    for key in ("success_rate", "mean_return", "median_swing_up_time_s", "episodes", "diverged"):
+        assert key in saved

@@ -1,0 +1,113 @@
+"""scripts/train.py: smoke trainings per algorithm, the zoo-format configs, the record, rl_zoo3."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+IDS = ("pendubot_gym/PendubotSwingUp-v0", "pendubot_gym/PendubotBalance-v0",
+       "pendubot_gym/PendubotSwingUpRandomized-v0", "pendubot_gym/PendubotBalanceRandomized-v0")
+#: Per algorithm, overrides that make a few hundred steps a complete run (updates included).
+SMOKE = {
+    "ppo": "{n_envs: 2, n_steps: 64, batch_size: 64, n_epochs: 1}",
+    "sac": "{n_envs: 2, learning_starts: 50, batch_size: 32, gradient_steps: 1}",
+    "td3": "{n_envs: 2, learning_starts: 50, batch_size: 32, gradient_steps: 1}",
+}
+
+
+def load_script(name: str):
+    spec = importlib.util.spec_from_file_location(f"_script_{name}", ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+train = load_script("train")
+
+
+def smoke_train(tmp_path: Path, algo: str, vec_env: str = "dummy", steps: int = 256) -> Path:
+    out = tmp_path / f"{algo}_{vec_env}"
+    train.main(["--algo", algo, "--env", "pendubot_gym/PendubotBalance-v0",
+                "--config", str(ROOT / "configs" / f"{algo}.yml"),
+                "--hyperparams", SMOKE[algo], "--total-steps", str(steps), "--seed", "3", "--out", str(out),
+                "--vec-env", vec_env, "--eval-freq", "128", "--eval-episodes", "1", "--checkpoint-freq", "128",
+                "--final-eval-episodes", "2", "--no-progress"])
+    return out
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_smoke_training_writes_everything(tmp_path, algo):
+    out = smoke_train(tmp_path, algo)
+    assert (out / "model.zip").exists() and (out / "best_model.zip").exists()
+    assert any((out / "checkpoints").glob("model_*_steps.zip"))
+    assert any((out / "tb").rglob("events.out.tfevents.*"))
+    assert (out / "evaluations.npz").exists()
+    normalized = algo == "ppo"  # configs/ppo.yml normalises, sac/td3 do not
+    assert (out / "vecnormalize.pkl").exists() == normalized
+    record = json.loads((out / "record.json").read_text())
+    assert record["command"].startswith("python scripts/train.py --algo " + algo)
+    assert "--vec-env dummy" in record["command"] and record["vec_env"] == "dummy"
+    assert record["seed"] == 3 and record["algo"] == algo and record["total_timesteps"] == 256
+    assert record["versions"]["stable_baselines3"] != "not installed"
+    assert record["wall_time_s"] > 0
+    final = record["final_evaluation"]
+    assert final["episodes"] == 2 and 0.0 <= final["success_rate"] <= 1.0
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pendubot_gym.sb3") is None, reason="batched SB3 adapter not landed")
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_smoke_training_on_the_batched_adapter(tmp_path, algo):
+    out = smoke_train(tmp_path, algo, vec_env="adapter")
+    record = json.loads((out / "record.json").read_text())
+    assert record["vec_env"] == "adapter" and "--vec-env adapter" in record["command"]
+    assert (out / "model.zip").exists() and (out / "best_model.zip").exists()
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
+def test_configs_are_zoo_format_with_every_id(algo):
+    entries = yaml.safe_load((ROOT / "configs" / f"{algo}.yml").read_text())
+    assert set(IDS) <= set(entries)
+    for env_id in IDS:
+        settings, kwargs = train.split_hyperparams(entries[env_id])
+        assert settings["n_timesteps"] > 0 and settings["policy"] == "MlpPolicy"
+        assert "net_arch" in kwargs["policy_kwargs"]
+        cls = train.algo_class(algo)
+        # every remaining key is an argument of the algorithm
+        import inspect
+
+        params = inspect.signature(cls.__init__).parameters
+        assert set(kwargs) <= set(params), set(kwargs) - set(params)
+
+
+def test_env_kwargs_merge_and_reach_the_env(tmp_path):
+    settings, _ = train.split_hyperparams({"env_kwargs": {"reward_weights": {"upright": 2.0}}})
+    assert settings["env_kwargs"] == {"reward_weights": {"upright": 2.0}}
+    assert train.parse_kwargs('{"reward_weights": {"upright": 3}}') == {"reward_weights": {"upright": 3}}
+    venv, kind = train.make_env("pendubot_gym/PendubotBalance-v0", 2, 0, {"reward_weights": {"upright": 7.0}}, "dummy")
+    assert kind == "dummy" and venv.num_envs == 2
+    assert venv.envs[0].unwrapped.config.reward_weights[3] == 7.0
+    venv.close()
+
+
+def test_missing_entry_is_an_error(tmp_path):
+    cfg = tmp_path / "c.yml"
+    cfg.write_text("other/Env-v0: {n_timesteps: 10}\n")
+    with pytest.raises(SystemExit):
+        train.load_zoo_entry(cfg, "pendubot_gym/PendubotBalance-v0")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
+def test_rl_zoo_trains_from_our_config(tmp_path):
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
+           "--gym-packages", "pendubot_gym", "-conf", str(ROOT / "configs" / "ppo.yml"), "-n", "300",
+           "-f", str(tmp_path / "zoo"), "--eval-freq", "-1", "--n-eval-envs", "1"]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert list((tmp_path / "zoo" / "ppo").glob("*/pendubot_gym-PendubotBalance-v0.zip"))

@@ -1,11 +1,11 @@
 """A short rollout of a pendubot env: prints what happened and saves a picture of it.
 
-    python scripts/rollout.py --env pendubot_gym/PendubotSwingUp-v0 --seconds 5 --out rollout.png
+    python scripts/rollout.py --env pendubot_gym/PendubotSwingUpRandomized-v0 --policy reference --out rollout.png
 
-The policy is a simple energy pump (torque along the shoulder's velocity while the energy is
-below the top's), enough to show the env moving; the paper's controller arrives with the
-reference-policy issue. The picture holds a strip of rendered frames above the angles and
-torque over time.
+``--policy`` is anything ``agents.loader.load_policy`` takes: ``reference`` (the paper's
+controller, the default), ``reference:lqr``, a model folder such as
+``models/ppo_PendubotSwingUp-v0``, or ``hybrid:<folder>``. The picture holds a strip of rendered
+frames above the angles and torque over time.
 """
 
 from __future__ import annotations
@@ -19,21 +19,16 @@ import gymnasium as gym
 import numpy as np
 
 import pendubot_gym  # noqa: F401  (registers the ids)
+from agents.loader import load_policy
 from pendubot_gym import kernel
-
-
-def energy_pump(info: dict, gain: float = 2.0) -> np.ndarray:
-    """``a = clip(gain * dqa * (E_top - E))``: pumps energy in until the top's is reached."""
-    x = info["state"]
-    p = kernel.model_vector(info["params"].theta, info["friction"])
-    e = kernel.energy_batch(x[None], p)[0]
-    e_top = p[3] + p[4]
-    return np.clip([gain * x[2] * (e_top - e)], -1.0, 1.0).astype(np.float32)
+from pendubot_gym.evaluation.metrics import time_to_stay
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="pendubot_gym/PendubotSwingUp-v0")
+    parser.add_argument("--env", default="pendubot_gym/PendubotSwingUpRandomized-v0")
+    parser.add_argument("--policy", default="reference",
+                        help="reference, reference:lqr, a model folder, hybrid:<folder>")
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--frames", type=int, default=8, help="frames in the picture's strip")
@@ -47,17 +42,19 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     env = gym.make(args.env, render_mode="rgb_array")
+    policy = load_policy(args.policy, env)
+    policy.reset()
     obs, info = env.reset(seed=args.seed)
     dt = env.unwrapped.config.control_dt
     n_steps = int(round(args.seconds / dt))
     keep = set(np.linspace(0, n_steps - 1, args.frames).round().astype(int).tolist())
     frames, times, states, torques = [], [], [], []
-    total_reward, upright_steps, end = 0.0, 0, "time"
+    total_reward, upright, end = 0.0, [], "time"
     for k in range(n_steps):
-        action = energy_pump(info)
+        action, _ = policy.predict(obs)
         obs, reward, terminated, truncated, info = env.step(action)
         total_reward += reward
-        upright_steps += info["upright"]
+        upright.append(info["upright"])
         times.append(info["time"])
         states.append(info["state"])
         torques.append(info["torque"])
@@ -71,9 +68,13 @@ def main(argv: list[str] | None = None) -> int:
     p = kernel.model_vector(info["params"].theta, info["friction"])
     height = (p[3] * np.sin(states[:, 0]) + p[4] * np.sin(states[:, 0] + states[:, 1])) / (p[3] + p[4])
 
-    print(f"env: {args.env} (seed {args.seed}), {len(times)} steps of {dt * 1e3:g} ms, ended by {end}")
+    print(f"env: {args.env} (seed {args.seed}), policy {args.policy}: {len(times)} steps of {dt * 1e3:g} ms, "
+          f"ended by {end}")
     print(f"return {total_reward:.2f}; highest normalised height {height.max():+.3f} (1 = upright) "
-          f"at t = {times[int(height.argmax())]:.2f} s; steps in the upright region: {upright_steps}")
+          f"at t = {times[int(height.argmax())]:.2f} s")
+    stay = time_to_stay(np.array(times), np.array(upright))
+    print("in the upright region (paper's switching region) for good from t = "
+          f"{stay:.2f} s" if np.isfinite(stay) else "not upright at the end")
     print(f"max |dqa| {np.abs(states[:, 2]).max():.1f} rad/s, max |dqu| {np.abs(states[:, 3]).max():.1f} rad/s, "
           f"max |torque| {np.abs(torques).max():.2f} N m")
 
@@ -93,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     ax.axhline(np.pi / 2, color="grey", lw=0.8, ls="--", label="qa upright")
     ax.set_xlabel("time (s)")
     ax.legend(loc="upper left", fontsize=8, ncols=4)
-    ax.set_title(f"{args.env}: energy-pump rollout", fontsize=10)
+    ax.set_title(f"{args.env}: {args.policy}", fontsize=10)
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=90)

@@ -15,13 +15,13 @@ from pendubot_gym import kernel
 from pendubot_gym.config import FRICTION_OBS_HIGH, EnvConfig, Episode
 from pendubot_gym.params import PendubotParams
 from pendubot_gym.realism import DelayLine, pulse_torques
-from pendubot_gym.task import evaluate
+from pendubot_gym.task import evaluate_cs
+from pendubot_gym.task import task_vector as pack_task
 
 __all__ = [
     "PendubotEnv",
     "make_spaces",
     "task_vector",
-    "advance",
     "step_outcome",
     "finish_batch",
     "finish_batch_parallel",
@@ -51,34 +51,29 @@ def step_outcome(x: np.ndarray, status: int, a: float, p: np.ndarray, task: np.n
     the reward is the step's without the fall penalty minus the ``diverged`` weight, and the
     episode terminates.
     """
-    weights = task[0:6]
-    region = task[6:10]
-    fall = task[10:12]
-    if status != kernel.STATUS_OK:
-        reward, upright, _ = evaluate(x, a, p, weights, region, fall, False)
-        return reward - weights[4], upright, True
-    return evaluate(x, a, p, weights, region, fall, falls)
+    return _step_outcome_cs(x, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]), status, a, p, task,
+                            falls)
 
 
 @_jit
-def advance(
-    x: np.ndarray, a: float, ua: float, uu: float, p: np.ndarray, h: float, n_substeps: int, v_max: float,
-    task: np.ndarray, falls: bool,
-):
-    """One control step of one pendubot: ``kernel.integrate`` (``x`` in place), then :func:`step_outcome`.
-
-    Returns ``(status, reward, upright, terminated)``.
-    """
-    status = kernel.integrate(x, ua, uu, p, h, n_substeps, v_max)
-    reward, upright, terminated = step_outcome(x, status, a, p, task, falls)
-    return status, reward, upright, terminated
+def _step_outcome_cs(x, sa, ca, su, cu, status, a, p, task, falls):
+    if status != kernel.STATUS_OK:
+        reward, upright, _ = evaluate_cs(x, sa, ca, su, cu, a, p, task, False)
+        return reward - task[4], upright, True
+    return evaluate_cs(x, sa, ca, su, cu, a, p, task, falls)
 
 
 @_jit
 def _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs):
-    reward[i], upright[i], terminated[i] = step_outcome(x[i], status[i], a[i], p[i], task, falls)
+    # The sines and cosines serve the reward, the upright test and (plain sensors) the observation.
+    xi = x[i]
+    sa = math.sin(xi[0])
+    ca = math.cos(xi[0])
+    su = math.sin(xi[1])
+    cu = math.cos(xi[1])
+    reward[i], upright[i], terminated[i] = _step_outcome_cs(xi, sa, ca, su, cu, status[i], a[i], p[i], task, falls)
     if write_obs and status[i] == kernel.STATUS_OK:
-        observe(x[i], v_max, obs[i])
+        _observe_cs(ca, sa, cu, su, xi[2], xi[3], v_max, obs[i])
 
 
 @_jit
@@ -104,12 +99,18 @@ def finish_batch_parallel(x, status, a, p, v_max, task, falls, reward, upright, 
 @_jit
 def observe(measured: np.ndarray, v_max: float, out: np.ndarray) -> None:
     """The observation's first six entries from a measured ``(qa, qu, dqa, dqu)``, written to ``out`` (float32)."""
-    out[0] = math.cos(measured[0])
-    out[1] = math.sin(measured[0])
-    out[2] = math.cos(measured[1])
-    out[3] = math.sin(measured[1])
-    out[4] = min(max(measured[2], -v_max), v_max)
-    out[5] = min(max(measured[3], -v_max), v_max)
+    _observe_cs(math.cos(measured[0]), math.sin(measured[0]), math.cos(measured[1]), math.sin(measured[1]),
+                measured[2], measured[3], v_max, out)
+
+
+@_jit
+def _observe_cs(ca, sa, cu, su, dqa, dqu, v_max, out) -> None:
+    out[0] = ca
+    out[1] = sa
+    out[2] = cu
+    out[3] = su
+    out[4] = min(max(dqa, -v_max), v_max)
+    out[5] = min(max(dqu, -v_max), v_max)
 
 
 @_jit
@@ -127,8 +128,8 @@ def observe_batch_parallel(measured: np.ndarray, v_max: float, out: np.ndarray) 
 
 
 def task_vector(cfg: EnvConfig) -> np.ndarray:
-    """The task settings :func:`advance` takes: ``(reward weights (6), upright region (4), fall limits (2))``."""
-    return np.concatenate([cfg.reward_weights, cfg.upright_region, cfg.fall_limits]).astype(np.float64)
+    """The task settings :func:`step_outcome` takes (:func:`pendubot_gym.task.task_vector` of ``cfg``)."""
+    return pack_task(cfg.reward_weights, cfg.upright_region, cfg.fall_limits)
 
 
 def make_spaces(cfg: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
@@ -341,10 +342,11 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
             ext_a, ext_u = (float(v) for v in pulse_torques(ep.pulses, self._time))
             self._ext = (ext_a, ext_u)
         self._applied = tau
-        status, reward, upright, terminated = advance(
-            self._x, a, tau + ext_a, ext_u, ep.p, self._h, ep.n_substeps, cfg.max_velocity,
-            self._task, cfg.terminate_on_fall,
-        )
+        # Two calls rather than one fused kernel: compiled into one function with the task, the
+        # integration's trigonometry is optimised differently and stops matching the batched env's
+        # kernel.integrate_batch bit for bit.
+        status = kernel.integrate(self._x, tau + ext_a, ext_u, ep.p, self._h, ep.n_substeps, cfg.max_velocity)
+        reward, upright, terminated = step_outcome(self._x, status, a, ep.p, self._task, cfg.terminate_on_fall)
         self._time += cfg.control_dt
         if status != kernel.STATUS_OK:
             # The state stays at the last finite one; the observation repeats.

@@ -62,6 +62,17 @@ def model_vector(theta: np.ndarray, friction: np.ndarray) -> np.ndarray:
 
 
 @_jit
+def _tanh(x: float) -> float:
+    """``math.tanh`` with its saturation made explicit: for ``|x| >= 20`` the double-precision
+    result is exactly ``+-1`` (it is from ``|x| > 19.0616``), so the call is skipped there."""
+    if x >= 20.0:
+        return 1.0
+    if x <= -20.0:
+        return -1.0
+    return math.tanh(x)
+
+
+@_jit
 def friction_torque(v: float, p: np.ndarray, offset: int) -> float:
     """Eq. (7) with coefficients ``p[offset:offset + 6]``; ``v`` in rad/s, result in N m.
 
@@ -77,15 +88,20 @@ def friction_torque(v: float, p: np.ndarray, offset: int) -> float:
     g6 = p[offset + 5]
     if g1 == 0.0 and g2 == 0.0 and g3 == 0.0 and g4 == 0.0 and g5 == 0.0 and g6 == 0.0:
         return 0.0
-    t2 = math.tanh(g2 * v)
-    t5 = t2 if g5 == g2 else math.tanh(g5 * v)
-    return g1 * (t2 - math.tanh(g3 * v)) + g4 * t5 + g6 * v
+    t2 = _tanh(g2 * v)
+    t5 = t2 if g5 == g2 else _tanh(g5 * v)
+    return g1 * (t2 - _tanh(g3 * v)) + g4 * t5 + g6 * v
 
 
 @_jit
 def _mass_matrix(qu: float, p: np.ndarray):
     """Entries ``(m11, m12, m22)`` of ``M(q)`` and ``Xi = det M = th1 th2 - th3^2 cos^2 qu``."""
-    cu = math.cos(qu)
+    return _mass_matrix_cs(math.cos(qu), p)
+
+
+@_jit
+def _mass_matrix_cs(cu: float, p: np.ndarray):
+    """:func:`_mass_matrix` from ``cu = cos qu``."""
     m12 = p[1] + p[2] * cu
     return p[0] + p[1] + 2.0 * p[2] * cu, m12, p[1], p[0] * p[1] - p[2] * p[2] * cu * cu
 
@@ -97,9 +113,13 @@ def _minv_and_bias(qa: float, qu: float, dqa: float, dqu: float, p: np.ndarray):
     th4 = p[3]
     th5 = p[4]
     su = math.sin(qu)
-    m11, m12, m22, xi = _mass_matrix(qu, p)
-    g12 = th5 * math.cos(qa + qu)
-    ha = -th3 * su * (2.0 * dqa * dqu + dqu * dqu) + th4 * math.cos(qa) + g12
+    cu = math.cos(qu)
+    sa = math.sin(qa)
+    ca = math.cos(qa)
+    m11, m12, m22, xi = _mass_matrix_cs(cu, p)
+    # cos(qa + qu) from the two angles' sines and cosines: two sincos pairs instead of four calls
+    g12 = th5 * (ca * cu - sa * su)
+    ha = -th3 * su * (2.0 * dqa * dqu + dqu * dqu) + th4 * ca + g12
     hu = th3 * su * dqa * dqa + g12
     return m22 / xi, -m12 / xi, m11 / xi, ha, hu
 

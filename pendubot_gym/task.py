@@ -31,9 +31,9 @@ __all__ = [
     "DEFAULT_UPRIGHT_REGION",
     "DEFAULT_FALL_LIMITS",
     "reward_vector",
-    "wrap_angle",
+    "task_vector",
     "evaluate",
-    "evaluate_batch",
+    "evaluate_cs",
 ]
 
 REWARD_KEYS: tuple[str, ...] = ("height", "velocity", "torque", "upright", "diverged", "fallen")
@@ -68,39 +68,43 @@ def reward_vector(weights: Mapping[str, float] | None) -> np.ndarray:
     return np.array([merged[k] for k in REWARD_KEYS], dtype=np.float64)
 
 
-@nb.njit(cache=True, nogil=True)
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to ``[-pi, pi)``."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+def task_vector(weights: np.ndarray, region: np.ndarray, fall: np.ndarray) -> np.ndarray:
+    """Pack the task for :func:`evaluate`: reward weights (6, order of :data:`REWARD_KEYS`), then
+    ``cos`` of the upright region's two angles, its two speeds, and ``cos`` of the two fall limits.
+
+    The angle tests use cosines, ``|wrap(qa - pi/2)| <= r  <=>  sin qa >= cos r`` and
+    ``|wrap(qu)| <= r  <=>  cos qu >= cos r`` (for ``0 <= r <= pi``), so a step needs no angle
+    wrapping and shares the sines and cosines of the height.
+    """
+    region = np.asarray(region, dtype=np.float64)
+    fall = np.asarray(fall, dtype=np.float64)
+    if np.any(region[:2] > math.pi) or np.any(fall > math.pi):
+        raise ValueError("angles of upright_region and fall_limits must be <= pi rad")
+    return np.concatenate([np.asarray(weights, dtype=np.float64), np.cos(region[:2]), region[2:], np.cos(fall)])
 
 
 @nb.njit(cache=True, nogil=True)
-def evaluate(
-    x: np.ndarray, action: float, p: np.ndarray, weights: np.ndarray, region: np.ndarray, fall: np.ndarray,
+def evaluate(x: np.ndarray, action: float, p: np.ndarray, task: np.ndarray, falls: bool):
+    """Reward, upright flag and fallen flag of one step; ``x`` ``(4,)``, ``p`` the kernel's model
+    vector, ``task`` from :func:`task_vector`."""
+    return evaluate_cs(x, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]), action, p, task, falls)
+
+
+@nb.njit(cache=True, nogil=True)
+def evaluate_cs(
+    x: np.ndarray, sa: float, ca: float, su: float, cu: float, action: float, p: np.ndarray, task: np.ndarray,
     falls: bool,
 ):
-    """Reward, upright flag and fallen flag of one step; ``x`` ``(4,)``, ``p`` the kernel's model vector."""
-    ea = abs(wrap_angle(x[0] - 0.5 * math.pi))
-    eu = abs(wrap_angle(x[1]))
-    upright = ea <= region[0] and eu <= region[1] and abs(x[2]) <= region[2] and abs(x[3]) <= region[3]
-    fallen = falls and (ea > fall[0] or eu > fall[1])
-    height = (p[3] * math.sin(x[0]) + p[4] * math.sin(x[0] + x[1])) / (p[3] + p[4])
+    """:func:`evaluate` given ``sin qa, cos qa, sin qu, cos qu`` (shared with the observation)."""
+    upright = sa >= task[6] and cu >= task[7] and abs(x[2]) <= task[8] and abs(x[3]) <= task[9]
+    fallen = falls and (sa < task[10] or cu < task[11])
+    height = (p[3] * sa + p[4] * (sa * cu + ca * su)) / (p[3] + p[4])
     r = (
-        weights[0] * height
-        - weights[1] * (x[2] * x[2] + x[3] * x[3])
-        - weights[2] * action * action
-        + weights[3] * upright
+        task[0] * height
+        - task[1] * (x[2] * x[2] + x[3] * x[3])
+        - task[2] * action * action
+        + task[3] * upright
     )
     if fallen:
-        r -= weights[5]
+        r -= task[5]
     return r, upright, fallen
-
-
-@nb.njit(cache=True, nogil=True)
-def evaluate_batch(
-    x: np.ndarray, action: np.ndarray, p: np.ndarray, weights: np.ndarray, region: np.ndarray, fall: np.ndarray,
-    falls: bool, reward: np.ndarray, upright: np.ndarray, fallen: np.ndarray,
-) -> None:
-    """:func:`evaluate` for each row of ``x`` ``(N, 4)`` with ``p`` ``(N, 17)``; writes the outputs."""
-    for i in range(x.shape[0]):
-        reward[i], upright[i], fallen[i] = evaluate(x[i], action[i], p[i], weights, region, fall, falls)

@@ -10,12 +10,10 @@ import subprocess  # noqa: E402
 import sys  # noqa: E402
 
 import numpy as np  # noqa: E402
+import pygame  # noqa: E402,F401  (the render extra; CI installs it)
 import pytest  # noqa: E402
 
 from pendubot_gym.params import PRESETS  # noqa: E402
-
-pytest.importorskip("pygame")
-
 from pendubot_gym.render import PendubotRenderer  # noqa: E402
 
 HANGING = np.array([-math.pi / 2, 0.0, 0.0, 0.0])

@@ -61,7 +61,6 @@ def test_smoke_training_writes_everything(tmp_path, algo):
     assert final["episodes"] == 2 and 0.0 <= final["success_rate"] <= 1.0
 
 
-@pytest.mark.skipif(importlib.util.find_spec("pendubot_gym.sb3") is None, reason="batched SB3 adapter not landed")
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_smoke_training_on_the_batched_adapter(tmp_path, algo):
     out = smoke_train(tmp_path, algo, vec_env="adapter")
@@ -103,7 +102,6 @@ def test_missing_entry_is_an_error(tmp_path):
         train.load_zoo_entry(cfg, "pendubot_gym/PendubotBalance-v0")
 
 
-@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
 def test_rl_zoo_trains_from_our_config(tmp_path):
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
            "--gym-packages", "pendubot_gym", "-conf", str(ROOT / "configs" / "ppo.yml"), "-n", "300",

@@ -1,0 +1,190 @@
+"""The comparison command (``scripts/compare.py``, console script ``pendubot-compare``).
+
+    python scripts/compare.py --out results/compare            # defaults: all policies, eom2015
+    python scripts/compare.py --plant dfki_c1 --out results/compare_dfki
+    python scripts/compare.py --quick --out /tmp/cmp          # a tiny budget (tests)
+
+Writes ``report.md``, ``results.json``, ``summary.csv``, ``robustness.csv``,
+``robustness_success.csv``, ``levels.csv`` and PNG plots into ``--out``. The protocol is
+``pendubot_gym.evaluation.protocol`` (every run of a category batched, one ``predict`` per step on
+the whole batch); the report is ``pendubot_gym.evaluation.report``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pendubot_gym.evaluation import protocol as proto
+from pendubot_gym.evaluation.report import write_report
+
+#: The repository (model folders are looked up here when not found from the working directory).
+ROOT = Path(__file__).resolve().parents[2]
+
+REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
+
+
+def default_policies(plant: str) -> list[str]:
+    """The reference, its ablations, each shipped model folder and the hybrid (eom2015 only for
+    the learners: they were trained on that plant at 10 ms)."""
+    specs = list(REFERENCE_SPECS)
+    if plant == "eom2015":
+        models = sorted(p for p in (ROOT / "models").glob("*") if (p / "model.zip").exists())
+        specs += [str(p.relative_to(ROOT)) for p in models]
+        if (ROOT / "models" / "ppo_PendubotSwingUp-v0" / "model.zip").exists():
+            specs.append("hybrid:models/ppo_PendubotSwingUp-v0")
+    return specs
+
+
+def _resolve(spec: str) -> str:
+    """Model folders relative to the repository when not found from the working directory."""
+    body = spec[len("hybrid:"):] if spec.startswith("hybrid:") else spec
+    if spec in REFERENCE_SPECS or spec.startswith("reference") or Path(body.split(":")[0]).exists():
+        return spec
+    alt = ROOT / body
+    if alt.exists():
+        return ("hybrid:" if spec.startswith("hybrid:") else "") + str(alt)
+    return spec
+
+
+def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Category], results: dict[str, Any],
+                    loop_runs: int, n_steps: int | None) -> dict[str, Any]:
+    """Batched time of the whole robustness benchmark (measured in the run) against the same runs
+    stepped one env at a time: ``loop_runs`` of them, spread over the categories, timed in a loop."""
+    import gymnasium as gym
+
+    rob = [c for c in categories if c.name in proto.ROBUSTNESS]
+    total_runs = sum(len(c.runs) for c in rob)
+    batched = sum(results[c.name].wall_time for c in rob)
+    env_steps = sum(results[c.name].env_steps for c in rob)
+    env = gym.make(plant.env_id, **plant.env_kwargs)
+    policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
+    env.close()
+    per_cat = max(1, loop_runs // max(1, len(rob)))
+    loop_s, n_loop, same = 0.0, 0, True
+    for c in rob:
+        rows = list(np.linspace(0, len(c.runs) - 1, min(per_cat, len(c.runs))).round().astype(int))
+        success, wall = proto.run_loop(policy, c, plant, rows, n_steps)
+        loop_s += wall
+        n_loop += len(rows)
+        same &= bool(np.array_equal(success, results[c.name].success[rows]))
+    per_run_batched = batched / total_runs
+    per_run_loop = loop_s / n_loop
+    return {
+        "policy": spec, "plant": plant.name, "runs": total_runs, "env_steps": env_steps, "batched_s": batched,
+        "batched_per_run_ms": 1e3 * per_run_batched, "loop_runs": n_loop, "loop_s": loop_s,
+        "loop_per_run_ms": 1e3 * per_run_loop, "same_success": same, "ratio": per_run_loop / per_run_batched,
+        "loop_estimate_full_s": per_run_loop * total_runs,
+        "substeps": int(round(plant.control_dt / float(plant.env_kwargs.get("sim_dt", 0.001)))),
+    }
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", default="results/compare", help="output folder")
+    p.add_argument("--plant", choices=sorted(proto.PLANTS), default="eom2015")
+    p.add_argument("--policies", nargs="+", default=None,
+                   help="policy specs (default: reference, reference:lqr, reference:plain, models/*, hybrid)")
+    p.add_argument("--episodes", type=int, default=100, help="nominal and randomised-friction episodes")
+    p.add_argument("--levels", type=int, default=21, help="levels per robustness sweep")
+    p.add_argument("--repeats", type=int, default=10, help="runs per noise level")
+    p.add_argument("--pulse-runs", type=int, default=50)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=float, default=None, help="episode length (s; default: the plant's)")
+    p.add_argument("--loop-runs", type=int, default=14, help="runs timed one env at a time for the speed-up")
+    p.add_argument("--quick", action="store_true", help="tiny budget: 3 episodes, 3 levels, 5 s episodes")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--threads", action="store_true",
+                   help="let the batched envs use numba's threads when measured faster (default: serial)")
+    args = p.parse_args(argv)
+    if args.quick:
+        args.episodes, args.levels, args.repeats, args.pulse_runs = 3, 3, 2, 2
+        args.duration = args.duration or 5.0
+        args.loop_runs = min(args.loop_runs, 7)
+
+    import torch
+
+    torch.set_num_threads(1)  # two cores here: torch's threads fight the env's for them
+    plant = proto.PLANTS[args.plant]
+    n_steps = None if args.duration is None else int(round(args.duration / plant.control_dt))
+    duration = plant.duration if args.duration is None else args.duration
+    specs = args.policies or default_policies(args.plant)
+    cats = proto.build_categories(plant, args.episodes, args.levels, args.repeats, args.pulse_runs, args.seed)
+    if duration != plant.duration:  # pulses must fall inside shorter episodes
+        for c in cats:
+            if c.name == "pulses":
+                for i, r in enumerate(c.runs):
+                    pulses = proto.random_pulses(np.random.default_rng(r.seed), duration, per_joint=1)
+                    c.runs[i] = proto.Run(max(abs(q[2]) + abs(q[3]) for q in pulses), r.seed, "",
+                                      {"torque_pulses": pulses})
+    t_start = time.perf_counter()
+    summaries, trajectories, per_policy, raw = {}, {}, {}, {}
+    skipped = []
+    for spec in list(specs):
+        t0 = time.perf_counter()
+        try:
+            res = proto.evaluate_policy(_resolve(spec), plant, cats, n_steps, progress=not args.no_progress,
+                                        parallel=None if args.threads else False)
+        except (ValueError, FileNotFoundError) as exc:  # a policy that cannot be built for this plant
+            print(f"{spec}: skipped ({exc})", flush=True)
+            skipped.append(f"`{spec}` was not run: {exc}")
+            specs.remove(spec)
+            continue
+        per_policy[spec] = time.perf_counter() - t0
+        raw[spec] = res
+        summaries[spec] = proto.summarize(res)
+        nom = res["nominal"]
+        trajectories[spec] = {"t": nom.t, "states": nom.states[0], "torque": nom.torque[0],
+                              "seed": nom.runs[0].seed, "success": bool(nom.success[0])}
+        print(f"{spec}: nominal {summaries[spec]['categories']['nominal']['success']:.2f}, robustness "
+              f"{summaries[spec]['robustness_score']:.3f} ({per_policy[spec]:.1f} s)", flush=True)
+    total = time.perf_counter() - t_start
+    speedup = [measure_speedup(specs[0], plant, cats, raw[specs[0]], args.loop_runs, n_steps)] if specs else []
+    notes = [
+        "Every category runs as one batch: one batched env per distinct constructor argument (the noise, "
+        "response and delay levels are env-wide scalars), all stepped in lockstep, one predict per step.",
+        "torque_response goes to 1.9 (ours must be in (0, 2)); delay levels are whole control steps; pulses are "
+        "rectangles with the impulse of RealAIGym's Gaussians.",
+        "Model parameters change in the plant only (the controllers keep the nominal model); our inertias are "
+        "about the centres of mass and are held when m1, lc2 or m2 change.",
+    ]
+    notes += skipped
+    if args.plant == "dfki_c1":
+        notes.append("dfki_c1: the shipped learners were trained on eom2015 (5 N m, 10 ms) and are left out by "
+                     "default (name them in --policies to run them anyway). The reference's gains were tuned on "
+                     "eom2015; here its swing-up uses KE = 1, KD = 0.5, KP = 1 (the eom2015 gains violate "
+                     "KD/KE > 2 th1 (th4 + th5) on this plant), which is not tuned: read its numbers as untuned.")
+    data = {
+        "plant": plant.name,
+        "config": {
+            "command": "python scripts/compare.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:])),
+            "env_id": plant.env_id, "env_kwargs": plant.env_kwargs, "duration": duration,
+            "control_dt": plant.control_dt,
+            "success_rule": (f"true state in upright_region for the last {plant.hold} s, full length, no divergence"
+                             if plant.hold > 0 else "final true state in upright_region, no divergence"),
+            "seed": args.seed, "episodes": args.episodes, "levels": args.levels, "repeats": args.repeats,
+            "pulse_runs": args.pulse_runs, "policies": specs, "notes": notes,
+        },
+        "labels": {c.name: c.label for c in cats},
+        "policies": summaries,
+        "trajectories": trajectories,
+        "timing": {"total_s": total, "per_policy_s": per_policy},
+        "speedup": speedup,
+    }
+    path = write_report(data, args.out)
+    print(f"wrote {path} ({total:.1f} s)")
+    return data
+
+
+def cli() -> None:
+    main()
+
+
+if __name__ == "__main__":
+    main()

@@ -116,7 +116,9 @@ class ReferencePolicy(Policy):
         design = design or raw.get("default_design", "continuous")
         if design not in raw.get("designs", {}):
             raise ValueError(f"unknown reference design {design!r}; known: {sorted(raw.get('designs', {}))}")
-        settings = _deep_merge(raw["designs"][design], {k: v for k, v in raw.items() if k not in ("designs",)})
+        # Top-level settings (supervisor, velocity_filter) first, then the design block on top of
+        # them, so a design may carry its own, e.g. a plant-specific supervisor.
+        settings = _deep_merge({k: v for k, v in raw.items() if k not in ("designs",)}, raw["designs"][design])
         settings = _deep_merge(settings, overrides or {})
         self.design = design
         self.settings = settings

@@ -9,6 +9,8 @@
 #   discrete    control.dlqr on the exact zero-order-hold discretisation of (35) at the env's
 #               control period; works from 1 ms to the env's default 10 ms (the stretch goal).
 # ReferencePolicy.from_env(env) uses `default_design`; pass design="continuous" for the paper's.
+# dfki_c1 (RealAIGym's pendubot preset, 6 N m, 2 ms) is a separate design, chosen explicitly.
+# A design block's keys (e.g. its own `supervisor`) take precedence over the top-level ones.
 default_design: discrete
 
 designs:
@@ -63,6 +65,35 @@ designs:
     # beta = L dt per step: 0.1 at 1 ms, 1.0 (the dead-beat estimate) at 10 ms. The exact
     # discretisation (beta = 1 - exp(-L dt) = 0.63 at 10 ms) lags and loses the swing-up.
     observer: {L: 100.0, discretization: euler, compensate_swing_up: true}
+
+  # RealAIGym's pendubot C.1 (params="dfki_c1": m = (0.523, 0.626) kg, l1 = 0.2 m) at their
+  # leaderboard settings: 6 N m, 2 ms, frictionless (pendubot_gym.evaluation.protocol passes
+  # design="dfki_c1" for that plant; from_env never picks it by itself). Tuned on seeds 100-131 of
+  # PendubotSwingUp-v0 with params="dfki_c1", torque_limit=6, control_dt=0.002, friction="none".
+  dfki_c1:
+    # KD / KE = 0.567 > 2 th1 (th4 + th5) = 0.436 on this plant (eom2015's 0.0909 breaks it).
+    # A narrow plateau again: on 32 tuning seeds 100 % at (KE, KD, KP) = (0.6, 0.34, 2.6) and its
+    # neighbours KE 0.55-0.65, KD 0.33-0.34, KP 2.2-3.0 (97-100 %); it drops to 10-80 % for
+    # KD >= 0.36 or KE >= 0.75. With KE = 1, KD = 0.5, KP = 1-2 (the former protocol override) the
+    # first pump overshoots E_top by 0.1-0.9 J and link 2 circles for the rest of the episode (the
+    # energy only bleeds off through link 1's motion, which KP holds still).
+    swing_up: {KE: 0.6, KD: 0.34, KP: 2.6, dw: 0.1, delta: 0.07, Dhat0: 0.0, Dhat_max: 10.0}
+    # Here the 2 ms hold matters: without the midpoint prediction these gains score 97 % (final
+    # state) / 88 % (last 2 s upright) on the 32 tuning seeds, against 100 % / 100 % with it.
+    swing_up_lead: 0.5
+    # eom2015's weights on the heavier arm, dlqr at 2 ms: K = (-53.7, -51.3, -12.5, -9.09).
+    balance: {Q: [10.0, 10.0, 1.0, 1.0], R: 1.0, discrete: true}
+    # beta = L dt = 0.2 at 2 ms. Frictionless plant: the estimate only absorbs the sampling error.
+    observer: {L: 100.0, discretization: euler, compensate_swing_up: true}
+    # Overrides the top-level supervisor for this design. The swing-up brings link 2 up fast
+    # (|dqu| 2-4 rad/s as qu crosses 0.4 rad), so the box's speed bounds are widened to (1, 3) rad/s
+    # and the Lyapunov level (this plant's P) tightened to 8: of 200 random starts in
+    # (0.5, 0.5, 3, 3) around upright, every one with e^T P e < 8.2 was caught by the 6 N m LQR.
+    # With the top-level supervisor these gains score 81 % on the tuning seeds.
+    supervisor:
+      region: [0.35, 0.4, 1.0, 3.0]
+      lyapunov_level: 8.0
+      fallback: [1.0, 1.0]
 
 supervisor:
   # Section V-B: |qa - pi/2| <= 0.35, |qu| <= 0.4, |dqa| <= 0.3, |dqu| <= 0.3.

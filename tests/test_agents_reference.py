@@ -192,3 +192,16 @@ def test_torque_is_saturated_at_the_env_limit():
     a, _ = policy.predict(_random_obs(rng, 50))
     assert np.all(np.abs(a) <= 1.0) and np.any(np.abs(a) == 1.0)
 
+
+
+def test_dfki_c1_design_swings_up_and_balances():
+    # RealAIGym's pendubot preset at their leaderboard settings; the design is chosen explicitly.
+    kw = {"params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "max_episode_steps": 5000,
+          "friction": "none", "upright_region": (0.35, 0.35, 1.0, 1.0)}
+    policy = ReferencePolicy.from_env(_env(**kw), design="dfki_c1")
+    assert policy.swing_up.KD / policy.swing_up.KE > policy.swing_up.kd_ke_bound(policy.model)
+    assert policy.region.tolist() == [0.35, 0.4, 1.0, 3.0]  # the design's own supervisor
+    assert ReferencePolicy.from_env(_env()).region.tolist() == [0.35, 0.4, 0.3, 0.3]  # default unchanged
+    r = run_lockstep(SWING, policy, range(4), env_kwargs=kw)
+    success, _ = success_and_time(r, hold=2.0)
+    assert success.all(), r.diverged

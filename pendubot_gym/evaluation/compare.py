@@ -157,9 +157,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     notes += skipped
     if args.plant == "dfki_c1":
         notes.append("dfki_c1: the shipped learners were trained on eom2015 (5 N m, 10 ms) and are left out by "
-                     "default (name them in --policies to run them anyway). The reference's gains were tuned on "
-                     "eom2015; here its swing-up uses KE = 1, KD = 0.5, KP = 1 (the eom2015 gains violate "
-                     "KD/KE > 2 th1 (th4 + th5) on this plant), which is not tuned: read its numbers as untuned.")
+                     "default (name them in --policies to run them anyway). The reference runs its own design "
+                     "`dfki_c1` of configs/reference.yaml (swing-up KE 0.6, KD 0.34, KP 2.6 satisfying "
+                     "KD/KE > 2 th1 (th4 + th5) on this plant, dlqr at 2 ms, a supervisor for the heavier arm).")
     data = {
         "plant": plant.name,
         "config": {

@@ -82,7 +82,8 @@ class Plant:
     env_kwargs: dict[str, Any]
     duration: float  # s
     hold: float  # s upright at the end; 0 = the final state only
-    #: ReferencePolicy overrides on this plant (configs/reference.yaml was tuned on eom2015).
+    #: ReferencePolicy settings on this plant: ``"design"`` names a block of configs/reference.yaml
+    #: (default: its default_design, tuned on eom2015); any other key is deep-merged as overrides.
     reference_overrides: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -111,9 +112,9 @@ PLANTS: dict[str, Plant] = {
          "upright_region": (0.35, 0.35, 1.0, 1.0), "friction": "none", "init_noise": 0.0},
         10.0,
         0.0,
-        # eom2015's gains break the KD / KE > 2 th1 (th4 + th5) = 0.436 bound here; these satisfy it
-        # and reach the top (tip at 0.49-0.50 m of 0.5) but are not tuned: nothing is caught yet.
-        {"swing_up": {"KE": 1.0, "KD": 0.5, "KP": 1.0}},
+        # eom2015's gains break the KD / KE > 2 th1 (th4 + th5) = 0.436 bound here: the reference
+        # uses the design tuned for this plant (swing-up gains, hold prediction, supervisor).
+        {"design": "dfki_c1"},
     ),
 }
 
@@ -528,10 +529,15 @@ def run_loop(policy: Any, category: Category, plant: Plant, rows: Sequence[int],
 def load_compare_policy(spec: str, env: Any, reference_overrides: dict[str, Any] | None = None) -> Any:
     """:func:`agents.loader.load_policy` plus ``"reference:plain"``: the plain energy swing-up of
     [11] (``robust_swing_up=False``) with LQR balancing (no observer). ``reference_overrides``
-    (a plant's) go to the reference variants built here."""
+    (a plant's) go to the reference variants built here: its ``"design"`` key as the design, the
+    rest as overrides."""
     from agents.reference import ReferencePolicy
 
-    kw = {"overrides": reference_overrides} if reference_overrides else {}
+    overrides = dict(reference_overrides or {})
+    design = overrides.pop("design", None)
+    kw: dict[str, Any] = {"overrides": overrides} if overrides else {}
+    if design is not None:
+        kw["design"] = design
     if spec == "reference:plain":
         return ReferencePolicy.from_env(env, use_observer=False, robust_swing_up=False, **kw)
     if spec in ("reference", "reference:observer", "reference:lqr"):

@@ -18,16 +18,12 @@ import numpy as np
 from scipy.linalg import expm
 
 from pendubot_gym import kernel
+from pendubot_gym.evaluation.metrics import wrap
 from pendubot_gym.params import PendubotParams, resolve_params
 
 __all__ = ["NominalModel", "wrap"]
 
 HALF_PI = 0.5 * math.pi
-
-
-def wrap(a: np.ndarray | float) -> np.ndarray:
-    """Wrap angles to ``[-pi, pi)``."""
-    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

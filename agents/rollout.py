@@ -1,8 +1,8 @@
 """Lockstep rollouts: ``B`` single envs from ``gym.make`` stepped together, one batched ``predict``.
 
-Until the project's batched env lands this is how a policy is evaluated on many seeded episodes
-at once: the policy sees an ``(B, obs_dim)`` batch per step (one controller state per row), the
-envs step one by one. Episodes that end early (divergence, or a fall with ``terminate_on_fall``)
+The policy sees an ``(B, obs_dim)`` batch per step (one controller state per row), the envs step
+one by one, so each episode is exactly a single env's (the comparison protocol uses the batched
+env instead). Episodes that end early (divergence, or a fall with ``terminate_on_fall``)
 stop stepping and are scored as they are.
 
 Success (issue 3): the true state is in the upright region (the env's ``info["upright"]``, the
@@ -21,6 +21,7 @@ import numpy as np
 
 import pendubot_gym  # noqa: F401  (registers the ids)
 from agents.policy import Policy, as_policy
+from pendubot_gym.evaluation.metrics import time_to_stay
 from pendubot_gym.friction import friction_torque
 
 __all__ = ["Rollout", "run_lockstep", "success_and_time", "true_omega_a"]
@@ -57,12 +58,9 @@ def success_and_time(rollout: Rollout, hold: float = 2.0) -> tuple[np.ndarray, n
     k = max(1, int(round(hold / rollout.dt)))
     full = (rollout.length == t) & ~rollout.diverged
     success = full & rollout.upright[:, t - k:].all(axis=1)
-    time = np.full(b, np.nan)
-    for i in np.flatnonzero(success):
-        down = np.flatnonzero(~rollout.upright[i])
-        first = 0 if down.size == 0 else down[-1] + 1
-        time[i] = first * rollout.dt
-    return success, time
+    # the time at the start of the step that begins the final upright stretch
+    stay = time_to_stay(rollout.dt * np.arange(t), rollout.upright)
+    return success, np.where(success, stay, np.nan)
 
 
 def true_omega_a(states: np.ndarray, friction: np.ndarray, theta: np.ndarray) -> np.ndarray:

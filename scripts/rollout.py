@@ -21,7 +21,7 @@ import numpy as np
 import pendubot_gym  # noqa: F401  (registers the ids)
 from agents.loader import load_policy
 from pendubot_gym import kernel
-from pendubot_gym.evaluation.metrics import time_to_stay
+from pendubot_gym.evaluation.metrics import time_to_stay, wrap
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         ax.set_title(f"t = {frame_times[i]:.2f} s", fontsize=9)
         ax.axis("off")
     ax = fig.add_subplot(grid[1, :])
-    wrapped = (states[:, :2] + np.pi) % (2 * np.pi) - np.pi
+    wrapped = wrap(states[:, :2])
     ax.plot(times, wrapped[:, 0], label="qa (rad, from horizontal, wrapped)")
     ax.plot(times, wrapped[:, 1], label="qu (rad, relative, wrapped)")
     ax.plot(times, torques, label="torque (N m)", alpha=0.7)

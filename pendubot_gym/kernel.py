@@ -17,6 +17,15 @@ Equations: ``M(q) ddq + C(q, dq) dq + G(q) + f(dq) = (ua, uu)`` with
 ``M = [[th1 + th2 + 2 th3 cos qu, th2 + th3 cos qu], [th2 + th3 cos qu, th2]]``,
 ``C dq = (-th3 sin qu (2 dqa dqu + dqu^2), th3 sin qu dqa^2)``,
 ``G = (th4 cos qa + th5 cos(qa + qu), th5 cos(qa + qu))``.
+
+Speed
+-----
+The batch integrator keeps the rows in columns (structure of arrays) and evaluates one RK4 stage
+of all rows in a loop the compiler turns into SIMD code (8 rows per AVX-512 instruction). A
+vectorised loop cannot call libm, so the sine, cosine and ``tanh`` here are this module's own
+branch-free series (:func:`sincos`, :func:`tanh`, within 2 ulp of the correctly rounded values).
+The scalar :func:`integrate` (the single env) evaluates the same stage function in the same order,
+so a sub-env of the batched env steps bit for bit like a single env.
 """
 
 from __future__ import annotations
@@ -32,6 +41,8 @@ __all__ = [
     "STATUS_NONFINITE",
     "STATUS_VELOCITY_LIMIT",
     "model_vector",
+    "sincos",
+    "tanh",
     "friction_torque",
     "accelerations",
     "rk4_step",
@@ -50,7 +61,22 @@ STATUS_OK = 0
 STATUS_NONFINITE = 1
 STATUS_VELOCITY_LIMIT = 2
 
-_jit = nb.njit(cache=True, fastmath=False, nogil=True)
+# error_model="numpy": a float division by zero gives inf/NaN (caught by the status check) instead
+# of raising, whose branch would keep the row loops from vectorising.
+_jit = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+# Inlined into the caller's IR: a row loop must contain no calls. Only leaf functions and the one
+# stage function are inlined, each at one place per caller, which keeps compile time to seconds.
+_inline = nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", inline="always")
+
+# pi/2 in three parts (33 + 33 + 53 bits): k * part is exact for |k| < 2^20 (|x| < 1.6e6 rad).
+_PIO2_1 = 1.57079632673412561417e00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624879595063154e-21
+_TWO_OVER_PI = 0.63661977236758134308
+# ln 2 in two parts; k * _LN2_HI is exact for the |k| <= 58 used here.
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e00
 
 
 def model_vector(theta: np.ndarray, friction: np.ndarray) -> np.ndarray:
@@ -61,105 +87,200 @@ def model_vector(theta: np.ndarray, friction: np.ndarray) -> np.ndarray:
     return p
 
 
-@_jit
-def _tanh(x: float) -> float:
-    """``math.tanh`` with its saturation made explicit: for ``|x| >= 20`` the double-precision
-    result is exactly ``+-1`` (it is from ``|x| > 19.0616``), so the call is skipped there."""
-    if x >= 20.0:
-        return 1.0
-    if x <= -20.0:
-        return -1.0
-    return math.tanh(x)
+# -- elementary functions ---------------------------------------------------------------------------
+
+
+@_inline
+def sincos(x: float) -> tuple[float, float]:
+    """``(sin x, cos x)``, ``x`` in rad, ``|x| < 1.6e6``: reduction by pi/2 in three parts, the
+    Taylor series to ``r^15`` / ``r^16`` on ``|r| <= pi/4`` (truncation below 1e-16 relative),
+    the quadrant applied by exact 0/1 blends. Within 1 ulp of the correctly rounded values."""
+    k = math.floor(x * _TWO_OVER_PI + 0.5)
+    r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    s = r + r * z * (-1.0 / 6.0 + z * (1.0 / 120.0 + z * (-1.0 / 5040.0 + z * (1.0 / 362880.0 + z * (
+        -1.0 / 39916800.0 + z * (1.0 / 6227020800.0 + z * (-1.0 / 1307674368000.0)))))))
+    c = 1.0 - 0.5 * z + z * z * (1.0 / 24.0 + z * (-1.0 / 720.0 + z * (1.0 / 40320.0 + z * (
+        -1.0 / 3628800.0 + z * (1.0 / 479001600.0 + z * (-1.0 / 87178291200.0 + z * (1.0 / 20922789888000.0)))))))
+    # quadrant k mod 4 = 2 hi + odd (as 0.0 / 1.0): products with exact zeros and ones, no branches
+    half = math.floor(k * 0.5)
+    odd = k - 2.0 * half
+    hi = half - 2.0 * math.floor(half * 0.5)
+    even = 1.0 - odd
+    sn = (1.0 - 2.0 * hi) * (s * even + c * odd)
+    cs = (1.0 - 2.0 * (hi + odd - 2.0 * hi * odd)) * (c * even + s * odd)
+    return sn, cs
+
+
+@_inline
+def tanh(x: float) -> float:
+    """``tanh x`` as ``-e / (2 + e)`` with ``e = expm1(-2|x|)`` and the sign of ``x`` (exactly odd).
+
+    ``expm1`` by reduction with ln 2 (``2^k`` assembled exactly from the bits of ``k``) and its
+    Taylor series to ``r^13`` on ``|r| <= ln2 / 2``. Exactly ``+-1`` for ``|x| >= 20`` (libm's
+    saturates from 19.06); within 2 ulp of the correctly rounded value elsewhere.
+    """
+    y = max(-2.0 * abs(x), -40.0)
+    k = math.floor(y * _INV_LN2 + 0.5)  # -58..0
+    r = (y - k * _LN2_HI) - k * _LN2_LO
+    em = r * (1.0 + r * (1.0 / 2.0 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (
+        1.0 / 5040.0 + r * (1.0 / 40320.0 + r * (1.0 / 362880.0 + r * (1.0 / 3628800.0 + r * (1.0 / 39916800.0 + r * (
+            1.0 / 479001600.0 + r * (1.0 / 6227020800.0)))))))))))))
+    # 2^k, k = -(b0 + 2 b1 + 4 b2 + ... + 32 b5): a product of exact powers of two
+    m = -k
+    q = math.floor(m * 0.5)
+    b0 = m - 2.0 * q
+    m = q
+    q = math.floor(m * 0.5)
+    b1 = m - 2.0 * q
+    m = q
+    q = math.floor(m * 0.5)
+    b2 = m - 2.0 * q
+    m = q
+    q = math.floor(m * 0.5)
+    b3 = m - 2.0 * q
+    m = q
+    q = math.floor(m * 0.5)
+    b4 = m - 2.0 * q
+    b5 = q
+    pw = ((1.0 - 0.5 * b0) * (1.0 - 0.75 * b1) * (1.0 - 0.9375 * b2) * (1.0 - 0.99609375 * b3)
+          * (1.0 - 0.9999847412109375 * b4) * (1.0 - 0.99999999976716935634613037109375 * b5))
+    e = pw * em + (pw - 1.0)
+    # at |x| >= 20, y = -40 and e rounds to -1: the quotient is exactly 1, no select needed
+    return math.copysign(-e / (2.0 + e), x)
+
+
+# -- the model: one stage function ------------------------------------------------------------------
+
+
+@_inline
+def _friction(v, g1, g2, g3, g4, g5, g6, share):
+    """Eq. (7); ``share`` (a literal): ``g5 == g2``, so ``tanh(g5 v)`` is ``tanh(g2 v)``."""
+    t2 = tanh(g2 * v)
+    t5 = t2 if share else tanh(g5 * v)
+    return g1 * (t2 - tanh(g3 * v)) + g4 * t5 + g6 * v
+
+
+@_inline
+def _accel(qa, qu, dqa, dqu, ua, uu, th1, th2, th3, th4, th5,
+           a1, a2, a3, a4, a5, a6, u1, u2, u3, u4, u5, u6, elbow, share):
+    """``(ddqa, ddqu)`` (rad/s^2) from the state, torques, ``th1..th5`` and both joints' friction.
+
+    ``elbow`` and ``share`` are literals chosen for a whole batch: ``elbow=False`` (no unactuated
+    friction) drops a term that is ``+-0``, ``share`` reuses an equal ``tanh``; every choice valid
+    for a row gives that row the same numbers.
+    """
+    su, cu = sincos(qu)
+    sa, ca = sincos(qa)
+    m12 = th2 + th3 * cu
+    m11 = th1 + th2 + 2.0 * th3 * cu
+    inv_xi = 1.0 / (th1 * th2 - th3 * th3 * cu * cu)
+    g12 = th5 * (ca * cu - sa * su)  # th5 cos(qa + qu)
+    ha = -th3 * su * (2.0 * dqa * dqu + dqu * dqu) + th4 * ca + g12
+    hu = th3 * su * dqa * dqa + g12
+    ra = ua - ha - _friction(dqa, a1, a2, a3, a4, a5, a6, share)
+    ru = uu - hu
+    if elbow:
+        ru = ru - _friction(dqu, u1, u2, u3, u4, u5, u6, share)
+    return (th2 * ra - m12 * ru) * inv_xi, (m11 * ru - m12 * ra) * inv_xi
+
+
+@_inline
+def _accel_p(qa, qu, dqa, dqu, ua, uu, p, elbow, share):
+    """:func:`_accel` with the parameters from a model vector ``p`` ``(17,)``."""
+    return _accel(qa, qu, dqa, dqu, ua, uu, p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
+                  p[11], p[12], p[13], p[14], p[15], p[16], elbow, share)
+
+
+# RK4 as four stages: stage s evaluates the accelerations at its input, adds w_s times the slopes
+# to the sums, and forms the next input x + c_s h slope (c = 1/2, 1/2, 1); the last stage ends with
+# x + h/6 sum. The scalar and the batched integrators both follow this order.
+_W = (1.0, 2.0, 2.0, 1.0)
+_C = (0.5, 0.5, 1.0, 0.0)
+
+
+@_inline
+def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share):
+    """One classical RK4 step of length ``h`` (s) with the torques held, in the stage order."""
+    sqa, squ, sva, svu = qa, qu, dqa, dqu
+    k0 = 0.0
+    k1 = 0.0
+    k2 = 0.0
+    k3 = 0.0
+    for s in range(4):
+        a, b = _accel_p(sqa, squ, sva, svu, ua, uu, p, elbow, share)
+        w = 1.0 if (s == 0 or s == 3) else 2.0
+        k0 = k0 + w * sva
+        k1 = k1 + w * svu
+        k2 = k2 + w * a
+        k3 = k3 + w * b
+        ch = (0.5 if s < 2 else 1.0) * h
+        sqa = qa + ch * sva
+        squ = qu + ch * svu
+        sva = dqa + ch * a
+        svu = dqu + ch * b
+    s6 = h / 6.0
+    return qa + s6 * k0, qu + s6 * k1, dqa + s6 * k2, dqu + s6 * k3
+
+
+@_inline
+def _flags(p: np.ndarray, lo: int, hi: int) -> tuple[bool, bool]:
+    """``(elbow, share)`` for rows ``lo:hi`` of models ``p`` ``(N, 17)``: any unactuated
+    friction; ``g5 == g2`` on both joints of every row."""
+    elbow = False
+    share = True
+    for i in range(lo, hi):
+        for j in range(11, 17):
+            if p[i, j] != 0.0:
+                elbow = True
+        if p[i, 9] != p[i, 6] or p[i, 15] != p[i, 12]:
+            share = False
+    return elbow, share
 
 
 @_jit
 def friction_torque(v: float, p: np.ndarray, offset: int) -> float:
-    """Eq. (7) with coefficients ``p[offset:offset + 6]``; ``v`` in rad/s, result in N m.
-
-    Two shortcuts that leave every result bit-identical (finite ``v``, coefficients not ``-0.0``):
-    a frictionless joint (all six coefficients zero, where the formula gives exactly ``+0.0``)
-    costs no ``tanh``, and equal rates ``g2 == g5`` (as in the paper-like default) share one.
-    """
-    g1 = p[offset]
-    g2 = p[offset + 1]
-    g3 = p[offset + 2]
-    g4 = p[offset + 3]
-    g5 = p[offset + 4]
-    g6 = p[offset + 5]
-    if g1 == 0.0 and g2 == 0.0 and g3 == 0.0 and g4 == 0.0 and g5 == 0.0 and g6 == 0.0:
-        return 0.0
-    t2 = _tanh(g2 * v)
-    t5 = t2 if g5 == g2 else _tanh(g5 * v)
-    return g1 * (t2 - _tanh(g3 * v)) + g4 * t5 + g6 * v
-
-
-@_jit
-def _mass_matrix(qu: float, p: np.ndarray):
-    """Entries ``(m11, m12, m22)`` of ``M(q)`` and ``Xi = det M = th1 th2 - th3^2 cos^2 qu``."""
-    return _mass_matrix_cs(math.cos(qu), p)
-
-
-@_jit
-def _mass_matrix_cs(cu: float, p: np.ndarray):
-    """:func:`_mass_matrix` from ``cu = cos qu``."""
-    m12 = p[1] + p[2] * cu
-    return p[0] + p[1] + 2.0 * p[2] * cu, m12, p[1], p[0] * p[1] - p[2] * p[2] * cu * cu
-
-
-@_jit
-def _minv_and_bias(qa: float, qu: float, dqa: float, dqu: float, p: np.ndarray):
-    """Inverse mass matrix entries ``(iaa, iau, iuu)`` and bias ``h = C dq + G`` (frictionless)."""
-    th3 = p[2]
-    th4 = p[3]
-    th5 = p[4]
-    su = math.sin(qu)
-    cu = math.cos(qu)
-    sa = math.sin(qa)
-    ca = math.cos(qa)
-    m11, m12, m22, xi = _mass_matrix_cs(cu, p)
-    # cos(qa + qu) from the two angles' sines and cosines: two sincos pairs instead of four calls
-    g12 = th5 * (ca * cu - sa * su)
-    ha = -th3 * su * (2.0 * dqa * dqu + dqu * dqu) + th4 * ca + g12
-    hu = th3 * su * dqa * dqa + g12
-    return m22 / xi, -m12 / xi, m11 / xi, ha, hu
+    """Eq. (7) with coefficients ``p[offset:offset + 6]``; ``v`` in rad/s, result in N m."""
+    o = offset
+    return _friction(v, p[o], p[o + 1], p[o + 2], p[o + 3], p[o + 4], p[o + 5], False)
 
 
 @_jit
 def accelerations(qa: float, qu: float, dqa: float, dqu: float, ua: float, uu: float, p: np.ndarray):
     """``(ddqa, ddqu) = M^-1 ((ua, uu) - C dq - G - f(dq))`` in rad/s^2."""
-    iaa, iau, iuu, ha, hu = _minv_and_bias(qa, qu, dqa, dqu, p)
-    ra = ua - ha - friction_torque(dqa, p, 5)
-    ru = uu - hu - friction_torque(dqu, p, 11)
-    return iaa * ra + iau * ru, iau * ra + iuu * ru
+    return _accel_p(qa, qu, dqa, dqu, ua, uu, p, True, False)
 
 
 @_jit
 def rk4_step(qa: float, qu: float, dqa: float, dqu: float, ua: float, uu: float, p: np.ndarray, h: float):
     """One classical RK4 step of length ``h`` (s) with the torques held; returns the new state."""
-    a1, b1 = accelerations(qa, qu, dqa, dqu, ua, uu, p)
-    hh = 0.5 * h
-    qa2 = qa + hh * dqa
-    qu2 = qu + hh * dqu
-    va2 = dqa + hh * a1
-    vu2 = dqu + hh * b1
-    a2, b2 = accelerations(qa2, qu2, va2, vu2, ua, uu, p)
-    qa3 = qa + hh * va2
-    qu3 = qu + hh * vu2
-    va3 = dqa + hh * a2
-    vu3 = dqu + hh * b2
-    a3, b3 = accelerations(qa3, qu3, va3, vu3, ua, uu, p)
-    qa4 = qa + h * va3
-    qu4 = qu + h * vu3
-    va4 = dqa + h * a3
-    vu4 = dqu + h * b3
-    a4, b4 = accelerations(qa4, qu4, va4, vu4, ua, uu, p)
-    s = h / 6.0
-    return (
-        qa + s * (dqa + 2.0 * va2 + 2.0 * va3 + va4),
-        qu + s * (dqu + 2.0 * vu2 + 2.0 * vu3 + vu4),
-        dqa + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
-        dqu + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
-    )
+    return _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, True, False)
+
+
+@_inline
+def _status(qa, qu, dqa, dqu, v_max):
+    if not (math.isfinite(qa) and math.isfinite(qu) and math.isfinite(dqa) and math.isfinite(dqu)):
+        return STATUS_NONFINITE
+    if abs(dqa) > v_max or abs(dqu) > v_max:
+        return STATUS_VELOCITY_LIMIT
+    return STATUS_OK
+
+
+@_inline
+def _integrate_p(x, ua, uu, p, h, n_substeps, v_max, elbow, share):
+    qa = x[0]
+    qu = x[1]
+    dqa = x[2]
+    dqu = x[3]
+    for _ in range(n_substeps):
+        qa, qu, dqa, dqu = _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share)
+    status = _status(qa, qu, dqa, dqu, v_max)
+    if status == STATUS_OK:
+        x[0] = qa
+        x[1] = qu
+        x[2] = dqa
+        x[3] = dqu
+    return status
 
 
 @_jit
@@ -169,21 +290,113 @@ def integrate(x: np.ndarray, ua: float, uu: float, p: np.ndarray, h: float, n_su
     Returns :data:`STATUS_OK`, or :data:`STATUS_NONFINITE` / :data:`STATUS_VELOCITY_LIMIT` when the
     result is not finite or a speed exceeds ``v_max`` (rad/s); then ``x`` is left unchanged.
     """
-    qa = x[0]
-    qu = x[1]
-    dqa = x[2]
-    dqu = x[3]
-    for _ in range(n_substeps):
-        qa, qu, dqa, dqu = rk4_step(qa, qu, dqa, dqu, ua, uu, p, h)
-    if not (math.isfinite(qa) and math.isfinite(qu) and math.isfinite(dqa) and math.isfinite(dqu)):
-        return STATUS_NONFINITE
-    if abs(dqa) > v_max or abs(dqu) > v_max:
-        return STATUS_VELOCITY_LIMIT
-    x[0] = qa
-    x[1] = qu
-    x[2] = dqa
-    x[3] = dqu
-    return STATUS_OK
+    elbow = p[11] != 0.0 or p[12] != 0.0 or p[13] != 0.0 or p[14] != 0.0 or p[15] != 0.0 or p[16] != 0.0
+    if p[9] == p[6] and p[15] == p[12]:
+        if elbow:
+            return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, True)
+        return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, True)
+    if elbow:
+        return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, False)
+    return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, False)
+
+
+# -- the batch: columns, one vectorised loop per stage ----------------------------------------------
+
+
+@_inline
+def _stage_rows(m, S, P, ua, uu, A, elbow, share):
+    """Accelerations ``A`` ``(2m,)`` of the stage inputs ``S`` ``(4m,)`` for ``m`` rows; ``P``
+    ``(17m,)``: parameter ``j`` of row ``i`` at ``j m + i``. The loop the compiler vectorises."""
+    for i in range(m):
+        A[i], A[m + i] = _accel(
+            S[i], S[m + i], S[2 * m + i], S[3 * m + i], ua[i], uu[i],
+            P[i], P[m + i], P[2 * m + i], P[3 * m + i], P[4 * m + i],
+            P[5 * m + i], P[6 * m + i], P[7 * m + i], P[8 * m + i], P[9 * m + i], P[10 * m + i],
+            P[11 * m + i], P[12 * m + i], P[13 * m + i], P[14 * m + i], P[15 * m + i], P[16 * m + i],
+            elbow, share,
+        )
+
+
+@_jit
+def _stage_rows_flags(m, S, P, ua, uu, A, elbow, share):
+    # one compiled loop per flag pair (literal flags fold the branches away)
+    if elbow:
+        if share:
+            _stage_rows(m, S, P, ua, uu, A, True, True)
+        else:
+            _stage_rows(m, S, P, ua, uu, A, True, False)
+    elif share:
+        _stage_rows(m, S, P, ua, uu, A, False, True)
+    else:
+        _stage_rows(m, S, P, ua, uu, A, False, False)
+
+
+@_jit
+def _combine_rows(m, s, X, S, K, A, h, n_substeps, k):
+    """After stage ``s`` of substep ``k``: add the slopes to the sums ``K`` and form the next stage
+    input ``S``, or (last stage) the new state ``X`` for the rows that take substep ``k``."""
+    w = _W[s]
+    c = _C[s]
+    if s < 3:
+        for i in range(m):
+            va = S[2 * m + i]
+            vu = S[3 * m + i]
+            a = A[i]
+            b = A[m + i]
+            K[i] = K[i] + w * va
+            K[m + i] = K[m + i] + w * vu
+            K[2 * m + i] = K[2 * m + i] + w * a
+            K[3 * m + i] = K[3 * m + i] + w * b
+            ch = c * h[i]
+            S[i] = X[i] + ch * va
+            S[m + i] = X[m + i] + ch * vu
+            S[2 * m + i] = X[2 * m + i] + ch * a
+            S[3 * m + i] = X[3 * m + i] + ch * b
+    else:
+        for i in range(m):
+            s6 = h[i] / 6.0
+            on = k < n_substeps[i]
+            for j in range(4):
+                slope = A[(j - 2) * m + i] if j >= 2 else S[(j + 2) * m + i]
+                new = X[j * m + i] + s6 * (K[j * m + i] + w * slope)
+                X[j * m + i] = new if on else X[j * m + i]
+                S[j * m + i] = X[j * m + i]
+                K[j * m + i] = 0.0
+
+
+@_jit
+def _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, lo, hi):
+    """Rows ``lo:hi`` of :func:`integrate_batch` in columns of their own."""
+    m = hi - lo
+    if m <= 0:
+        return
+    X = np.empty(4 * m)
+    P = np.empty(NP * m)
+    n_max = 0
+    for i in range(m):
+        for j in range(4):
+            X[j * m + i] = x[lo + i, j]
+        for j in range(NP):
+            P[j * m + i] = p[lo + i, j]
+        n_max = max(n_max, n_substeps[lo + i])
+    S = X.copy()
+    K = np.zeros(4 * m)
+    A = np.empty(2 * m)
+    a_u = ua[lo:hi]
+    u_u = uu[lo:hi]
+    h_r = h[lo:hi]
+    n_r = n_substeps[lo:hi]
+    elbow, share = _flags(p, lo, hi)
+    for k in range(n_max):
+        for s in range(4):
+            _stage_rows_flags(m, S, P, a_u, u_u, A, elbow, share)
+            _combine_rows(m, s, X, S, K, A, h_r, n_r, k)
+    for i in range(m):
+        st = _status(X[i], X[m + i], X[2 * m + i], X[3 * m + i], v_max)
+        status[lo + i] = st
+        if st == STATUS_OK:
+            for j in range(4):
+                x[lo + i, j] = X[j * m + i]
 
 
 @_jit
@@ -198,13 +411,13 @@ def integrate_batch(
     status: np.ndarray,
 ) -> None:
     """:func:`integrate` for each row: ``x`` ``(N, 4)``, ``ua, uu, h, n_substeps`` ``(N,)``,
-    ``p`` ``(N, 17)``; ``status`` ``(N,)`` int receives each row's status.
-    """
-    for i in range(x.shape[0]):
-        status[i] = integrate(x[i], ua[i], uu[i], p[i], h[i], n_substeps[i], v_max)
+    ``p`` ``(N, 17)``; ``status`` ``(N,)`` int receives each row's status. The same numbers as
+    :func:`integrate` row by row, bit for bit; rows with fewer substeps keep their state while
+    the others take theirs."""
+    _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, 0, x.shape[0])
 
 
-@nb.njit(cache=True, fastmath=False, nogil=True, parallel=True)
+@nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", parallel=True)
 def integrate_batch_parallel(
     x: np.ndarray,
     ua: np.ndarray,
@@ -215,14 +428,13 @@ def integrate_batch_parallel(
     v_max: float,
     status: np.ndarray,
 ) -> None:
-    """:func:`integrate_batch` with the rows shared out over numba's threads (``prange``).
-
-    Each row runs the same scalar :func:`integrate`, so the results equal the serial loop's bit
-    for bit. Launching the threads costs a few microseconds, which the rows repay from about
-    eight on (10 substeps each, idle cores).
-    """
-    for i in nb.prange(x.shape[0]):
-        status[i] = integrate(x[i], ua[i], uu[i], p[i], h[i], n_substeps[i], v_max)
+    """:func:`integrate_batch` with the rows cut into contiguous blocks of at least 64 rows
+    shared out over numba's threads (``prange``); each block is vectorised as in the serial
+    loop, so the results are the same bit for bit."""
+    n = x.shape[0]
+    n_blocks = min(16, max(1, n // 64))
+    for b in nb.prange(n_blocks):
+        _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, b * n // n_blocks, (b + 1) * n // n_blocks)
 
 
 @_jit
@@ -233,7 +445,9 @@ def stiffness_bound(p: np.ndarray) -> float:
     which is largest at ``qu = 0``; with ``f' <= g1 g2 + g4 g5 + g6`` this bounds them all.
     Explicit RK4 stays stable on a decaying mode while ``h * lambda`` is below about 2.78.
     """
-    m11, m12, m22, xi = _mass_matrix(0.0, p)
+    m11 = p[0] + p[1] + 2.0 * p[2]
+    m22 = p[1]
+    xi = p[0] * p[1] - p[2] * p[2]
     slope_a = p[5] * p[6] + p[8] * p[9] + p[10]
     slope_u = p[11] * p[12] + p[14] * p[15] + p[16]
     return (m22 * slope_a + m11 * slope_u) / xi
@@ -256,12 +470,19 @@ def model_terms_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     """
     n = x.shape[0]
     out = np.empty((n, 4))
+    th1 = p[0]
+    th2 = p[1]
+    th3 = p[2]
     for i in range(n):
-        iaa, iau, iuu, ha, hu = _minv_and_bias(x[i, 0], x[i, 1], x[i, 2], x[i, 3], p)
-        out[i, 0] = -(iaa * ha + iau * hu)
-        out[i, 1] = iaa
-        out[i, 2] = -(iau * ha + iuu * hu)
-        out[i, 3] = iau
+        # the accelerations at zero torque and their change per N m of ua (linear in ua)
+        fa, fu = _accel(x[i, 0], x[i, 1], x[i, 2], x[i, 3], 0.0, 0.0, th1, th2, th3, p[3], p[4],
+                        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, True)
+        su, cu = sincos(x[i, 1])
+        inv_xi = 1.0 / (th1 * th2 - th3 * th3 * cu * cu)
+        out[i, 0] = fa
+        out[i, 1] = th2 * inv_xi
+        out[i, 2] = fu
+        out[i, 3] = -(th2 + th3 * cu) * inv_xi
     return out
 
 
@@ -271,13 +492,14 @@ def energy_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     n = x.shape[0]
     out = np.empty(n)
     for i in range(n):
-        qa = x[i, 0]
-        qu = x[i, 1]
         dqa = x[i, 2]
         dqu = x[i, 3]
-        m11, m12, m22, _ = _mass_matrix(qu, p)
-        kinetic = 0.5 * (m11 * dqa * dqa + 2.0 * m12 * dqa * dqu + m22 * dqu * dqu)
-        out[i] = kinetic + p[3] * math.sin(qa) + p[4] * math.sin(qa + qu)
+        sa, ca = sincos(x[i, 0])
+        su, cu = sincos(x[i, 1])
+        m12 = p[1] + p[2] * cu
+        m11 = p[0] + p[1] + 2.0 * p[2] * cu
+        kinetic = 0.5 * (m11 * dqa * dqa + 2.0 * m12 * dqa * dqu + p[1] * dqu * dqu)
+        out[i] = kinetic + p[3] * sa + p[4] * (sa * cu + ca * su)
     return out
 
 

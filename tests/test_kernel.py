@@ -486,3 +486,67 @@ def test_params_theta_positive_definite_mass(theta):
     for qu in np.linspace(-PI, PI, 13):
         assert np.all(np.linalg.eigvalsh(mass_matrix(theta, qu)) > 0)
     assert isinstance(PRESETS["eom2015"], PendubotParams)
+
+
+# --- the kernel's own elementary functions and the vectorised batch -------------------------------
+
+
+def _ulps(ours: np.ndarray, ref: np.ndarray) -> float:
+    return float(np.max(np.abs(ours - ref) / np.spacing(np.maximum(np.abs(ref), np.finfo(float).tiny))))
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1e-3, 0.5, 3.0, 50.0, 1e4])
+def test_sincos_within_two_ulp_of_libm(scale):
+    x = np.random.default_rng(11).uniform(-scale, scale, 4000)
+    s, c = np.array([kernel.sincos(v) for v in x]).T
+    # libm is within 1 ulp of the true value and ours within 1 ulp: together at most 2
+    assert _ulps(s, np.sin(x)) <= 2.0
+    assert _ulps(c, np.cos(x)) <= 2.0
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1e-3, 0.3, 2.0, 10.0, 25.0])
+def test_tanh_within_three_ulp_of_libm_and_odd(scale):
+    x = np.random.default_rng(12).uniform(-scale, scale, 4000)
+    t = np.array([kernel.tanh(v) for v in x])
+    assert _ulps(t, np.tanh(x)) <= 3.0
+    assert all(kernel.tanh(-v) == -kernel.tanh(v) for v in x[:200])
+
+
+def test_tanh_exact_points():
+    assert kernel.tanh(0.0) == 0.0
+    for v in (20.0, 20.5, 40.0, 1e3, 1e300, math.inf):
+        assert kernel.tanh(v) == 1.0 and kernel.tanh(-v) == -1.0
+    assert math.isnan(kernel.tanh(math.nan))
+
+
+def test_sincos_quadrants():
+    for k in range(-8, 9):
+        s, c = kernel.sincos(k * PI / 2)
+        assert abs(s - round(math.sin(k * PI / 2))) < 1e-15 and abs(c - round(math.cos(k * PI / 2))) < 1e-15
+
+
+@pytest.mark.parametrize("elbow", [False, True])
+@pytest.mark.parametrize("share", [False, True])
+def test_integrate_batch_flags_bit_identical(theta_eom, elbow, share):
+    """Every specialised batch loop (no elbow friction, g5 == g2) gives each row exactly the
+    scalar integrate's numbers, over more rows than one SIMD width and with a remainder."""
+    rng = np.random.default_rng(13)
+    n = 77
+    x = np.ascontiguousarray(rng.uniform([-4, -4, -8, -8], [4, 4, 8, 8], size=(n, 4)))
+    x[:20, 2:] *= 1e-3  # near rest, where the friction's tanh is not saturated
+    f = np.tile(np.array(PAPER_LIKE), (n, 2, 1)) * rng.uniform(0.5, 2.0, (n, 2, 6))
+    if share:
+        f[:, :, 4] = f[:, :, 1]
+    if not elbow:
+        f[:, 1] = 0.0
+    p = np.stack([kernel.model_vector(theta_eom, fi) for fi in f])
+    ua, uu = rng.uniform(-5, 5, n), rng.uniform(-0.1, 0.1, n)
+    h, n_sub = np.full(n, 1e-3), rng.integers(5, 15, n)
+    expected = x.copy()
+    for i in range(n):
+        kernel.integrate(expected[i], ua[i], uu[i], p[i], h[i], n_sub[i], 1e3)
+    for fn in (kernel.integrate_batch, kernel.integrate_batch_parallel):
+        got, status = x.copy(), np.empty(n, dtype=np.int64)
+        fn(got, ua, uu, p, h, n_sub, 1e3, status)
+        assert got.tobytes() == expected.tobytes()
+        assert (status == kernel.STATUS_OK).all()

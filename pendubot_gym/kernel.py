@@ -224,16 +224,17 @@ def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share):
 
 
 @_inline
-def _flags(p: np.ndarray, lo: int, hi: int) -> tuple[bool, bool]:
-    """``(elbow, share)`` for rows ``lo:hi`` of models ``p`` ``(N, 17)``: any unactuated
+def _flags(p: np.ndarray, rows: np.ndarray) -> tuple[bool, bool]:
+    """``(elbow, share)`` for the rows ``rows`` of models ``p`` ``(N, 17)``: any unactuated
     friction; ``g5 == g2`` on both joints of every row."""
     elbow = False
     share = True
-    for i in range(lo, hi):
+    for i in range(rows.size):
+        r = rows[i]
         for j in range(11, 17):
-            if p[i, j] != 0.0:
+            if p[r, j] != 0.0:
                 elbow = True
-        if p[i, 9] != p[i, 6] or p[i, 15] != p[i, 12]:
+        if p[r, 9] != p[r, 6] or p[r, 15] != p[r, 12]:
             share = False
     return elbow, share
 
@@ -365,38 +366,71 @@ def _combine_rows(m, s, X, S, K, A, h, n_substeps, k):
 
 
 @_jit
-def _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, lo, hi):
-    """Rows ``lo:hi`` of :func:`integrate_batch` in columns of their own."""
-    m = hi - lo
-    if m <= 0:
+def _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, rows):
+    """The rows ``rows`` (indices) of :func:`integrate_batch` in columns of their own; a row with
+    fewer substeps than the most in ``rows`` keeps its state (by a select) meanwhile."""
+    m = rows.size
+    if m == 0:
         return
     X = np.empty(4 * m)
     P = np.empty(NP * m)
+    a_u = np.empty(m)
+    u_u = np.empty(m)
+    h_r = np.empty(m)
+    n_r = np.empty(m, dtype=np.int64)
     n_max = 0
     for i in range(m):
+        r = rows[i]
         for j in range(4):
-            X[j * m + i] = x[lo + i, j]
+            X[j * m + i] = x[r, j]
         for j in range(NP):
-            P[j * m + i] = p[lo + i, j]
-        n_max = max(n_max, n_substeps[lo + i])
+            P[j * m + i] = p[r, j]
+        a_u[i] = ua[r]
+        u_u[i] = uu[r]
+        h_r[i] = h[r]
+        n_r[i] = n_substeps[r]
+        n_max = max(n_max, n_substeps[r])
     S = X.copy()
     K = np.zeros(4 * m)
     A = np.empty(2 * m)
-    a_u = ua[lo:hi]
-    u_u = uu[lo:hi]
-    h_r = h[lo:hi]
-    n_r = n_substeps[lo:hi]
-    elbow, share = _flags(p, lo, hi)
+    elbow, share = _flags(p, rows)
     for k in range(n_max):
         for s in range(4):
             _stage_rows_flags(m, S, P, a_u, u_u, A, elbow, share)
             _combine_rows(m, s, X, S, K, A, h_r, n_r, k)
     for i in range(m):
+        r = rows[i]
         st = _status(X[i], X[m + i], X[2 * m + i], X[3 * m + i], v_max)
-        status[lo + i] = st
+        status[r] = st
         if st == STATUS_OK:
             for j in range(4):
-                x[lo + i, j] = X[j * m + i]
+                x[r, j] = X[j * m + i]
+
+
+@_jit
+def _plan(p: np.ndarray, n_substeps: np.ndarray, max_block: int):
+    """Rows ordered by (elbow friction, ``g5 == g2``, substeps) and cut into blocks of at most
+    ``max_block`` rows of equal flags: ``(order, bounds)``, block ``b`` being the rows
+    ``order[bounds[b]:bounds[b + 1]]``. Rows without elbow friction do not pay for its terms,
+    and rows with equal substeps come together, so that few wait (masked) for another's."""
+    n = p.shape[0]
+    key = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        elbow = False
+        for j in range(11, 17):
+            if p[i, j] != 0.0:
+                elbow = True
+        share = p[i, 9] == p[i, 6] and p[i, 15] == p[i, 12]
+        key[i] = (2 * elbow + share) * (1 << 40) + n_substeps[i]
+    order = np.argsort(key, kind="mergesort")
+    bounds = np.empty(n + 1, dtype=np.int64)
+    n_blocks = 0
+    bounds[0] = 0
+    for i in range(1, n + 1):
+        if i == n or key[order[i]] >> 40 != key[order[i - 1]] >> 40 or i - bounds[n_blocks] >= max_block:
+            n_blocks += 1
+            bounds[n_blocks] = i
+    return order, bounds[: n_blocks + 1]
 
 
 @_jit
@@ -412,9 +446,10 @@ def integrate_batch(
 ) -> None:
     """:func:`integrate` for each row: ``x`` ``(N, 4)``, ``ua, uu, h, n_substeps`` ``(N,)``,
     ``p`` ``(N, 17)``; ``status`` ``(N,)`` int receives each row's status. The same numbers as
-    :func:`integrate` row by row, bit for bit; rows with fewer substeps keep their state while
-    the others take theirs."""
-    _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, 0, x.shape[0])
+    :func:`integrate` row by row, bit for bit (rows are integrated in groups, see :func:`_plan`)."""
+    order, bounds = _plan(p, n_substeps, x.shape[0])
+    for b in range(bounds.size - 1):
+        _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, order[bounds[b]:bounds[b + 1]])
 
 
 @nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", parallel=True)
@@ -428,13 +463,12 @@ def integrate_batch_parallel(
     v_max: float,
     status: np.ndarray,
 ) -> None:
-    """:func:`integrate_batch` with the rows cut into contiguous blocks of at least 64 rows
-    shared out over numba's threads (``prange``); each block is vectorised as in the serial
-    loop, so the results are the same bit for bit."""
-    n = x.shape[0]
-    n_blocks = min(16, max(1, n // 64))
-    for b in nb.prange(n_blocks):
-        _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, b * n // n_blocks, (b + 1) * n // n_blocks)
+    """:func:`integrate_batch` with the groups cut into blocks of at most ``N / 8`` rows (and at
+    least 64) shared out over numba's threads (``prange``); each block is vectorised as in the
+    serial loop, so the results are the same bit for bit."""
+    order, bounds = _plan(p, n_substeps, max(64, x.shape[0] // 8))
+    for b in nb.prange(bounds.size - 1):
+        _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, order[bounds[b]:bounds[b + 1]])
 
 
 @_jit
@@ -461,29 +495,37 @@ def rhs(x: np.ndarray, ua: float, uu: float, p: np.ndarray) -> np.ndarray:
 
 
 @_jit
+def _model_terms_columns(x, p, out):
+    n = x.shape[0]
+    th1 = p[0]
+    th2 = p[1]
+    th3 = p[2]
+    th4 = p[3]
+    th5 = p[4]
+    for i in range(n):
+        # the frictionless accelerations at zero torque, and their change per N m of ua
+        fa, fu = _accel(x[i, 0], x[i, 1], x[i, 2], x[i, 3], 0.0, 0.0, th1, th2, th3, th4, th5,
+                        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, True)
+        su, cu = sincos(x[i, 1])
+        inv_xi = 1.0 / (th1 * th2 - th3 * th3 * cu * cu)
+        out[i] = fa
+        out[n + i] = th2 * inv_xi
+        out[2 * n + i] = fu
+        out[3 * n + i] = -(th2 + th3 * cu) * inv_xi
+
+
 def model_terms_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Frictionless affine form ``ddqa = Fa + Ga tau``, ``ddqu = Fu + Gu tau`` for each row.
 
     ``x`` ``(N, 4)``, ``p`` ``(17,)`` (one nominal model; friction entries ignored). Returns
-    ``(N, 4)`` with columns ``Fa, Ga, Fu, Gu`` (rad/s^2, rad/(s^2 N m)). These are the terms the
-    controllers of section III use; ``Ga = th2 / Xi > 0``.
+    ``(N, 4)`` with columns ``Fa, Ga, Fu, Gu`` (rad/s^2, rad/(s^2 N m)); a view of column-major
+    storage, so that each column is contiguous. These are the terms the controllers of section
+    III use; ``Ga = th2 / Xi > 0``.
     """
-    n = x.shape[0]
-    out = np.empty((n, 4))
-    th1 = p[0]
-    th2 = p[1]
-    th3 = p[2]
-    for i in range(n):
-        # the accelerations at zero torque and their change per N m of ua (linear in ua)
-        fa, fu = _accel(x[i, 0], x[i, 1], x[i, 2], x[i, 3], 0.0, 0.0, th1, th2, th3, p[3], p[4],
-                        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, True)
-        su, cu = sincos(x[i, 1])
-        inv_xi = 1.0 / (th1 * th2 - th3 * th3 * cu * cu)
-        out[i, 0] = fa
-        out[i, 1] = th2 * inv_xi
-        out[i, 2] = fu
-        out[i, 3] = -(th2 + th3 * cu) * inv_xi
-    return out
+    x = np.asarray(x, dtype=np.float64)
+    out = np.empty(4 * x.shape[0])
+    _model_terms_columns(x, np.asarray(p, dtype=np.float64), out)
+    return out.reshape(4, x.shape[0]).T
 
 
 @_jit

@@ -10,6 +10,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numba as nb
 import numpy as np
 from scipy import signal
 
@@ -127,10 +128,29 @@ def validate_pulses(pulses: Sequence[Any] | np.ndarray | None) -> np.ndarray:
     return np.array(rows).reshape(-1, 4)
 
 
+@nb.njit(cache=True, nogil=True)
+def _pulse_sums(pulses: np.ndarray, t: np.ndarray, out: np.ndarray) -> None:
+    for i in range(t.size):
+        ta = 0.0
+        tu = 0.0
+        ti = t[i] + 1e-9
+        for k in range(pulses.shape[1]):
+            if pulses[i, k, 0] <= ti < pulses[i, k, 0] + pulses[i, k, 1]:
+                ta += pulses[i, k, 2]
+                tu += pulses[i, k, 3]
+        out[0, i] = ta
+        out[1, i] = tu
+
+
 def pulse_torques(pulses: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sum of the pulses active at time ``t`` (s): ``pulses`` ``(..., K, 4)``, ``t`` broadcast to
     ``(...)``. A pulse is active for ``t_start <= t < t_start + duration``. Returns ``(tau_a, tau_u)``.
     """
-    t = np.asarray(t, dtype=np.float64)[..., None] + 1e-9
-    active = (pulses[..., 0] <= t) & (t < pulses[..., 0] + pulses[..., 1])
-    return (active * pulses[..., 2]).sum(-1), (active * pulses[..., 3]).sum(-1)
+    pulses = np.asarray(pulses, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)
+    lead = np.broadcast_shapes(pulses.shape[:-2], t.shape)
+    t = np.broadcast_to(t, lead)
+    flat = np.ascontiguousarray(np.broadcast_to(pulses, lead + pulses.shape[-2:]).reshape((-1,) + pulses.shape[-2:]))
+    out = np.empty((2, flat.shape[0]))
+    _pulse_sums(flat, np.ascontiguousarray(t.reshape(-1)), out)
+    return out[0].reshape(lead), out[1].reshape(lead)

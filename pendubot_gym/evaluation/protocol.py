@@ -61,6 +61,7 @@ __all__ = [
     "CategoryResult",
     "build_categories",
     "run_category",
+    "run_categories",
     "run_loop",
     "load_compare_policy",
     "evaluate_policy",
@@ -359,33 +360,40 @@ def _make_env(plant: Plant, n: int, kwargs: dict[str, Any], randomize: bool, n_s
                         max_episode_steps=n_steps, parallel=parallel, **kw)
 
 
-def _group_runs(category: Category) -> list[tuple[dict[str, Any], list[int]]]:
-    groups: dict[str, tuple[dict[str, Any], list[int]]] = {}
-    for i, r in enumerate(category.runs):
-        key = repr(sorted(r.env_kwargs.items()))
-        groups.setdefault(key, (r.env_kwargs, []))[1].append(i)
-    return list(groups.values())
-
-
 def _limit(plant: Plant) -> float:
     return float(plant.env_kwargs.get("torque_limit", 5.0))
 
 
 def run_category(policy: Any, category: Category, plant: Plant, n_steps: int | None = None, keep: int = 1,
                  progress: bool | str = False, parallel: bool | None = False) -> CategoryResult:
-    """Run every run of ``category`` together in one batched env (one per distinct constructor
-    kwargs, if a category asks for them: then stepped in lockstep), one ``policy.predict`` per
-    step on the whole ``(B, 6)`` batch. ``keep`` rows (the first ones) keep their trajectories.
-    ``parallel`` goes to the batched env: ``False`` (default) steps serially, which is the faster
-    way on this project's two shared cores under load; ``None`` lets the env measure and choose
-    (threads are about 1.6x faster on idle cores). Results are the same bit for bit."""
+    """Every run of ``category`` in one batch: :func:`run_categories` of that one category."""
+    return run_categories(policy, [category], plant, n_steps, keep, progress, parallel)[category.name]
+
+
+def run_categories(policy: Any, categories: Sequence[Category], plant: Plant, n_steps: int | None = None,
+                   keep: int = 1, progress: bool | str = False, parallel: bool | None = False
+                   ) -> dict[str, CategoryResult]:
+    """Every run of all ``categories`` stepped together as one batch, one ``policy.predict`` per
+    step on the whole ``(B, 6)`` batch: one batched env per distinct constructor kwargs (and
+    friction randomisation), stepped in lockstep. ``keep`` rows (the first ones of each category)
+    keep their trajectories. Each category's ``wall_time`` is its share (by runs) of the batch's.
+
+    ``parallel`` goes to the batched envs: ``False`` (default) steps serially; ``None`` lets each
+    env measure and choose (threads win on idle cores). Results are the same bit for bit, and a
+    run's outcome does not depend on the batch it is in (its seed, options and perturbation
+    draws are its own)."""
     from agents.policy import as_policy
 
     policy = as_policy(policy)
     n_steps = plant.n_steps if n_steps is None else int(n_steps)
     dt = plant.control_dt
-    B = len(category.runs)
-    groups = _group_runs(category)
+    runs = [r for c in categories for r in c.runs]
+    randomize = [c.randomize for c in categories for _ in c.runs]
+    B = len(runs)
+    groups: dict[str, tuple[dict[str, Any], bool, list[int]]] = {}
+    for i, r in enumerate(runs):
+        key = repr((randomize[i], sorted(r.env_kwargs.items())))
+        groups.setdefault(key, (r.env_kwargs, randomize[i], []))[2].append(i)
     t0 = time.perf_counter()
     envs, l1, l2 = [], np.empty(B), np.empty(B)
     obs = np.empty((B, 6))
@@ -393,10 +401,10 @@ def run_category(policy: Any, category: Category, plant: Plant, n_steps: int | N
     torque = np.zeros((B, n_steps + 1))
     upright = np.zeros((B, n_steps), dtype=bool)
     diverged = np.zeros(B, dtype=bool)
-    for kwargs, rows in groups:
-        env = _make_env(plant, len(rows), kwargs, category.randomize, n_steps, parallel)
-        seeds = [category.runs[i].seed for i in rows]
-        opts = [category.runs[i].options for i in rows]
+    for kwargs, rand, rows in groups.values():
+        env = _make_env(plant, len(rows), kwargs, rand, n_steps, parallel)
+        seeds = [runs[i].seed for i in rows]
+        opts = [runs[i].options for i in rows]
         env.reset(seed=seeds)
         if any(o for o in opts):
             env.reset_subenvs(np.arange(len(rows)), seeds, opts)
@@ -407,7 +415,7 @@ def run_category(policy: Any, category: Category, plant: Plant, n_steps: int | N
             l1[rows[j]], l2[rows[j]] = p.l1, p.l2
         envs.append((env, rows))
     single = len(envs) == 1
-    pert = Perturbation(category.runs, n_steps, _limit(plant))
+    pert = Perturbation(runs, n_steps, _limit(plant))
     seen = pert.start(obs) if pert.active else obs
     policy.reset()
     state, start = None, np.ones(B, dtype=bool)
@@ -415,8 +423,8 @@ def run_category(policy: Any, category: Category, plant: Plant, n_steps: int | N
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=n_steps, desc=str(progress) if isinstance(progress, str) else category.name, leave=False,
-                   unit="step", mininterval=0.5)
+        desc = progress if isinstance(progress, str) else ", ".join(c.name for c in categories)
+        bar = tqdm(total=n_steps, desc=f"{desc} ({B} runs)", leave=False, unit="step", mininterval=0.5)
     try:
         for k in range(n_steps):
             action, state = policy.predict(seen, state=state, episode_start=start, deterministic=True)
@@ -429,12 +437,16 @@ def run_category(policy: Any, category: Category, plant: Plant, n_steps: int | N
                 o, _, _, _, info = env.step(action if single else action[rows])
                 if single:
                     obs[:] = o[:, :6]
+                    states[:, k + 1] = info["state"]
+                    torque[:, k] = info["torque"]
+                    upright[:, k] = info["upright"]
+                    diverged |= info["diverged"]
                 else:
                     obs[rows] = o[:, :6]
-                states[rows, k + 1] = info["state"]
-                torque[rows, k] = info["torque"]
-                upright[rows, k] = info["upright"]
-                diverged[rows] |= info["diverged"]
+                    states[rows, k + 1] = info["state"]
+                    torque[rows, k] = info["torque"]
+                    upright[rows, k] = info["upright"]
+                    diverged[rows] |= info["diverged"]
             seen = pert.observe(obs) if pert.active else obs
             if bar is not None:
                 bar.update(1)
@@ -445,7 +457,13 @@ def run_category(policy: Any, category: Category, plant: Plant, n_steps: int | N
             env.close()
     torque[:, -1] = torque[:, -2]
     wall = time.perf_counter() - t0
-    return _score(category, plant, states, torque, upright, diverged, l1, l2, dt, wall, B * n_steps, keep)
+    out, lo = {}, 0
+    for c in categories:
+        rows = slice(lo, lo + len(c.runs))
+        lo += len(c.runs)
+        out[c.name] = _score(c, plant, states[rows], torque[rows], upright[rows], diverged[rows], l1[rows], l2[rows],
+                             dt, wall * len(c.runs) / max(B, 1), len(c.runs) * n_steps, keep)
+    return out
 
 
 def _score(category: Category, plant: Plant, states, torque, upright, diverged, l1, l2, dt, wall, env_steps,
@@ -554,20 +572,33 @@ def load_compare_policy(spec: str, env: Any, reference_overrides: dict[str, Any]
 
 def evaluate_policy(spec: str, plant: Plant, categories: Sequence[Category], n_steps: int | None = None,
                     progress: bool = False, on_category: Callable[[str], None] | None = None,
-                    parallel: bool | None = False) -> dict[str, CategoryResult]:
-    """Every category for one policy spec: ``{category name: CategoryResult}``."""
+                    parallel: bool | None = False, merge: bool = True) -> dict[str, CategoryResult]:
+    """Every category for one policy spec: ``{category name: CategoryResult}``.
+
+    ``merge`` (default): two batches, the swing-up categories (nominal, randomised friction) and
+    the whole robustness benchmark (its seven categories as one batch of all their runs), so
+    that the per-step cost of the policy and the env is shared by as many rows as possible.
+    ``merge=False``: one batch per category. The numbers are the same either way."""
     env = gym.make(plant.env_id, **plant.env_kwargs)
     try:
         policy = load_compare_policy(spec, env, plant.reference_overrides)
     finally:
         env.close()
+    if merge:
+        batches = [[c for c in categories if c.name not in ROBUSTNESS], [c for c in categories if c.name in ROBUSTNESS]]
+    else:
+        batches = [[c] for c in categories]
     out = {}
-    for cat in categories:
-        label = f"{spec} | {cat.name}" if progress else False
-        out[cat.name] = run_category(policy, cat, plant, n_steps, progress=label, parallel=parallel)
+    for batch in batches:
+        if not batch:
+            continue
+        label = (f"{spec} | " + ("robustness" if batch[0].name in ROBUSTNESS and len(batch) > 1
+                                 else ", ".join(c.name for c in batch))) if progress else False
+        out.update(run_categories(policy, batch, plant, n_steps, progress=label, parallel=parallel))
         if on_category is not None:
-            on_category(cat.name)
-    return out
+            for c in batch:
+                on_category(c.name)
+    return {c.name: out[c.name] for c in categories}
 
 
 def summarize(results: dict[str, CategoryResult]) -> dict[str, Any]:

@@ -229,10 +229,12 @@ class ReferencePolicy(Policy):
         omega_hat = self.observer.estimate(z, dqa)
 
         e = balance_error(x)
-        inside = np.all(np.abs(e) <= self.region, axis=1)
-        if self.lyapunov_level is not None:
-            inside &= self.balancer.lyapunov(e) <= self.lyapunov_level
-        switch = (mode == 0.0) & inside
+        switch = (mode == 0.0) & np.all(np.abs(e) <= self.region, axis=1)
+        if self.lyapunov_level is not None and switch.any():
+            # only the rows that would switch need the level test (row by row, so a subset
+            # gives the same numbers as the whole batch)
+            cand = np.flatnonzero(switch)
+            switch[cand] = self.balancer.lyapunov(e[cand]) <= self.lyapunov_level
         new_mode = np.where(switch, 1.0, mode)
         fell = np.zeros(obs.shape[0], dtype=bool)
         if self.fallback is not None:
@@ -250,11 +252,15 @@ class ReferencePolicy(Policy):
             if self.swing_up_policy is not None:
                 learned, _ = self.swing_up_policy.predict(obs, deterministic=True)
                 tau_sw = np.clip(np.asarray(learned, dtype=np.float64).reshape(-1), -1.0, 1.0) * self.model.torque_limit
+                tau = np.where(balancing, tau_bal, tau_sw)
             else:
-                tau_sw = self.swing_up.sampled_torque(
-                    x, dhat, omega_hat if self.compensate_swing_up else None, self.swing_up_lead * dt
+                # the law of (18) on the rows still swinging only (it works row by row)
+                rows = np.flatnonzero(~balancing)
+                tau = tau_bal.copy()
+                tau[rows] = self.swing_up.sampled_torque(
+                    x[rows], dhat[rows], omega_hat[rows] if self.compensate_swing_up else None,
+                    self.swing_up_lead * dt,
                 )
-            tau = np.where(balancing, tau_bal, tau_sw)
         lim = self.model.torque_limit
         tau = np.clip(np.nan_to_num(tau, nan=0.0, posinf=lim, neginf=-lim), -lim, lim)
         # The torque the env will apply: the float32 action times the limit.

@@ -495,8 +495,8 @@ def rhs(x: np.ndarray, ua: float, uu: float, p: np.ndarray) -> np.ndarray:
 
 
 @_jit
-def _model_terms_columns(x, p, out):
-    n = x.shape[0]
+def _model_terms_columns(xc, p, out):
+    n = xc.shape[0] // 4
     th1 = p[0]
     th2 = p[1]
     th3 = p[2]
@@ -504,9 +504,9 @@ def _model_terms_columns(x, p, out):
     th5 = p[4]
     for i in range(n):
         # the frictionless accelerations at zero torque, and their change per N m of ua
-        fa, fu = _accel(x[i, 0], x[i, 1], x[i, 2], x[i, 3], 0.0, 0.0, th1, th2, th3, th4, th5,
+        fa, fu = _accel(xc[i], xc[n + i], xc[2 * n + i], xc[3 * n + i], 0.0, 0.0, th1, th2, th3, th4, th5,
                         0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, True)
-        su, cu = sincos(x[i, 1])
+        su, cu = sincos(xc[n + i])
         inv_xi = 1.0 / (th1 * th2 - th3 * th3 * cu * cu)
         out[i] = fa
         out[n + i] = th2 * inv_xi
@@ -524,24 +524,29 @@ def model_terms_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     """
     x = np.asarray(x, dtype=np.float64)
     out = np.empty(4 * x.shape[0])
-    _model_terms_columns(x, np.asarray(p, dtype=np.float64), out)
+    _model_terms_columns(np.ascontiguousarray(x.T).reshape(-1), np.asarray(p, dtype=np.float64), out)
     return out.reshape(4, x.shape[0]).T
 
 
 @_jit
-def energy_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Total energy ``E = 1/2 dq^T M dq + th4 sin qa + th5 sin(qa + qu)`` (J) of each row of ``x``."""
-    n = x.shape[0]
-    out = np.empty(n)
+def _energy_columns(xc, p, out):
+    n = out.size
     for i in range(n):
-        dqa = x[i, 2]
-        dqu = x[i, 3]
-        sa, ca = sincos(x[i, 0])
-        su, cu = sincos(x[i, 1])
+        dqa = xc[2 * n + i]
+        dqu = xc[3 * n + i]
+        sa, ca = sincos(xc[i])
+        su, cu = sincos(xc[n + i])
         m12 = p[1] + p[2] * cu
         m11 = p[0] + p[1] + 2.0 * p[2] * cu
         kinetic = 0.5 * (m11 * dqa * dqa + 2.0 * m12 * dqa * dqu + p[1] * dqu * dqu)
         out[i] = kinetic + p[3] * sa + p[4] * (sa * cu + ca * su)
+
+
+def energy_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Total energy ``E = 1/2 dq^T M dq + th4 sin qa + th5 sin(qa + qu)`` (J) of each row of ``x`` ``(N, 4)``."""
+    x = np.asarray(x, dtype=np.float64)
+    out = np.empty(x.shape[0])
+    _energy_columns(np.ascontiguousarray(x.T).reshape(-1), np.asarray(p, dtype=np.float64), out)
     return out
 
 

@@ -67,6 +67,9 @@ def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Catego
     policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
     env.close()
     per_cat = max(1, loop_runs // max(1, len(rob)))
+    # untimed warm-up: the single env's compiled functions (cached on disk, compiled on a fresh
+    # machine) must not count against the loop
+    proto.run_loop(policy, rob[0], plant, [0], 5)
     loop_s, n_loop, same = 0.0, 0, True
     for c in rob:
         rows = list(np.linspace(0, len(c.runs) - 1, min(per_cat, len(c.runs))).round().astype(int))

@@ -308,14 +308,18 @@ class Perturbation:
         self.sig_v = column("velocity_noise", 0.0)
         self.delay = column("delay", 0).astype(int)
         self.active = bool(np.any(self.k != 1.0) or self.sig_tau.any() or self.sig_v.any() or self.delay.any())
-        noisy = self.sig_tau.any() or self.sig_v.any()
+        noisy = (self.sig_tau != 0.0) | (self.sig_v != 0.0)
         self.normals = None
-        if noisy:
-            self.normals = np.stack([np.random.default_rng([r.seed, 1]).standard_normal((n_steps, 3)) for r in runs])
+        if noisy.any():
+            # draws only for the runs that use them (the others' noise terms are zero anyway)
+            self.normals = np.zeros((b, n_steps, 3))
+            for i in np.flatnonzero(noisy):
+                self.normals[i] = np.random.default_rng([runs[i].seed, 1]).standard_normal((n_steps, 3))
         self.tau = np.zeros(b)
         self.k_step = 0
         d = int(self.delay.max()) + 1 if b else 1
-        self.history = np.zeros((d, b, 6))
+        self.history = np.zeros((d, b, 6))  # a ring: row (head - j) % d is the observation of j steps ago
+        self.head = 0
         self.rows = np.arange(b)
 
     def start(self, obs: np.ndarray) -> np.ndarray:
@@ -344,9 +348,12 @@ class Perturbation:
         self.k_step += 1
         if self.normals is not None and self.k_step < self.normals.shape[1]:
             obs = self._noisy(obs)
-        self.history = np.roll(self.history, 1, axis=0) if self.history.shape[0] > 1 else self.history
-        self.history[0] = obs
-        return self.history[self.delay, self.rows]
+        d = self.history.shape[0]
+        if d == 1:
+            return obs.copy()
+        self.head = (self.head + 1) % d
+        self.history[self.head] = obs
+        return self.history[(self.head - self.delay) % d, self.rows]
 
 
 def _make_env(plant: Plant, n: int, kwargs: dict[str, Any], randomize: bool, n_steps: int,

@@ -409,10 +409,12 @@ def _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, rows):
 
 @_jit
 def _plan(p: np.ndarray, n_substeps: np.ndarray, max_block: int):
-    """Rows ordered by (elbow friction, ``g5 == g2``, substeps) and cut into blocks of at most
-    ``max_block`` rows of equal flags: ``(order, bounds)``, block ``b`` being the rows
-    ``order[bounds[b]:bounds[b + 1]]``. Rows without elbow friction do not pay for its terms,
-    and rows with equal substeps come together, so that few wait (masked) for another's."""
+    """Rows ordered by (elbow friction, ``g5 == g2``, substeps) and cut into blocks of equal flags
+    and at most ``max_block`` rows: ``(order, bounds)``, block ``b`` being the rows
+    ``order[bounds[b]:bounds[b + 1]]``. Rows without elbow friction do not pay for its terms, and
+    a block ends where the substeps change once it has 32 rows, so that few rows wait (masked)
+    for another's substeps while blocks stay wide enough for SIMD. The order within a block does
+    not matter: rows are independent."""
     n = p.shape[0]
     key = np.empty(n, dtype=np.int64)
     for i in range(n):
@@ -422,12 +424,14 @@ def _plan(p: np.ndarray, n_substeps: np.ndarray, max_block: int):
                 elbow = True
         share = p[i, 9] == p[i, 6] and p[i, 15] == p[i, 12]
         key[i] = (2 * elbow + share) * (1 << 40) + n_substeps[i]
-    order = np.argsort(key, kind="mergesort")
+    order = np.argsort(key)
     bounds = np.empty(n + 1, dtype=np.int64)
     n_blocks = 0
     bounds[0] = 0
     for i in range(1, n + 1):
-        if i == n or key[order[i]] >> 40 != key[order[i - 1]] >> 40 or i - bounds[n_blocks] >= max_block:
+        size = i - bounds[n_blocks]
+        if i == n or key[order[i]] >> 40 != key[order[i - 1]] >> 40 or size >= max_block or (
+                size >= 32 and key[order[i]] != key[order[i - 1]]):
             n_blocks += 1
             bounds[n_blocks] = i
     return order, bounds[: n_blocks + 1]

@@ -90,6 +90,22 @@ def test_batched_equals_one_env_at_a_time():
         np.testing.assert_array_equal(success, batched.success)
 
 
+def test_one_batch_equals_one_batch_per_category():
+    """The robustness benchmark as one batch (run_categories, the compare's default) gives every
+    run exactly the numbers of its category's own batch: runs do not depend on their batch."""
+    policy = _reference()
+    cats = [c for c in _categories() if c.name in proto.ROBUSTNESS]
+    merged = proto.run_categories(policy, cats, PLANT, n_steps=STEPS)
+    assert list(merged) == [c.name for c in cats]
+    assert sum(r.wall_time for r in merged.values()) > 0
+    for c in cats:
+        alone = proto.run_category(policy, c, PLANT, n_steps=STEPS)
+        np.testing.assert_array_equal(merged[c.name].success, alone.success)
+        np.testing.assert_array_equal(merged[c.name].states, alone.states)
+        for key, val in alone.metrics.items():
+            np.testing.assert_array_equal(merged[c.name].metrics[key], val)
+
+
 def test_noise_category_score_counts_passing_levels():
     runs = [proto.Run(level, i) for i, level in enumerate([0.0, 0.0, 0.5, 0.5])]
     res = proto.CategoryResult("torque_noise", runs, np.array([True, True, True, False]), np.zeros(4),

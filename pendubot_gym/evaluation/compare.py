@@ -7,7 +7,8 @@
 Writes ``report.md``, ``results.json``, ``summary.csv``, ``robustness.csv``,
 ``robustness_success.csv``, ``levels.csv`` and PNG plots into ``--out``. The protocol is
 ``pendubot_gym.evaluation.protocol`` (every run of a category batched, one ``predict`` per step on
-the whole batch); the report is ``pendubot_gym.evaluation.report``.
+the whole batch: the swing-up categories in one batch, the seven robustness categories in
+another); the report is ``pendubot_gym.evaluation.report``.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ def _resolve(spec: str) -> str:
 
 
 def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Category], results: dict[str, Any],
-                    loop_runs: int, n_steps: int | None) -> dict[str, Any]:
+                    loop_runs: int, n_steps: int | None, threads: str = "auto") -> dict[str, Any]:
     """Batched time of the whole robustness benchmark (measured in the run) against the same runs
     stepped one env at a time: ``loop_runs`` of them, spread over the categories, timed in a loop."""
     import gymnasium as gym
@@ -85,6 +86,7 @@ def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Catego
         "loop_per_run_ms": 1e3 * per_run_loop, "same_success": same, "ratio": per_run_loop / per_run_batched,
         "loop_estimate_full_s": per_run_loop * total_runs,
         "substeps": int(round(plant.control_dt / float(plant.env_kwargs.get("sim_dt", 0.001)))),
+        "threads": threads,
     }
 
 
@@ -103,8 +105,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--loop-runs", type=int, default=14, help="runs timed one env at a time for the speed-up")
     p.add_argument("--quick", action="store_true", help="tiny budget: 3 episodes, 3 levels, 5 s episodes")
     p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--threads", action="store_true",
-                   help="let the batched envs use numba's threads when measured faster (default: serial)")
+    p.add_argument("--serial", action="store_true",
+                   help="step the batched envs serially (default: each env measures whether numba's threads "
+                        "are faster on this machine and uses them if so)")
     args = p.parse_args(argv)
     if args.quick:
         args.episodes, args.levels, args.repeats, args.pulse_runs = 3, 3, 2, 2
@@ -133,7 +136,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         t0 = time.perf_counter()
         try:
             res = proto.evaluate_policy(_resolve(spec), plant, cats, n_steps, progress=not args.no_progress,
-                                        parallel=None if args.threads else False)
+                                        parallel=False if args.serial else None)
         except (ValueError, FileNotFoundError) as exc:  # a policy that cannot be built for this plant
             print(f"{spec}: skipped ({exc})", flush=True)
             skipped.append(f"`{spec}` was not run: {exc}")
@@ -148,10 +151,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"{spec}: nominal {summaries[spec]['categories']['nominal']['success']:.2f}, robustness "
               f"{summaries[spec]['robustness_score']:.3f} ({per_policy[spec]:.1f} s)", flush=True)
     total = time.perf_counter() - t_start
-    speedup = [measure_speedup(specs[0], plant, cats, raw[specs[0]], args.loop_runs, n_steps)] if specs else []
+    speedup = [measure_speedup(specs[0], plant, cats, raw[specs[0]], args.loop_runs, n_steps,
+                               "off (--serial)" if args.serial else "when measured faster")] if specs else []
     notes = [
-        "Every category runs as one batch: one batched env per distinct constructor argument (the noise, "
-        "response and delay levels are env-wide scalars), all stepped in lockstep, one predict per step.",
+        "Two batches per policy: the nominal and randomised-friction swing-ups, and the whole robustness "
+        "benchmark (its seven categories, every run); a batch is one batched env per distinct constructor "
+        "argument, stepped in lockstep, with one predict per step on all its rows. Sensor noise, torque noise, "
+        "torque response and delay are applied per run around the env (the same formulas as the env's).",
         "torque_response goes to 1.9 (ours must be in (0, 2)); delay levels are whole control steps; pulses are "
         "rectangles with the impulse of RealAIGym's Gaussians.",
         "Model parameters change in the plant only (the controllers keep the nominal model); our inertias are "

@@ -1,17 +1,22 @@
-"""The comparison protocol: every run of a category batched, one ``predict`` per step on the batch.
+"""The comparison protocol: every run batched, one ``predict`` per step on the whole batch.
 
 A *plant* (:data:`PLANTS`) fixes the env id and kwargs, the episode length and the success rule;
 :func:`build_categories` lists the protocol's categories for it, each a list of runs (a level,
-a seed, per-run reset options, and the env kwargs the run needs). :func:`run_category` steps all
-runs of one category together:
+a seed, per-run reset options, the env kwargs and the sensor/actuator perturbation the run
+needs). :func:`run_categories` steps all runs of several categories together (the compare runs
+the seven robustness categories as one batch), :func:`run_category` those of one:
 
 * runs that differ only in what the batched env can vary per sub-env (model parameters,
   friction, torque pulses, seeds: ``reset_subenvs`` options) share one
   :class:`~pendubot_gym.vector_env.PendubotVectorEnv`;
-* runs that need a different *constructor* argument (``measurement_noise``, ``torque_noise``,
-  ``torque_response``, ``delay``: scalars of the env's config, one per env) get one batched env
-  per level, and the envs of the category are stepped in lockstep: the policy still sees the
-  whole category as one ``(B, 6)`` batch and is called once per step.
+* velocity noise, torque noise, torque response and delay are applied per run around the env
+  (:class:`Perturbation`, the env's formulas), so runs with different levels share it too;
+* runs that need a different *constructor* argument (or the friction randomisation) get a
+  batched env of their own, and the envs of a batch are stepped in lockstep: the policy still
+  sees the whole batch as one ``(B, 6)`` array and is called once per step.
+
+A run's outcome does not depend on the batch it is in (tested): its seed, options and noise
+draws are its own, and the kernel gives each row the numbers of the single env.
 
 Categories (RealAIGym's robustness v2 as far as the env supports it, anchors.md):
 

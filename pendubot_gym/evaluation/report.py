@@ -355,7 +355,8 @@ def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
     for sp in data.get("speedup", []):
         lines.append(
             f"* `{sp['policy']}` on `{sp['plant']}`, robustness benchmark ({sp['runs']} runs, "
-            f"{sp['env_steps']:,} env-steps): batched {sp['batched_s']:.2f} s "
+            f"{sp['env_steps']:,} env-steps, one batch, numba threads: {sp.get('threads', '?')}): "
+            f"batched {sp['batched_s']:.2f} s "
             f"({sp['batched_per_run_ms']:.2f} ms per run). Loop (one `gym.make` env at a time, one `predict` per env "
             f"and step) on a subset of {sp['loop_runs']} of those runs: {sp['loop_s']:.2f} s "
             f"({sp['loop_per_run_ms']:.1f} ms per run; same successes as batched: {sp['same_success']}). "

@@ -34,6 +34,9 @@ import math
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
 __all__ = [
     "NP",
@@ -112,13 +115,28 @@ def sincos(x: float) -> tuple[float, float]:
     return sn, cs
 
 
+@intrinsic
+def _pow2(typingctx, k):
+    """``2.0 ** k`` for an integer ``k`` in [-1022, 1023]: ``k + 1023`` written into the exponent
+    bits (exact, and a plain integer op that vectorises, unlike ``ldexp``)."""
+    if not isinstance(k, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        v = context.cast(builder, args[0], signature.args[0], types.int64)
+        bits = builder.shl(builder.add(v, ir.Constant(ir.IntType(64), 1023)), ir.Constant(ir.IntType(64), 52))
+        return builder.bitcast(bits, ir.DoubleType())
+
+    return types.float64(k), codegen
+
+
 @_inline
 def tanh(x: float) -> float:
     """``tanh x`` as ``-e / (2 + e)`` with ``e = expm1(-2|x|)`` and the sign of ``x`` (exactly odd).
 
-    ``expm1`` by reduction with ln 2 (``2^k`` assembled exactly from the bits of ``k``) and its
-    Taylor series to ``r^13`` on ``|r| <= ln2 / 2``. Exactly ``+-1`` for ``|x| >= 20`` (libm's
-    saturates from 19.06); within 2 ulp of the correctly rounded value elsewhere.
+    ``expm1(y) = 2^k expm1(r) + (2^k - 1)`` with ``y = k ln2 + r``, ``|r| <= ln2 / 2`` and the
+    Taylor series of ``expm1(r)`` to ``r^13``. Exactly ``+-1`` for ``|x| >= 20`` (libm's saturates
+    from 19.06); within 2 ulp of the correctly rounded value elsewhere.
     """
     y = max(-2.0 * abs(x), -40.0)
     k = math.floor(y * _INV_LN2 + 0.5)  # -58..0
@@ -126,25 +144,7 @@ def tanh(x: float) -> float:
     em = r * (1.0 + r * (1.0 / 2.0 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (
         1.0 / 5040.0 + r * (1.0 / 40320.0 + r * (1.0 / 362880.0 + r * (1.0 / 3628800.0 + r * (1.0 / 39916800.0 + r * (
             1.0 / 479001600.0 + r * (1.0 / 6227020800.0)))))))))))))
-    # 2^k, k = -(b0 + 2 b1 + 4 b2 + ... + 32 b5): a product of exact powers of two
-    m = -k
-    q = math.floor(m * 0.5)
-    b0 = m - 2.0 * q
-    m = q
-    q = math.floor(m * 0.5)
-    b1 = m - 2.0 * q
-    m = q
-    q = math.floor(m * 0.5)
-    b2 = m - 2.0 * q
-    m = q
-    q = math.floor(m * 0.5)
-    b3 = m - 2.0 * q
-    m = q
-    q = math.floor(m * 0.5)
-    b4 = m - 2.0 * q
-    b5 = q
-    pw = ((1.0 - 0.5 * b0) * (1.0 - 0.75 * b1) * (1.0 - 0.9375 * b2) * (1.0 - 0.99609375 * b3)
-          * (1.0 - 0.9999847412109375 * b4) * (1.0 - 0.99999999976716935634613037109375 * b5))
+    pw = _pow2(k)
     e = pw * em + (pw - 1.0)
     # at |x| >= 20, y = -40 and e rounds to -1: the quotient is exactly 1, no select needed
     return math.copysign(-e / (2.0 + e), x)
@@ -357,12 +357,30 @@ def _combine_rows(m, s, X, S, K, A, h, n_substeps, k):
         for i in range(m):
             s6 = h[i] / 6.0
             on = k < n_substeps[i]
-            for j in range(4):
-                slope = A[(j - 2) * m + i] if j >= 2 else S[(j + 2) * m + i]
-                new = X[j * m + i] + s6 * (K[j * m + i] + w * slope)
-                X[j * m + i] = new if on else X[j * m + i]
-                S[j * m + i] = X[j * m + i]
-                K[j * m + i] = 0.0
+            x0 = X[i]
+            x1 = X[m + i]
+            x2 = X[2 * m + i]
+            x3 = X[3 * m + i]
+            n0 = x0 + s6 * (K[i] + w * S[2 * m + i])
+            n1 = x1 + s6 * (K[m + i] + w * S[3 * m + i])
+            n2 = x2 + s6 * (K[2 * m + i] + w * A[i])
+            n3 = x3 + s6 * (K[3 * m + i] + w * A[m + i])
+            n0 = n0 if on else x0
+            n1 = n1 if on else x1
+            n2 = n2 if on else x2
+            n3 = n3 if on else x3
+            X[i] = n0
+            X[m + i] = n1
+            X[2 * m + i] = n2
+            X[3 * m + i] = n3
+            S[i] = n0
+            S[m + i] = n1
+            S[2 * m + i] = n2
+            S[3 * m + i] = n3
+            K[i] = 0.0
+            K[m + i] = 0.0
+            K[2 * m + i] = 0.0
+            K[3 * m + i] = 0.0
 
 
 @_jit
@@ -457,6 +475,16 @@ def integrate_batch(
 
 
 @nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", parallel=True)
+def _integrate_lanes(x, ua, uu, p, h, n_substeps, v_max, status, n_lanes):
+    order, bounds = _plan(p, n_substeps, max(64, x.shape[0] // (4 * n_lanes)))
+    n_blocks = bounds.size - 1
+    # lane t takes blocks t, t + n_lanes, ...: neighbouring blocks cost about the same (sorted
+    # by substeps), so the lanes get about equal work
+    for t in nb.prange(n_lanes):
+        for b in range(t, n_blocks, n_lanes):
+            _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, order[bounds[b]:bounds[b + 1]])
+
+
 def integrate_batch_parallel(
     x: np.ndarray,
     ua: np.ndarray,
@@ -467,12 +495,10 @@ def integrate_batch_parallel(
     v_max: float,
     status: np.ndarray,
 ) -> None:
-    """:func:`integrate_batch` with the groups cut into blocks of at most ``N / 8`` rows (and at
-    least 64) shared out over numba's threads (``prange``); each block is vectorised as in the
-    serial loop, so the results are the same bit for bit."""
-    order, bounds = _plan(p, n_substeps, max(64, x.shape[0] // 8))
-    for b in nb.prange(bounds.size - 1):
-        _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, order[bounds[b]:bounds[b + 1]])
+    """:func:`integrate_batch` with the row blocks shared out over numba's threads, one lane of
+    blocks per thread; each block is vectorised as in the serial loop, so the results are the
+    same bit for bit."""
+    _integrate_lanes(x, ua, uu, p, h, n_substeps, v_max, status, nb.get_num_threads())
 
 
 @_jit

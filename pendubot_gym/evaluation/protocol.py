@@ -325,7 +325,7 @@ class Perturbation:
         d = int(self.delay.max()) + 1 if b else 1
         self.history = np.zeros((d, b, 6))  # a ring: row (head - j) % d is the observation of j steps ago
         self.head = 0
-        self.rows = np.arange(b)
+        self.late = np.flatnonzero(self.delay > 0)  # the rows that see an old observation
 
     def start(self, obs: np.ndarray) -> np.ndarray:
         """The first observation; fills the delay line."""
@@ -358,7 +358,10 @@ class Perturbation:
             return obs.copy()
         self.head = (self.head + 1) % d
         self.history[self.head] = obs
-        return self.history[(self.head - self.delay) % d, self.rows]
+        seen = obs.copy()
+        late = self.late
+        seen[late] = self.history[(self.head - self.delay[late]) % d, late]
+        return seen
 
 
 def _make_env(plant: Plant, n: int, kwargs: dict[str, Any], randomize: bool, n_steps: int,

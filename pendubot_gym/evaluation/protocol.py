@@ -420,9 +420,10 @@ def run_categories(policy: Any, categories: Sequence[Category], plant: Plant, n_
         env = _make_env(plant, len(rows), kwargs, rand, n_steps, parallel)
         seeds = [runs[i].seed for i in rows]
         opts = [runs[i].options for i in rows]
-        env.reset(seed=seeds)
-        if any(o for o in opts):
+        if any(o for o in opts):  # one reset with each run's seed and options
             env.reset_subenvs(np.arange(len(rows)), seeds, opts)
+        else:
+            env.reset(seed=seeds)
         rows = np.asarray(rows)
         obs[rows] = env.observations[:, :6]
         states[rows, 0] = env.state

@@ -318,7 +318,7 @@ def _stage_rows(m, S, P, ua, uu, A, elbow, share):
         )
 
 
-@_jit
+@_inline
 def _stage_rows_flags(m, S, P, ua, uu, A, elbow, share):
     # one compiled loop per flag pair (literal flags fold the branches away)
     if elbow:
@@ -332,7 +332,7 @@ def _stage_rows_flags(m, S, P, ua, uu, A, elbow, share):
         _stage_rows(m, S, P, ua, uu, A, False, False)
 
 
-@_jit
+@_inline
 def _combine_rows(m, s, X, S, K, A, h, n_substeps, k):
     """After stage ``s`` of substep ``k``: add the slopes to the sums ``K`` and form the next stage
     input ``S``, or (last stage) the new state ``X`` for the rows that take substep ``k``."""
@@ -476,7 +476,7 @@ def integrate_batch(
 
 @nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy", parallel=True)
 def _integrate_lanes(x, ua, uu, p, h, n_substeps, v_max, status, n_lanes):
-    order, bounds = _plan(p, n_substeps, max(64, x.shape[0] // (4 * n_lanes)))
+    order, bounds = _plan(p, n_substeps, max(64, x.shape[0] // (2 * n_lanes)))
     n_blocks = bounds.size - 1
     # lane t takes blocks t, t + n_lanes, ...: neighbouring blocks cost about the same (sorted
     # by substeps), so the lanes get about equal work

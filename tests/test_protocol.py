@@ -129,3 +129,25 @@ def test_compare_quick_end_to_end(tmp_path):
     report = (out / "report.md").read_text()
     assert "| policy | nominal success" in report and "Speed-up per run" in report
     assert data["speedup"][0]["same_success"]
+    # the generated paper-vs-learner sentences name both and compare their numbers
+    assert "The paper's controller (`reference`) against the best pure learner (`models/ppo_PendubotSwingUp-v0`)" \
+        in report
+
+
+def test_paper_vs_learner_sentences_follow_the_numbers():
+    from pendubot_gym.evaluation.report import _paper_vs_learner
+
+    def row(success, ttb, lc):
+        return {"nominal_success": success, "randomized_success": success, "time_to_balance": ttb,
+                "torque_smoothness": 0.3, "limit_cycle_qa_mrad": lc, "robustness_score": 0.5}
+
+    rows = {"reference": row(0.9, 2.0, 1.0), "models/a": row(1.0, 1.2, 9.0), "models/b": row(0.5, 1.0, 9.0)}
+    cats = {"reference": {"model": 0.5, "pulses": 0.1, "delay": 0.2}, "models/a": {"model": 0.7, "pulses": 0.1,
+                                                                                   "delay": 0.0}}
+    pols = {p: {"categories": {c: {"score": v} for c, v in cs.items()}} for p, cs in cats.items()}
+    out = " ".join(_paper_vs_learner(rows, pols, {"pure learner": ["models/a", "models/b"]},
+                                     {"models/a": 0.4, "models/b": 0.9}))
+    assert "best pure learner (`models/a`)" in out  # highest nominal success wins over robustness
+    assert "nominal success 90 % vs 100 %" in out and "limit cycle at the top 1 vs 9 mrad" in out
+    assert "the reference scores higher in `delay`" in out and "the learner in `model`" in out
+    assert "they tie in `pulses`" in out

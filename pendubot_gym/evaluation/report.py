@@ -302,6 +302,55 @@ def discussion(data: dict[str, Any]) -> list[str]:
         if a is not None and b is not None:
             out.append(f"At the top the observer-based law leaves a limit cycle of {_fmt(a)} mrad in qa, LQR alone "
                        f"{_fmt(b)} mrad (nominal successes).")
+    out += _paper_vs_learner(rows, pols, groups, rob)
+    return out
+
+
+def _paper_vs_learner(rows: dict[str, dict[str, Any]], pols: dict[str, Any], groups: dict[str, list[str]],
+                      rob: dict[str, float]) -> list[str]:
+    """The paper's controller (``reference``) against the best pure learner and the hybrid."""
+    learners = [p for p in groups.get("pure learner", []) if rows.get(p, {}).get("nominal_success") is not None]
+    if "reference" not in rows or not learners:
+        return []
+    ref = rows["reference"]
+    best = max(learners, key=lambda p: (rows[p]["nominal_success"], rob.get(p, 0.0)))
+    lrn = rows[best]
+
+    def pair(key: str, unit: str = "", pct: bool = False) -> str:
+        a, b = ref.get(key), lrn.get(key)
+        if pct:
+            return "—" if a is None or b is None else f"{100 * a:.0f} % vs {100 * b:.0f} %"
+        return f"{_fmt(a)} vs {_fmt(b)}{unit}"
+
+    out = [f"The paper's controller (`reference`) against the best pure learner (`{best}`): nominal success "
+           f"{pair('nominal_success', pct=True)}, randomised friction {pair('randomized_success', pct=True)}; "
+           f"median time to balance {pair('time_to_balance', ' s')}; torque smoothness "
+           f"{pair('torque_smoothness', ' N m')} (std of the torque steps, lower is smoother); limit cycle at the "
+           f"top {pair('limit_cycle_qa_mrad', ' mrad')} in qa; robustness {pair('robustness_score')}."]
+    better, worse, equal = [], [], []
+    for c in ROBUSTNESS:
+        sa = pols["reference"]["categories"].get(c, {}).get("score")
+        sb = pols[best]["categories"].get(c, {}).get("score")
+        if sa is None or sb is None:
+            continue
+        (equal if abs(sa - sb) < 1e-9 else better if sa > sb else worse).append(f"`{c}`")
+    parts = []
+    if better:
+        parts.append("the reference scores higher in " + ", ".join(better))
+    if worse:
+        parts.append("the learner in " + ", ".join(worse))
+    if equal:
+        parts.append("they tie in " + ", ".join(equal))
+    if parts:
+        out.append("Per robustness category " + "; ".join(parts) + ".")
+    hybrids = [p for p in groups.get("hybrid", []) if p in rows]
+    if hybrids:
+        h = rows[hybrids[0]]
+        out.append(f"The hybrid (`{hybrids[0]}`) swings up in a median {_fmt(h['time_to_balance'])} s to balance "
+                   f"(the learner {_fmt(lrn['time_to_balance'])} s, the reference {_fmt(ref['time_to_balance'])} s) "
+                   f"and balances with the observer: limit cycle {_fmt(h['limit_cycle_qa_mrad'])} mrad in qa "
+                   f"(learner {_fmt(lrn['limit_cycle_qa_mrad'])}, reference {_fmt(ref['limit_cycle_qa_mrad'])}); "
+                   f"robustness {_fmt(rob.get(hybrids[0]))}.")
     return out
 
 

@@ -21,11 +21,11 @@ Equations: ``M(q) ddq + C(q, dq) dq + G(q) + f(dq) = (ua, uu)`` with
 Speed
 -----
 The batch integrator keeps the rows in columns (structure of arrays) and evaluates one RK4 stage
-of all rows in a loop the compiler turns into SIMD code (8 rows per AVX-512 instruction). A
-vectorised loop cannot call libm, so the sine, cosine and ``tanh`` here are this module's own
-branch-free series (:func:`sincos`, :func:`tanh`, within 2 ulp of the correctly rounded values).
-The scalar :func:`integrate` (the single env) evaluates the same stage function in the same order,
-so a sub-env of the batched env steps bit for bit like a single env.
+of all rows in a loop the compiler turns into SIMD code (4 or 8 rows per instruction with AVX2 or
+AVX-512). A vectorised loop cannot call libm, so the sine, cosine and ``tanh`` here are this
+module's own branch-free series (:func:`sincos`, :func:`tanh`, within 2 ulp of the correctly
+rounded values). The scalar :func:`integrate` (the single env) evaluates the same stage function
+in the same order, so a sub-env of the batched env steps bit for bit like a single env.
 """
 
 from __future__ import annotations

@@ -54,6 +54,15 @@ def _resolve(spec: str) -> str:
     return spec
 
 
+def warm_up(spec: str, plant: proto.Plant, categories: list[proto.Category]) -> None:
+    """Compile (or load from numba's on-disk cache) everything the protocol runs, untimed: the
+    first and last run of every category for a few steps, serially and threaded. On a fresh
+    machine this takes the compile time out of the timed batches."""
+    mini = [proto.Category(c.name, c.label, c.runs[:1] + c.runs[-1:], c.randomize) for c in categories]
+    for parallel in (False, True):
+        proto.evaluate_policy(_resolve(spec), plant, mini, n_steps=3, parallel=parallel)
+
+
 def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Category], results: dict[str, Any],
                     loop_runs: int, n_steps: int | None, threads: str = "auto") -> dict[str, Any]:
     """Batched time of the whole robustness benchmark (measured in the run) against the same runs
@@ -130,6 +139,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                     c.runs[i] = proto.Run(max(abs(q[2]) + abs(q[3]) for q in pulses), r.seed, "",
                                       {"torque_pulses": pulses})
     t_start = time.perf_counter()
+    if specs:
+        try:
+            warm_up(specs[0], plant, cats)
+        except (ValueError, FileNotFoundError):
+            pass  # reported when the policy itself is run below
     summaries, trajectories, per_policy, raw = {}, {}, {}, {}
     skipped = []
     for spec in list(specs):
@@ -158,6 +172,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "benchmark (its seven categories, every run); a batch is one batched env per distinct constructor "
         "argument, stepped in lockstep, with one predict per step on all its rows. Sensor noise, torque noise, "
         "torque response and delay are applied per run around the env (the same formulas as the env's).",
+        "An untimed warm-up (two runs of every category, three steps) first compiles, or loads from numba's "
+        "cache, what the protocol runs; the total wall time includes it, the per-policy and batch times do not.",
         "torque_response goes to 1.9 (ours must be in (0, 2)); delay levels are whole control steps; pulses are "
         "rectangles with the impulse of RealAIGym's Gaussians.",
         "Model parameters change in the plant only (the controllers keep the nominal model); our inertias are "

@@ -15,8 +15,11 @@ the seven robustness categories as one batch), :func:`run_category` those of one
   batched env of their own, and the envs of a batch are stepped in lockstep: the policy still
   sees the whole batch as one ``(B, 6)`` array and is called once per step.
 
-A run's outcome does not depend on the batch it is in (tested): its seed, options and noise
-draws are its own, and the kernel gives each row the numbers of the single env.
+A run's outcome does not depend on the batch it is in (tested for the reference policy): its
+seed, options and noise draws are its own, and the kernel gives each row the numbers of the
+single env. A neural policy's batched matrix products can differ in the last bits with the batch
+size, so its runs may differ that much between batch compositions (the tables are still a
+function of the seed and the budget).
 
 Categories (RealAIGym's robustness v2 as far as the env supports it, anchors.md):
 
@@ -396,7 +399,7 @@ def run_categories(policy: Any, categories: Sequence[Category], plant: Plant, n_
     ``parallel`` goes to the batched envs: ``False`` (default) steps serially; ``None`` lets each
     env measure and choose (threads win on idle cores). Results are the same bit for bit, and a
     run's outcome does not depend on the batch it is in (its seed, options and perturbation
-    draws are its own)."""
+    draws are its own; for neural policies up to the last bits of batched matrix products)."""
     from agents.policy import as_policy
 
     policy = as_policy(policy)

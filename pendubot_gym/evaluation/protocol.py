@@ -611,8 +611,8 @@ def evaluate_policy(spec: str, plant: Plant, categories: Sequence[Category], n_s
     for batch in batches:
         if not batch:
             continue
-        label = (f"{spec} | " + ("robustness" if batch[0].name in ROBUSTNESS and len(batch) > 1
-                                 else ", ".join(c.name for c in batch))) if progress else False
+        # one bar per batch, naming the categories stepped in it
+        label = f"{spec} | " + ", ".join(c.name for c in batch) if progress else False
         out.update(run_categories(policy, batch, plant, n_steps, progress=label, parallel=parallel))
         if on_category is not None:
             for c in batch:

@@ -105,10 +105,39 @@ class Randomization:
             params[name] = (lo, hi)
         return cls(scale, absolute, params, distribution == "log-uniform")
 
-    def _draw(self, rng: np.random.Generator, lo: float, hi: float) -> float:
-        if self.log_uniform and lo > 0:
-            return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
-        return float(rng.uniform(lo, hi))
+    def _plan(self) -> tuple[np.ndarray, ...]:
+        """The draws of :meth:`sample` in their order: ``(kind, index, low, high, log)`` arrays
+        (kind 0: absolute friction, 1: friction scale, 2: parameter scale; ``index`` into the
+        flattened ``(2, 6)`` friction or :data:`_PARAM_NAMES`), bounds already in log space where
+        the draw is log-uniform (``np.log`` of each bound, then ``np.exp`` of each draw)."""
+        cached = self.__dict__.get("_plan_cache")
+        if cached is not None:
+            return cached
+        kind, index, low, high, log = [], [], [], [], []
+
+        def add(k: int, i: int, lo: float, hi: float) -> None:
+            is_log = self.log_uniform and lo > 0
+            kind.append(k)
+            index.append(i)
+            low.append(float(np.log(lo)) if is_log else lo)
+            high.append(float(np.log(hi)) if is_log else hi)
+            log.append(is_log)
+
+        for j in range(2):
+            for c in range(6):
+                lo, hi = self.friction_absolute[j, c]
+                if not np.isnan(lo):
+                    add(0, 6 * j + c, lo, hi)
+                    continue
+                lo, hi = self.friction_scale[j, c]
+                if not np.isnan(lo):
+                    add(1, 6 * j + c, lo, hi)
+        for i, name in enumerate(_PARAM_NAMES):
+            if name in self.params:
+                add(2, i, *self.params[name])
+        cached = tuple(np.array(a) for a in (kind, index, low, high, log))
+        object.__setattr__(self, "_plan_cache", cached)  # frozen dataclass: a derived cache only
+        return cached
 
     def sample(
         self, rng: np.random.Generator, params: PendubotParams, friction: np.ndarray
@@ -116,25 +145,28 @@ class Randomization:
         """Draw one episode's parameters and friction ``(2, 6)`` around the nominal ones.
 
         The draws are made in a fixed order (joints, coefficients, then parameters in the order of
-        ``PendubotParams``), so the same generator state gives the same episode.
+        ``PendubotParams``), so the same generator state gives the same episode. All of them come
+        from one ``rng.uniform`` call over the ranges, which consumes the stream exactly as one
+        call per draw would.
         """
-        out = np.array(friction, dtype=np.float64, copy=True)
-        for j in range(2):
-            for c in range(6):
-                lo, hi = self.friction_absolute[j, c]
-                if not np.isnan(lo):
-                    out[j, c] = self._draw(rng, lo, hi)
-                    continue
-                lo, hi = self.friction_scale[j, c]
-                if not np.isnan(lo):
-                    out[j, c] *= self._draw(rng, lo, hi)
-        for j, joint in enumerate(JOINTS):
-            validate_coefficients(out[j], f"randomized friction.{joint}")
-        if self.params:
-            changes = {
-                name: getattr(params, name) * self._draw(rng, *self.params[name])
-                for name in _PARAM_NAMES
-                if name in self.params
-            }
+        kind, index, low, high, log = self._plan()
+        out = np.array(friction, dtype=np.float64, copy=True).reshape(12)
+        if kind.size:
+            u = rng.uniform(low, high)
+            # exp element by element, as the one-draw-at-a-time form did
+            v = np.array([float(np.exp(x)) if lg else float(x) for x, lg in zip(u, log, strict=True)])
+            ab = kind == 0
+            out[index[ab]] = v[ab]
+            sc = kind == 1
+            out[index[sc]] *= v[sc]
+        out = out.reshape(2, 6)
+        stribeck_ok = not ((out[:, 0] > 0) & (out[:, 1] < out[:, 2])).any()
+        if not (np.isfinite(out).all() and (out >= 0.0).all() and stribeck_ok):
+            for j, joint in enumerate(JOINTS):  # the checked path, for its message
+                validate_coefficients(out[j], f"randomized friction.{joint}")
+        if kind.size and (kind == 2).any():
+            pk = kind == 2
+            changes = {_PARAM_NAMES[i]: getattr(params, _PARAM_NAMES[i]) * f
+                       for i, f in zip(index[pk], v[pk], strict=True)}
             params = params.replace(**changes)
         return params, out

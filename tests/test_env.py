@@ -177,6 +177,34 @@ def test_randomisation_of_params_and_absolute_elbow_ranges():
     assert len(seen_m2) == 50 and 1e-5 <= min(seen_b) and max(seen_b) <= 1e-3
 
 
+def test_randomisation_draws_one_uniform_per_range_in_order():
+    """The episode draw consumes the generator as one uniform per randomised quantity in order
+    (actuated g1..g6, unactuated g1..g6, then parameters), log-uniform as exp of a uniform in
+    log space: the contract that keeps seeded episodes (and the shipped results) reproducible."""
+    from pendubot_gym.params import resolve_params
+    from pendubot_gym.randomize import Randomization
+
+    spec = {"friction": {"actuated": {"scale": (0.5, 2.0), "g4": (0.01, 0.1)}, "unactuated": {"g6": (1e-5, 1e-3)}},
+            "params": {"m2": (0.9, 1.1), "I1": (0.8, 1.2)}}
+    r = Randomization.from_spec(spec)
+    p0, f0 = resolve_params("eom2015"), np.array([PAPER_LIKE, [0.0] * 6])
+    for seed in range(20):
+        params, friction = r.sample(np.random.default_rng(seed), p0, f0)
+        rng = np.random.default_rng(seed)
+
+        def draw(lo, hi, rng=rng):
+            return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+
+        want = f0.copy()
+        for c in range(6):
+            want[0, c] = draw(0.01, 0.1) if c == 3 else want[0, c] * draw(0.5, 2.0)
+        want[1, 5] = draw(1e-5, 1e-3)
+        m2 = p0.m2 * draw(0.9, 1.1)  # PendubotParams order: m1, m2, ..., I1
+        i1 = p0.I1 * draw(0.8, 1.2)
+        np.testing.assert_array_equal(friction, want)
+        assert params.m2 == m2 and params.I1 == i1
+
+
 def test_observe_friction_appends_normalised_coefficients():
     env = gym.make("pendubot_gym/PendubotSwingUpRandomized-v0", observe_friction=True)
     obs, info = env.reset(seed=1)

@@ -209,12 +209,12 @@ def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share):
     k3 = 0.0
     for s in range(4):
         a, b = _accel_p(sqa, squ, sva, svu, ua, uu, p, elbow, share)
-        w = 1.0 if (s == 0 or s == 3) else 2.0
+        w = _W[s]
         k0 = k0 + w * sva
         k1 = k1 + w * svu
         k2 = k2 + w * a
         k3 = k3 + w * b
-        ch = (0.5 if s < 2 else 1.0) * h
+        ch = _C[s] * h
         sqa = qa + ch * sva
         squ = qu + ch * svu
         sva = dqa + ch * a
@@ -224,18 +224,25 @@ def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share):
 
 
 @_inline
+def _row_flags(p: np.ndarray, r: int) -> tuple[bool, bool]:
+    """``(elbow, share)`` of row ``r`` of models ``p`` ``(N, 17)``: the unactuated joint has
+    friction; ``g5 == g2`` on both joints."""
+    elbow = False
+    for j in range(11, 17):
+        if p[r, j] != 0.0:
+            elbow = True
+    return elbow, p[r, 9] == p[r, 6] and p[r, 15] == p[r, 12]
+
+
+@_inline
 def _flags(p: np.ndarray, rows: np.ndarray) -> tuple[bool, bool]:
-    """``(elbow, share)`` for the rows ``rows`` of models ``p`` ``(N, 17)``: any unactuated
-    friction; ``g5 == g2`` on both joints of every row."""
+    """``(elbow, share)`` valid for all the rows ``rows`` of models ``p`` ``(N, 17)``."""
     elbow = False
     share = True
     for i in range(rows.size):
-        r = rows[i]
-        for j in range(11, 17):
-            if p[r, j] != 0.0:
-                elbow = True
-        if p[r, 9] != p[r, 6] or p[r, 15] != p[r, 12]:
-            share = False
+        e, s = _row_flags(p, rows[i])
+        elbow = elbow or e
+        share = share and s
     return elbow, share
 
 
@@ -291,8 +298,8 @@ def integrate(x: np.ndarray, ua: float, uu: float, p: np.ndarray, h: float, n_su
     Returns :data:`STATUS_OK`, or :data:`STATUS_NONFINITE` / :data:`STATUS_VELOCITY_LIMIT` when the
     result is not finite or a speed exceeds ``v_max`` (rad/s); then ``x`` is left unchanged.
     """
-    elbow = p[11] != 0.0 or p[12] != 0.0 or p[13] != 0.0 or p[14] != 0.0 or p[15] != 0.0 or p[16] != 0.0
-    if p[9] == p[6] and p[15] == p[12]:
+    elbow, share = _row_flags(p.reshape((1, NP)), 0)
+    if share:
         if elbow:
             return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, True)
         return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, True)
@@ -436,11 +443,7 @@ def _plan(p: np.ndarray, n_substeps: np.ndarray, max_block: int):
     n = p.shape[0]
     key = np.empty(n, dtype=np.int64)
     for i in range(n):
-        elbow = False
-        for j in range(11, 17):
-            if p[i, j] != 0.0:
-                elbow = True
-        share = p[i, 9] == p[i, 6] and p[i, 15] == p[i, 12]
+        elbow, share = _row_flags(p, i)
         key[i] = (2 * elbow + share) * (1 << 40) + n_substeps[i]
     order = np.argsort(key)
     bounds = np.empty(n + 1, dtype=np.int64)

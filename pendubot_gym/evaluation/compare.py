@@ -55,12 +55,19 @@ def _resolve(spec: str) -> str:
 
 
 def warm_up(spec: str, plant: proto.Plant, categories: list[proto.Category]) -> None:
-    """Compile (or load from numba's on-disk cache) everything the protocol runs, untimed: the
-    first and last run of every category for a few steps, serially and threaded. On a fresh
-    machine this takes the compile time out of the timed batches."""
+    """Compile (or load from numba's on-disk cache) everything the protocol and the speed-up's loop
+    run, untimed: the first and last run of every category for a few steps, batched serially and
+    threaded, and one run one env at a time. On a fresh machine this takes the compile time out of
+    the timed batches and the timed loop."""
+    import gymnasium as gym
+
     mini = [proto.Category(c.name, c.label, c.runs[:1] + c.runs[-1:], c.randomize) for c in categories]
     for parallel in (False, True):
         proto.evaluate_policy(_resolve(spec), plant, mini, n_steps=3, parallel=parallel)
+    env = gym.make(plant.env_id, **plant.env_kwargs)
+    policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
+    env.close()
+    proto.run_loop(policy, mini[0], plant, [0], 3)
 
 
 def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Category], results: dict[str, Any],
@@ -77,9 +84,6 @@ def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Catego
     policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
     env.close()
     per_cat = max(1, loop_runs // max(1, len(rob)))
-    # untimed warm-up: the single env's compiled functions (cached on disk, compiled on a fresh
-    # machine) must not count against the loop
-    proto.run_loop(policy, rob[0], plant, [0], 5)
     loop_s, n_loop, same = 0.0, 0, True
     for c in rob:
         rows = list(np.linspace(0, len(c.runs) - 1, min(per_cat, len(c.runs))).round().astype(int))
@@ -172,8 +176,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "benchmark (its seven categories, every run); a batch is one batched env per distinct constructor "
         "argument, stepped in lockstep, with one predict per step on all its rows. Sensor noise, torque noise, "
         "torque response and delay are applied per run around the env (the same formulas as the env's).",
-        "An untimed warm-up (two runs of every category, three steps) first compiles, or loads from numba's "
-        "cache, what the protocol runs; the total wall time includes it, the per-policy and batch times do not.",
+        "An untimed warm-up (two runs of every category and one loop run, three steps each) first compiles, or "
+        "loads from numba's cache, what the protocol and the loop run; the total wall time includes it, the "
+        "per-policy, batch and loop times do not.",
         "torque_response goes to 1.9 (ours must be in (0, 2)); delay levels are whole control steps; pulses are "
         "rectangles with the impulse of RealAIGym's Gaussians.",
         "Model parameters change in the plant only (the controllers keep the nominal model); our inertias are "

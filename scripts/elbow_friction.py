@@ -1,6 +1,6 @@
 """Friction on the passive joint (issue 12): the paper's controller and the extended reference.
 
-    python scripts/elbow_friction.py --out results/elbow          # full run, about 2 min on 2 cores
+    python scripts/elbow_friction.py --out results/elbow          # full run, about 45 s on 2 cores
     python scripts/elbow_friction.py --out /tmp/elbow --quick     # smoke test
 
 Runs, on RealAIGym's pendubot C.1 (dfki_c1, 6 N m, 2 ms): the issue's done-when scenario (DFKI's
@@ -22,27 +22,18 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents import friction_study as fs  # noqa: E402
+from pendubot_gym import cli  # noqa: E402
 
 
-def _levels(text: str, name: str) -> tuple[float, ...]:
+def _levels(text: str) -> tuple[float, ...]:
+    """An argparse type: comma-separated non-negative finite numbers."""
     try:
         values = tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{name}: comma-separated numbers expected, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"must be comma-separated numbers, got {text!r}") from None
     if not values or any(not np.isfinite(v) or v < 0 for v in values):
-        raise argparse.ArgumentTypeError(f"{name}: non-negative finite numbers expected, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be non-negative finite numbers, got {text!r}")
     return values
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
 
 
 def _json_default(obj):
@@ -53,27 +44,31 @@ def _json_default(obj):
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
-                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--out", type=Path, default=Path("results/elbow"), help="output directory")
-    parser.add_argument("--episodes", type=_positive_int, default=100,
+def build_parser() -> argparse.ArgumentParser:
+    from agents.friction_study import COULOMB_LEVELS, VISCOUS_LEVELS
+
+    parser = cli.ArgumentParser(prog="elbow_friction.py", description=__doc__)
+    parser.add_argument("--out", type=Path, default=Path("results/elbow"), help="output folder (created)")
+    parser.add_argument("--episodes", type=cli.positive_int, default=100,
                         help="seeded episodes of the done-when scenario per policy (seeds SEED..)")
-    parser.add_argument("--seed", type=int, default=0, help="first seed of the done-when scenario")
-    parser.add_argument("--held-out-seed", type=int, default=1000, help="first seed of the held-out repetition")
-    parser.add_argument("--sweep-episodes", type=_positive_int, default=20, help="episodes per sweep level")
-    parser.add_argument("--coulomb", type=lambda s: _levels(s, "--coulomb"),
-                        default=",".join(f"{v:g}" for v in fs.COULOMB_LEVELS), help="elbow Coulomb levels g4 (N m)")
-    parser.add_argument("--viscous", type=lambda s: _levels(s, "--viscous"),
-                        default=",".join(f"{v:g}" for v in fs.VISCOUS_LEVELS),
-                        help="elbow viscous levels g6 (N m s/rad)")
+    parser.add_argument("--seed", type=cli.nonnegative_int, default=0, help="first seed of the done-when scenario")
+    parser.add_argument("--held-out-seed", type=cli.nonnegative_int, default=1000,
+                        help="first seed of the held-out repetition")
+    parser.add_argument("--sweep-episodes", type=cli.positive_int, default=20, help="episodes per sweep level")
+    parser.add_argument("--coulomb", type=_levels, default=",".join(f"{v:g}" for v in COULOMB_LEVELS),
+                        help="elbow Coulomb levels g4 (N m), comma-separated")
+    parser.add_argument("--viscous", type=_levels, default=",".join(f"{v:g}" for v in VISCOUS_LEVELS),
+                        help="elbow viscous levels g6 (N m s/rad), comma-separated")
     parser.add_argument("--quick", action="store_true", help="4 episodes and 2 per sweep level (smoke test)")
-    args = parser.parse_args(argv)
-    try:
-        args.out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        print(f"elbow_friction.py: cannot create --out {args.out}: {exc.strerror}", file=sys.stderr)
-        return 2
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    cli.require("matplotlib", "for the figures")
+    cli.output_dir(args.out)
+    from agents import friction_study as fs
+
     if args.quick:
         args.episodes, args.sweep_episodes = 4, 2
         args.coulomb, args.viscous = (0.0, 0.01, 0.1, 0.2), (1e-3,)
@@ -114,4 +109,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run(main, prog="elbow_friction.py"))

@@ -13,6 +13,7 @@ from agents.balance import LQRBalancer
 from agents.friction_study import damping_margin, score, sweep
 from agents.model import NominalModel
 from agents.rollout import Rollout
+from pendubot_gym import cli
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "elbow_friction.py"
 
@@ -70,5 +71,17 @@ def test_script_refuses_bad_input_in_one_line(tmp_path, capsys, args, word):
         elbow_friction.main(["--out", str(tmp_path), *args])
     assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert word in err and "Traceback" not in err
+    assert word in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "results.json").exists()
+
+
+def test_script_refuses_an_out_that_is_a_file(tmp_path, capsys):
+    sys.path.insert(0, str(SCRIPT.parent))
+    try:
+        import elbow_friction
+    finally:
+        sys.path.pop(0)
+    target = tmp_path / "file"
+    target.write_text("x")
+    assert cli.run(elbow_friction.main, ["--out", str(target)], prog="elbow_friction.py") == 2
+    assert "--out" in capsys.readouterr().err

@@ -19,7 +19,7 @@ from pendubot_gym import checks, kernel
 from pendubot_gym.friction import JOINTS, PAPER_LIKE, resolve_friction, validate_coefficients
 from pendubot_gym.params import PendubotParams, resolve_params
 from pendubot_gym.randomize import Randomization
-from pendubot_gym.realism import MAX_DELAY, MAX_TORQUE, DerivativeFilter, validate_pulses
+from pendubot_gym.realism import MAX_DELAY, MAX_TORQUE, DerivativeFilter, validate_compensation, validate_pulses
 from pendubot_gym.task import DEFAULT_FALL_LIMITS, DEFAULT_UPRIGHT_REGION, REWARD_KEYS, TASKS, reward_vector
 
 __all__ = [
@@ -100,6 +100,20 @@ class EnvConfig:
     torque_response: float | None = None
     delay: int = 0
     torque_pulses: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    #: The elbow motor cancelling its own friction: ``((7,) model g1..g6 and bound (N m), per_episode)``
+    #: or ``None`` (off; see :func:`pendubot_gym.realism.validate_compensation`).
+    elbow_compensation: tuple[np.ndarray, bool] | None = None
+
+    def compensation_spec(self, episode_friction: np.ndarray) -> np.ndarray | None:
+        """The elbow motor's ``(7,)`` model and bound for an episode with this friction ``(2, 6)``."""
+        if self.elbow_compensation is None:
+            return None
+        spec, per_episode = self.elbow_compensation
+        if not per_episode:
+            return spec
+        out = np.array(spec)
+        out[:6] = episode_friction[1]
+        return out
 
     @classmethod
     def from_kwargs(
@@ -125,6 +139,7 @@ class EnvConfig:
         torque_response: float | None = None,
         delay: int = 0,
         torque_pulses: Sequence[Any] | None = None,
+        elbow_compensation: bool | Mapping[str, Any] | None = None,
     ) -> EnvConfig:
         if not isinstance(task, str) or task not in TASKS:
             raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
@@ -172,10 +187,11 @@ class EnvConfig:
         torque_limit = _positive("torque_limit", torque_limit)
         if torque_limit > MAX_TORQUE:
             raise ValueError(f"torque_limit must be at most {MAX_TORQUE:g} N m, got {torque_limit!r}")
+        friction = resolve_friction(friction)
         config = cls(
             task=task,
             params=resolve_params(params),
-            friction=resolve_friction(friction),
+            friction=friction,
             torque_limit=torque_limit,
             control_dt=control_dt,
             sim_dt=sim_dt,
@@ -196,6 +212,7 @@ class EnvConfig:
             torque_response=torque_response,
             delay=int(delay),
             torque_pulses=validate_pulses(torque_pulses),
+            elbow_compensation=validate_compensation(elbow_compensation, friction[1]),
         )
         config.friction.flags.writeable = False
         config._check_start()

@@ -15,7 +15,7 @@ from gymnasium import spaces
 from pendubot_gym import checks, kernel
 from pendubot_gym.config import ANGLE_WRAP, FRICTION_OBS_HIGH, EnvConfig, Episode
 from pendubot_gym.params import PendubotParams
-from pendubot_gym.realism import DelayLine, pulse_torques
+from pendubot_gym.realism import DelayLine, compensation_torque, pulse_torques
 from pendubot_gym.task import evaluate_cs
 from pendubot_gym.task import task_vector as pack_task
 
@@ -288,7 +288,8 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
     ``|qa - pi/2| <= 0.35, |qu| <= 0.4, |dqa| <= 0.3, |dqu| <= 0.3``; ``upright_region``),
     ``torque`` (applied shoulder torque, N m), ``external_torque`` (pulses on each joint, N m),
     ``friction`` (``(2, 6)`` coefficients in force this episode, rows actuated/unactuated),
-    ``params`` (the :class:`PendubotParams` in force) and ``diverged``.
+    ``params`` (the :class:`PendubotParams` in force) and ``diverged``; with ``elbow_compensation``
+    also ``elbow_compensation`` (the elbow motor's torque this step, N m).
 
     ## Arguments
 
@@ -313,6 +314,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
     | ``torque_response`` | ``None``       | first-order response ``tau += k (tau_cmd - tau)`` per control step, ``k`` in (0, 2) |
     | ``delay``           | 0              | measurement delay, control steps |
     | ``torque_pulses``   | ``None``       | external pulses ``(t_start s, duration s, tau_a N m, tau_u N m)``, held per control step |
+    | ``elbow_compensation`` | ``None``    | the elbow's own motor cancels its friction (RealAIGym's rig): ``True`` or ``{"friction": g1..g6, "bound": N m}``; each step it applies ``clip(f(dqu), +-bound)`` on the elbow, ``f`` its model (default: the configured elbow friction, not the episode's draw), ``dqu`` the observation's elbow speed, bound 0.5 N m by default |
     | ``render_mode``     | ``None``       | ``"human"`` or ``"rgb_array"`` |
 
     ``reset(options=...)`` takes ``state``, ``friction`` (mapping of joints, ``(2, 6)``, ``"none"``
@@ -369,6 +371,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._torque = 0.0
         self._applied = 0.0
         self._ext = (0.0, 0.0)
+        self._compensation = 0.0
         self._h = cfg.control_dt
         self._task = task_vector(cfg)
         self._delay = DelayLine(cfg.delay, (4,))
@@ -402,6 +405,8 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         self._torque = 0.0
         self._applied = 0.0
         self._ext = (0.0, 0.0)
+        self._compensation = 0.0
+        self._compensation_spec = cfg.compensation_spec(self.episode.friction)
         self._h = cfg.control_dt / self.episode.n_substeps
         if cfg.observe_friction:
             self._obs[6:] = cfg.friction_observation(self.episode.friction)
@@ -433,6 +438,10 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
             ext_a, ext_u = (float(v) for v in pulse_torques(ep.pulses, self._time))
             self._ext = (ext_a, ext_u)
         self._applied = tau
+        if cfg.elbow_compensation is not None:
+            # the elbow motor, from the elbow speed its encoder reported (the last observation)
+            self._compensation = compensation_torque(float(self._obs[5]), self._compensation_spec)
+            ext_u = ext_u + self._compensation
         # Two calls rather than one fused kernel: compiled into one function with the task, the
         # integration's trigonometry is optimised differently and stops matching the batched env's
         # kernel.integrate_batch bit for bit.
@@ -508,7 +517,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         return measured
 
     def _info(self, upright: bool, diverged: bool) -> dict[str, Any]:
-        return {
+        info = {
             "state": self._x.copy(),
             "time": self._time,
             "upright": upright,
@@ -518,6 +527,9 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
             "friction": self.episode.friction.copy(),
             "params": self.episode.params,
         }
+        if self.config.elbow_compensation is not None:
+            info["elbow_compensation"] = self._compensation
+        return info
 
 
 def _checked_action(action: Any) -> float:

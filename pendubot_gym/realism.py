@@ -6,6 +6,7 @@ share them. Randomness always comes from a caller's ``numpy.random.Generator``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -14,7 +15,7 @@ import numba as nb
 import numpy as np
 from scipy import signal
 
-from pendubot_gym import checks
+from pendubot_gym import checks, kernel
 
 #: Bounds on the discretised derivative filter: every gain at most this (so no product with an
 #: angle overflows) ...
@@ -50,6 +51,10 @@ __all__ = [
     "DelayLine",
     "validate_pulses",
     "pulse_torques",
+    "DEFAULT_COMPENSATION_BOUND",
+    "validate_compensation",
+    "compensation_torque",
+    "compensation_torques",
 ]
 
 
@@ -205,3 +210,70 @@ def pulse_torques(pulses: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray
     out = np.empty((2, flat.shape[0]))
     _pulse_sums(flat, np.ascontiguousarray(t.reshape(-1)), out)
     return out[0].reshape(lead), out[1].reshape(lead)
+
+
+# -- the passive joint's motor cancelling its own friction ----------------------------------------------
+
+#: RealAIGym's allowance for the passive motor's friction cancellation on hardware (N m).
+DEFAULT_COMPENSATION_BOUND = 0.5
+
+
+def validate_compensation(spec: Any, elbow_friction: np.ndarray) -> tuple[np.ndarray, bool] | None:
+    """The env's ``elbow_compensation`` argument as ``(model_and_bound (7,), per_episode)``:
+    the compensator's friction model ``g1..g6`` of the elbow and the bound (N m), and whether the
+    model is each episode's own elbow friction instead; ``None`` when off.
+
+    ``None`` or ``False``: off. ``True``: the model is the env's configured elbow friction
+    (``elbow_friction``, the identified law, not an episode's draw), bound
+    :data:`DEFAULT_COMPENSATION_BOUND`. A mapping may give ``"friction"`` (six eq. (7)
+    coefficients, or ``"episode"``: the episode's true elbow friction, a perfectly identified
+    motor) and ``"bound"`` (N m, > 0); missing keys take those defaults.
+    """
+    from pendubot_gym.friction import validate_coefficients
+
+    if spec is None or spec is False or (isinstance(spec, np.bool_) and not spec):
+        return None
+    model = np.asarray(elbow_friction, dtype=np.float64)
+    bound = DEFAULT_COMPENSATION_BOUND
+    per_episode = False
+    if spec is True or isinstance(spec, np.bool_):
+        pass
+    elif isinstance(spec, Mapping):
+        unknown = sorted(set(spec) - {"friction", "bound"})
+        if unknown:
+            raise ValueError(f"unknown elbow_compensation key(s) {unknown}; known: ['bound', 'friction']")
+        if isinstance(spec.get("friction"), str):
+            if spec["friction"] != "episode":
+                raise ValueError("elbow_compensation.friction must be six coefficients g1..g6 or 'episode', "
+                                 f"got {spec['friction']!r}")
+            per_episode = True
+        elif "friction" in spec:
+            model = validate_coefficients(spec["friction"], "elbow_compensation.friction")
+        if "bound" in spec:
+            bound = checks.real("elbow_compensation.bound", spec["bound"])
+            if not (math.isfinite(bound) and 0.0 < bound <= MAX_TORQUE):
+                raise ValueError(f"elbow_compensation.bound must be > 0 N m (finite), got {spec['bound']!r}")
+    else:
+        raise ValueError("elbow_compensation must be None, a boolean or a mapping {'friction': g1..g6 or 'episode', "
+                         f"'bound': N m}}, got {spec!r}")
+    out = np.empty(7)
+    out[:6] = model
+    out[6] = bound
+    out.flags.writeable = False
+    return out, per_episode
+
+
+@nb.njit(cache=True, nogil=True)
+def compensation_torque(v: float, spec: np.ndarray) -> float:
+    """The elbow motor's torque (N m) for a measured elbow speed ``v`` (rad/s): its friction model
+    eq. (7) at ``v`` (``spec[:6]``, evaluated by the kernel), clipped at ``+-spec[6]``."""
+    f = kernel.friction_torque(v, spec, 0)
+    return min(max(f, -spec[6]), spec[6])
+
+
+@nb.njit(cache=True, nogil=True)
+def compensation_torques(v: np.ndarray, spec: np.ndarray, out: np.ndarray) -> None:
+    """:func:`compensation_torque` of each entry of ``v`` ``(N,)`` with its row of ``spec``
+    ``(N, 7)`` into ``out`` ``(N,)``."""
+    for i in range(v.shape[0]):
+        out[i] = compensation_torque(v[i], spec[i])

@@ -54,7 +54,7 @@ from pendubot_gym.env import (
     observe_batch_parallel,
     task_vector,
 )
-from pendubot_gym.realism import DelayLine, pulse_torques
+from pendubot_gym.realism import DelayLine, compensation_torques, pulse_torques
 
 __all__ = ["PendubotVectorEnv", "PARALLEL_MIN_ENVS"]
 
@@ -249,6 +249,8 @@ class PendubotVectorEnv(VectorEnv):
         self._torque = np.zeros(n)
         self._applied = np.zeros(n)
         self._ext = np.zeros((n, 2))
+        self._compensation = np.zeros(n)  # the elbow motor's torque (elbow_compensation), N m
+        self._compensation_spec = np.zeros((n, 7))  # its model g1..g6 and bound per sub-env
         self._filter_state = np.zeros((n, 2, 2))
         self._delay = _RowDelayLine(cfg.delay, (n, 4))
         self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
@@ -369,6 +371,10 @@ class PendubotVectorEnv(VectorEnv):
             self._ext[:, 1] = ext_u
             ua = tau + ext_a
             uu = ext_u
+        if cfg.elbow_compensation is not None:
+            # each elbow motor, from the elbow speed its encoder reported (the last observation)
+            compensation_torques(self._obs[:, 5].astype(np.float64), self._compensation_spec, self._compensation)
+            uu = uu + self._compensation
 
         reward = np.empty(n)
         upright = np.empty(n, dtype=bool)
@@ -594,6 +600,10 @@ class PendubotVectorEnv(VectorEnv):
         self._torque[rows] = 0.0
         self._applied[rows] = 0.0
         self._ext[rows] = 0.0
+        self._compensation[rows] = 0.0
+        if cfg.elbow_compensation is not None:
+            for i in rows.tolist():
+                self._compensation_spec[i] = cfg.compensation_spec(self._friction[i])
         self._autoreset[rows] = False
         if cfg.observe_friction:
             self._obs[rows, 6:] = np.array([cfg.friction_observation(self._friction[i]) for i in rows])
@@ -645,6 +655,8 @@ class PendubotVectorEnv(VectorEnv):
             "torque": self._applied.copy(),
             "external_torque": self._ext.copy(),
         }
+        if self.config.elbow_compensation is not None:
+            infos["elbow_compensation"] = self._compensation.copy()
         for key in list(infos):
             infos[f"_{key}"] = mask.copy()
         self._add_episode_infos(infos, rows)
@@ -662,6 +674,8 @@ class PendubotVectorEnv(VectorEnv):
             "torque": self._applied.copy(),
             "external_torque": self._ext.copy(),
         }
+        if self.config.elbow_compensation is not None:
+            infos["elbow_compensation"] = self._compensation.copy()
         for key in list(infos):
             infos[f"_{key}"] = np.ones(n, dtype=bool)
         if any_diverged:

@@ -333,6 +333,17 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
                      range(held_out_seed, held_out_seed + episodes))
     report["done_when"]["limits_held_out"] = {"extended": _summary(score(r)), "seeds": [held_out_seed,
                                                                                        held_out_seed + episodes - 1]}
+    # RealAIGym's rig: the elbow's own motor cancels its friction (env option elbow_compensation,
+    # 0.5 N m, held per control step): with the identified law as its model, and with each
+    # episode's true friction (a perfectly identified motor)
+    comp = report["compensated_rig"] = {}
+    for label, spec in (("identified_model", True), ("exact_model", {"friction": "episode"})):
+        comp[label] = {}
+        for name in ("paper", "extended"):
+            say(f"compensated rig ({label}): {name}, {episodes} episodes")
+            r = run_episodes(lambda env, n=name: make_policy(n, env), {**scenario_kwargs(), "elbow_compensation": spec},
+                             seeds)
+            comp[label][name] = _summary(score(r))
     for name in ("paper", "extended"):
         say(f"elbow sweep: {name}, {len(coulomb) + len(viscous)} levels x {sweep_episodes} episodes")
         report["sweep"][name] = sweep(name, coulomb, viscous, sweep_episodes)

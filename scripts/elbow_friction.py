@@ -95,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"done-when [{match:15s}] {name:8s}: {s['successes']}/{s['n']} swing up and balance "
                   f"({100 * s['success_rate']:.0f} %), {s['good']} with no limit cycle above 5 mrad; "
                   f"largest limit cycle {'-' if lc is None else f'{1e3 * lc:.3g} mrad'}")
+    for label, block in report["compensated_rig"].items():
+        for name, s in block.items():
+            print(f"compensated rig [{label:16s}] {name:8s}: {100 * s['success_rate']:.0f} % swing up and balance, "
+                  f"{100 * s['good_rate']:.0f} % with no limit cycle above 5 mrad")
     for name, res in report["sweep"].items():
         for kind, row in res.items():
             cells = "  ".join(f"{lv:g}: {100 * g:.0f}" for lv, g in zip(row["levels"], row["good"], strict=True))

@@ -1,12 +1,14 @@
 """pendubot-gym: the pendubot with friction (Eom & Chwa, IEEE T-RO 2015) as Gymnasium environments.
 
-Importing the package registers four ids, each with 10 s episodes (1000 steps of 10 ms):
+Importing the package registers five ids, each with 10 s episodes:
 
 * ``pendubot_gym/PendubotSwingUp-v0`` — start hanging with small noise, swing up and balance;
 * ``pendubot_gym/PendubotBalance-v0`` — start near upright, balance (ends when the arm falls);
 * ``pendubot_gym/PendubotSwingUpRandomized-v0`` and ``pendubot_gym/PendubotBalanceRandomized-v0``
   — the same with the shoulder friction randomised per episode (each coefficient scaled
-  log-uniformly in [0.5, 2]).
+  log-uniformly in [0.5, 2]);
+* ``pendubot_gym/PendubotC1SwingUpFriction-v0`` — RealAIGym's pendubot C.1 (6 N m, 2 ms, 5000
+  steps) with its identified friction on both joints, each coefficient x log-U[0.5, 2].
 
 ``gym.make("pendubot_gym:pendubot_gym/PendubotSwingUp-v0")`` imports the package first.
 ``gym.make_vec(id, num_envs=N)`` builds the batched :class:`PendubotVectorEnv` (compiled loops
@@ -15,6 +17,8 @@ Stable-Baselines3.
 """
 
 from __future__ import annotations
+
+import math
 
 import gymnasium as gym
 
@@ -35,13 +39,31 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
+#: DFKI's identified friction of RealAIGym's pendubot C.1 rig, ``b v + cf atan(100 v)`` with
+#: ``cf = (0.16, 0.12) N m``, ``b = 1e-3 N m s`` (shoulder, elbow), on eq. (7): ``g4 = cf pi/2``
+#: (the level at speed), ``g5 = 200/pi`` (the slope at rest), ``g6 = b`` (agents/dfki_friction.py).
+_C1_FRICTION = {
+    "actuated": (0.0, 0.0, 0.0, 0.16 * math.pi / 2, 200 / math.pi, 1e-3),
+    "unactuated": (0.0, 0.0, 0.0, 0.12 * math.pi / 2, 200 / math.pi, 1e-3),
+}
+
 #: Registered ids and the keyword arguments they pass to :class:`PendubotEnv`.
 ENV_IDS: dict[str, dict] = {
     "pendubot_gym/PendubotSwingUp-v0": {"task": "swing_up"},
     "pendubot_gym/PendubotBalance-v0": {"task": "balance"},
     "pendubot_gym/PendubotSwingUpRandomized-v0": {"task": "swing_up", "randomize": True},
     "pendubot_gym/PendubotBalanceRandomized-v0": {"task": "balance", "randomize": True},
+    # Issue 12's scenario: RealAIGym's C.1 rig at their settings (6 N m, 2 ms, RK4 at 2 ms, start
+    # at rest, their final-state box), its identified friction on both joints, every coefficient
+    # x log-U[0.5, 2] per episode; 10 s = 5000 steps.
+    "pendubot_gym/PendubotC1SwingUpFriction-v0": {
+        "task": "swing_up", "params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "sim_dt": 0.002,
+        "init_noise": 0.0, "upright_region": (0.35, 0.35, 1.0, 1.0), "friction": _C1_FRICTION,
+        "randomize": {"friction": {"actuated": (0.5, 2.0), "unactuated": (0.5, 2.0)}, "distribution": "log-uniform"},
+    },
 }
+#: Episode lengths (steps) other than the 1000 of 10 ms.
+_MAX_EPISODE_STEPS = {"pendubot_gym/PendubotC1SwingUpFriction-v0": 5000}
 
 
 def _register() -> None:
@@ -51,7 +73,7 @@ def _register() -> None:
                 id=env_id,
                 entry_point="pendubot_gym.env:PendubotEnv",
                 vector_entry_point="pendubot_gym.vector_env:PendubotVectorEnv",
-                max_episode_steps=1000,
+                max_episode_steps=_MAX_EPISODE_STEPS.get(env_id, 1000),
                 kwargs=dict(kwargs),
             )
 

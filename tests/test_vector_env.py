@@ -83,7 +83,7 @@ def test_make_vec_builds_the_native_batched_env_for_every_id_with_batched_spaces
         assert [str(w.message) for w in caught] == []
         assert isinstance(env, PendubotVectorEnv) and env.num_envs == N
         assert env.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
-        assert env.max_episode_steps == 1000 and env.spec.id == env_id
+        assert env.max_episode_steps == gym.spec(env_id).max_episode_steps and env.spec.id == env_id
         single = gym.make(env_id)
         assert env.single_observation_space == single.observation_space
         assert env.single_action_space == single.action_space

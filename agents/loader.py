@@ -11,6 +11,8 @@
   ``<folder>:best`` takes ``best_model.zip``;
 * ``"hybrid:<folder>"``: that model as the swing-up, handing over to the reference balancing
   (:class:`agents.hybrid.HybridPolicy`);
+* ``"extended-hybrid:<folder>"``: that model in the extended reference's energy mode, handing over
+  to its rigid swing-up and balances (``ExtendedReferencePolicy(swing_up_policy=...)``);
 * an object that already is a policy, or anything with ``predict``: returned as a policy.
 
 ``env`` is any env (or wrapper) of the id the policy will run on; the reference parts read only
@@ -54,6 +56,10 @@ def load_policy(spec: Any, env: Any) -> Policy:
         from agents.extended import ExtendedReferencePolicy
 
         return ExtendedReferencePolicy.from_env(env)
+    if spec.startswith("extended-hybrid:"):
+        from agents.extended import ExtendedReferencePolicy
+
+        return ExtendedReferencePolicy.from_env(env, swing_up_policy=_model(spec[len("extended-hybrid:"):]))
     if spec.startswith("hybrid:"):
         from agents.hybrid import HybridPolicy
 

@@ -55,3 +55,24 @@ pendubot_gym/PendubotSwingUp-v0: &swingup
 
 pendubot_gym/PendubotSwingUpRandomized-v0:
   <<: *swingup
+
+# Issue 12's scenario (RealAIGym's C.1 rig, identified friction on both joints x log-U[0.5, 2],
+# 2 ms). Shipped as the learned swing-up of the extended hybrid (policy spec
+# "extended-hybrid:models/ppo_PendubotC1SwingUpFriction-v0"): the extended reference hands over
+# from it to its rigid swing-up once the energy is within 1 J of the top, which this policy
+# reaches in about 0.2 s (it pumps hard). On its own it does not balance (0 % after 3e5 and 5e5
+# steps: no linear or smooth policy of this size held the Coulomb elbow; see agents/README.md).
+pendubot_gym/PendubotC1SwingUpFriction-v0:
+  n_timesteps: !!float 5e5
+  policy: MlpPolicy
+  n_envs: 16
+  normalize: true
+  n_steps: 512
+  batch_size: 1024
+  gamma: 0.99
+  gae_lambda: 0.95
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-0.5)"

@@ -30,8 +30,8 @@ def _categories(seed=0):
 
 def test_categories_cover_the_protocol():
     cats = {c.name: c for c in _categories()}
-    assert list(cats) == ["nominal", "friction_randomized", *proto.ROBUSTNESS[:6], "friction", "balance",
-                          "balance_friction_randomized"]
+    assert list(cats) == ["nominal", "friction_randomized", *proto.ROBUSTNESS[:6], "friction", "hardware_friction",
+                          "balance", "balance_friction_randomized"]
     assert len(cats["model"].runs) == 5 * 3
     assert {r.sub for r in cats["model"].runs} == {"m1 lc1", "I1", "m2 lc2", "m2", "I2"}
     assert [r.level for r in cats["torque_response"].runs] == pytest.approx([0.1, 1.0, 1.9])

@@ -32,28 +32,46 @@ from pendubot_gym.evaluation.report import write_report
 ROOT = Path(__file__).resolve().parents[2]
 
 REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
+#: The extended reference (issue 12) and the models trained on the C.1 rig: dfki_c1 only.
+C1_MODELS = ("ppo_PendubotC1SwingUpFriction-v0",)
+#: Spec prefixes that wrap a model folder.
+_PREFIXES = ("extended-hybrid:", "hybrid:")
 
 
 def default_policies(plant: str) -> list[str]:
     """The reference, its ablations, each shipped model folder and the hybrid (eom2015 only for
-    the learners: they were trained on that plant at 10 ms)."""
+    the learners trained there at 10 ms); on dfki_c1 also the extended reference, the models
+    trained on the C.1 rig and their extended hybrid."""
     specs = list(REFERENCE_SPECS)
+    models = sorted(p for p in (ROOT / "models").glob("*") if (p / "model.zip").exists())
     if plant == "eom2015":
-        models = sorted(p for p in (ROOT / "models").glob("*") if (p / "model.zip").exists())
-        specs += [str(p.relative_to(ROOT)) for p in models]
+        specs += [str(p.relative_to(ROOT)) for p in models if p.name not in C1_MODELS]
         if (ROOT / "models" / "ppo_PendubotSwingUp-v0" / "model.zip").exists():
             specs.append("hybrid:models/ppo_PendubotSwingUp-v0")
+    if plant == "dfki_c1":
+        specs.append("reference:extended")
+        for p in models:
+            if p.name in C1_MODELS:
+                specs += [str(p.relative_to(ROOT)), f"extended-hybrid:{p.relative_to(ROOT)}"]
     return specs
+
+
+def _split(spec: str) -> tuple[str, str]:
+    """``(prefix, model folder)`` of a spec (prefix ``""`` for a bare folder)."""
+    for prefix in _PREFIXES:
+        if spec.startswith(prefix):
+            return prefix, spec[len(prefix):]
+    return "", spec
 
 
 def _resolve(spec: str) -> str:
     """Model folders relative to the repository when not found from the working directory."""
-    body = spec[len("hybrid:"):] if spec.startswith("hybrid:") else spec
+    prefix, body = _split(spec)
     if spec in REFERENCE_SPECS or spec.startswith("reference") or Path(body.split(":")[0]).exists():
         return spec
     alt = ROOT / body
     if alt.exists():
-        return ("hybrid:" if spec.startswith("hybrid:") else "") + str(alt)
+        return prefix + str(alt)
     return spec
 
 
@@ -140,7 +158,9 @@ DESCRIPTION = """Compare the project's policies under one seeded protocol and wr
 
 Policies: reference (the paper's controller), reference:lqr (no observer), reference:plain (the
 plain energy swing-up and LQR), a model folder with model.zip (models/<name>, or <folder>:best for
-best_model.zip) and hybrid:<model folder> (the learner's swing-up, the reference's balancing).
+best_model.zip), hybrid:<model folder> (the learner's swing-up, the reference's balancing);
+on --plant dfki_c1 also reference:extended (the extended reference for friction on the elbow) and
+extended-hybrid:<model folder> (the learner in its energy mode).
 Writes report.md, results.json, CSV tables and PNG plots into --out. The protocol (nominal and
 randomised-friction swing-ups, then the robustness benchmark) is
 pendubot_gym/evaluation/protocol.py; the report pendubot_gym/evaluation/report.py."""
@@ -177,7 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _policy_folder(spec: str) -> Path | None:
     """The model folder a spec names (``hybrid:``, ``:best`` and a ``.zip`` file stripped), found
     from the working directory or the repository; ``None`` when there is none."""
-    body = spec[len("hybrid:"):] if spec.startswith("hybrid:") else spec
+    _, body = _split(spec)
     if body.endswith(":best"):
         body = body[: -len(":best")]
     path = Path(body)
@@ -194,15 +214,21 @@ def validate(args: argparse.Namespace) -> list[str]:
     raises :class:`pendubot_gym.cli.UsageError` with one line naming the problem."""
     plant = proto.PLANTS[args.plant]
     specs = list(args.policies) if args.policies else default_policies(args.plant)
-    found = [s for s in default_policies("eom2015") if s not in REFERENCE_SPECS]
+    found = sorted({s for pl in ("eom2015", "dfki_c1") for s in default_policies(pl)
+                    if s not in REFERENCE_SPECS and s != "reference:extended"})
     learned = []
     for spec in specs:
         if spec in REFERENCE_SPECS or spec == "reference:observer":
             continue
+        if spec == "reference:extended":
+            if args.plant != "dfki_c1":
+                raise pcli.UsageError(f"policy {spec!r} has gains for --plant dfki_c1 only (got {args.plant})")
+            continue
         if _policy_folder(spec) is None:
             raise pcli.UsageError(
-                f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, a model folder or "
-                f"hybrid:<model folder>; models found: {', '.join(found) or 'none'}")
+                f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, reference:extended, a model "
+                f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
+                f"{', '.join(found) or 'none'}")
         learned.append(spec)
     if args.duration is not None and args.duration <= max(plant.hold, 0.3):
         raise pcli.UsageError(f"--duration must be longer than {max(plant.hold, 0.3):g} s (the success rule holds "

@@ -29,7 +29,8 @@ holds a description in words and how it differs from RealAIGym's, for the report
    (every shoulder coefficient x log-uniform [0.5, 2]), ``episodes`` runs (>= 100 by default);
 3. robustness: ``model`` (m1 lc1 [their m1 r1], I1, m2 lc2, m2 at fixed m2 lc2, I2, each scaled
    0.75-1.25 in the plant only), ``friction`` (the paper-like law on the shoulder scaled 0-2:
-   all terms, Stribeck ``g1``, Coulomb ``g4``, viscous ``g6``; the elbow given 0-0.2 of it),
+   all terms, Stribeck ``g1``, Coulomb ``g4``, viscous ``g6``; on the elbow Coulomb 0-0.3 N m and
+   viscous 0-0.01 N m s/rad, 11 levels of ``repeats`` runs),
    ``velocity_noise`` (sigma 0-0.5 rad/s on both measured speeds, ``repeats`` per level, a level
    passes above 50 %), ``torque_noise`` (sigma 0-1.1 N m, same rule), ``torque_response``
    (k 0.1-1.9; RealAIGym goes to 2.0, our first-order response must stay in (0, 2)), ``delay``
@@ -43,7 +44,9 @@ holds a description in words and how it differs from RealAIGym's, for the report
    so that a pulse changes the joint's speed as theirs do; dfki_c1: 5 N m), all ending before
    the plant's final ``hold`` window; RealAIGym's pulses are Gaussians of width sigma
    0.05-0.1 s, ours are rectangles of the same impulse, duration ``sqrt(2 pi) sigma``);
-4. the balance task, for every policy that can balance (:func:`policy_tasks`): ``balance``
+4. ``hardware_friction`` (issue 12): swing-up with DFKI's identified friction of the C.1 rig on
+   both joints, every coefficient x log-uniform [0.5, 2] per episode, ``episodes`` runs;
+5. the balance task, for every policy that can balance (:func:`policy_tasks`): ``balance``
    (start upright +-0.05 in every coordinate, the ``Balance`` id's start, ``episodes`` runs) and
    ``balance_friction_randomized`` (the same with the randomised friction draw); a run that
    leaves the ``Balance`` id's fall limits (0.8 rad) at any step fails, as that id would end it.
@@ -232,10 +235,26 @@ def _scaled_params(plant: Plant, name: str, s: float) -> dict[str, Any]:
     return {"preset": preset, **changes}
 
 
+#: DFKI's identified friction of the C.1 rig, ``b v + cf atan(100 v)``, on eq. (7) (``g4 = cf pi/2``,
+#: ``g5 = 200/pi``, ``g6 = b``): the ``hardware_friction`` category's law on both joints.
+C1_FRICTION: dict[str, tuple[float, ...]] = {
+    "actuated": (0.0, 0.0, 0.0, 0.16 * math.pi / 2, 200 / math.pi, 1e-3),
+    "unactuated": (0.0, 0.0, 0.0, 0.12 * math.pi / 2, 200 / math.pi, 1e-3),
+}
+#: The elbow sweeps of the ``friction`` category: sub-parameter, top of the range, what it sets.
+ELBOW_SWEEPS = (("elbow Coulomb g4 (N m)", 0.3, 3), ("elbow viscous g6 (N m s/rad)", 0.01, 5))
+ELBOW_LEVELS = 11
+
+
 def _friction_option(name: str, s: float) -> dict[str, Any]:
     base = np.array(PAPER_LIKE)
-    if name == "elbow (all)":
-        return {"actuated": tuple(base), "unactuated": tuple(base * s)}
+    for sub, _, index in ELBOW_SWEEPS:
+        if name == sub:  # added on the elbow, the shoulder keeps the plant's friction
+            g = np.zeros(6)
+            g[index] = s
+            if index == 3:
+                g[4] = 200 / math.pi  # DFKI's sharpness (C1_FRICTION)
+            return {"unactuated": tuple(float(v) for v in g)}
     g = base.copy()
     idx = {"shoulder (all)": [0, 3, 5], "Stribeck g1": [0], "Coulomb g4": [3], "viscous g6": [5]}[name]
     g[idx] *= s
@@ -291,6 +310,12 @@ def pulse_level(pulses: Sequence[tuple[float, float, float, float]], peaks: tupl
     """A pulse run's level: its largest amplitude as a fraction of its joint's peak (0.1-1)."""
     return max(max(abs(p[2]) / peaks[0], abs(p[3]) / peaks[1]) for p in pulses)
 
+
+#: the ``hardware_friction`` category's plant change: C1_FRICTION on both joints, x log-U[0.5, 2]
+HARDWARE_FRICTION_KWARGS: dict[str, Any] = {
+    "friction": C1_FRICTION,
+    "randomize": {"friction": {"actuated": (0.5, 2.0), "unactuated": (0.5, 2.0)}, "distribution": "log-uniform"},
+}
 
 #: the balance task's start (the Balance ids'): upright, every coordinate +-0.05
 BALANCE_KWARGS: dict[str, Any] = {"task": "balance", "terminate_on_fall": False, "init_noise": (0.05, 0.05, 0.05, 0.05)}
@@ -383,14 +408,29 @@ def build_categories(plant: Plant, episodes: int = 100, levels: int = 21, repeat
     cats.append(Category("pulses", "largest pulse (fraction of the joint's maximum)", runs,
                          description=pulse_words, realaigym=differs, random_levels=True))
     runs = []
-    for name, top in (("shoulder (all)", 2.0), ("Stribeck g1", 2.0), ("Coulomb g4", 2.0), ("viscous g6", 2.0),
-                      ("elbow (all)", 0.2)):
+    for name, top in (("shoulder (all)", 2.0), ("Stribeck g1", 2.0), ("Coulomb g4", 2.0), ("viscous g6", 2.0)):
         runs += [Run(float(s), base(8) + j, name, {"friction": _friction_option(name, float(s))})
                  for j, s in enumerate(np.linspace(0.0, top, levels))]
+    # The elbow (issue 12): Coulomb 0-0.3 N m and viscous 0-0.01 N m s/rad on top of the plant's
+    # shoulder friction, `repeats` runs per level; on a plant that starts exactly at rest the runs
+    # start with the Swing-up id's noise (+-0.05) so that the repeats differ.
+    noisy = {} if np.any(plant.env_kwargs.get("init_noise", 0.05)) else {"init_noise": 0.05}
+    for k, (name, top, _) in enumerate(ELBOW_SWEEPS):
+        runs += [Run(float(s), base(8) + 1000 * (k + 1) + r * ELBOW_LEVELS + j, name,
+                     {"friction": _friction_option(name, float(s))}, env_kwargs=dict(noisy))
+                 for j, s in enumerate(np.linspace(0.0, top, ELBOW_LEVELS)) for r in range(repeats)]
     cats.append(Category("friction", "scale of the paper-like friction law", runs,
                          description="the paper-like friction law on the shoulder scaled 0-2 (all terms, or only "
-                                     "Stribeck g1, Coulomb g4 or viscous g6), or 0-0.2 of it added on the elbow",
+                                     "Stribeck g1, Coulomb g4 or viscous g6), one run per level; friction on the "
+                                     f"elbow, Coulomb 0-0.3 N m (g5 = 200/pi) or viscous 0-0.01 N m s/rad, "
+                                     f"{ELBOW_LEVELS} levels of {repeats} runs"
+                                     + (" (start noise +-0.05)" if noisy else ""),
                          realaigym="ours (not in RealAIGym v2)"))
+    cats.append(Category("hardware_friction", "",
+                         [Run(0.0, base(11) + i, env_kwargs=HARDWARE_FRICTION_KWARGS) for i in range(episodes)],
+                         description="swing-up with DFKI's identified friction of the C.1 rig on both joints "
+                                     "(Coulomb 0.16 / 0.12 N m as cf atan(100 v), viscous 1e-3 N m s), every "
+                                     "coefficient scaled by a log-uniform draw in [0.5, 2] per episode (issue 12)"))
     cats.append(Category("balance", "", [Run(0.0, base(9) + i, env_kwargs=BALANCE_KWARGS) for i in range(episodes)],
                          task="balance",
                          description="balance from upright, every coordinate perturbed by up to 0.05 (the Balance "

@@ -28,12 +28,13 @@ from pendubot_gym.evaluation.metrics import V2_NORMALISATION, break_at_wraps
 from pendubot_gym.evaluation.protocol import NOISE_CATEGORIES, ROBUSTNESS
 
 __all__ = ["write_report", "summary_rows", "robustness_rows", "balance_rows", "DEFINITIONS", "category_figure",
-           "trajectory_figure", "discussion"]
+           "elbow_coulomb_figure", "trajectory_figure", "discussion"]
 
 SUMMARY_COLUMNS = [
     ("policy", "policy"),
     ("nominal_count", "nominal swing-up"),
     ("randomized_count", "rand. friction swing-up"),
+    ("hardware_count", "hardware friction swing-up"),
     ("time_to_balance", "time to balance (s, median)"),
     ("swing_up_time", "swing-up time v2 (s, median)"),
     ("energy", "energy (J)"),
@@ -92,6 +93,9 @@ DEFINITIONS: dict[str, str] = {
     "nominal swing-up": "successful episodes / episodes of the `nominal` category (swing-up on the nominal plant).",
     "rand. friction swing-up": "successful episodes / episodes of `friction_randomized` (swing-up, every shoulder "
                                "friction coefficient scaled by a log-uniform draw in [0.5, 2] per episode).",
+    "hardware friction swing-up": "successful episodes / episodes of `hardware_friction` (swing-up with DFKI's "
+                                  "identified friction of the C.1 rig on both joints, every coefficient scaled by a "
+                                  "log-uniform draw in [0.5, 2] per episode; issue 12).",
     "time to balance (s, median)": "when the arm arrives for good: the start of the final uninterrupted stretch of "
                                    "control steps with the true state inside the success box (to the end of the "
                                    "episode); median over the successful nominal episodes.",
@@ -176,6 +180,8 @@ def summary_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
             "nominal_count": _count(nom),
             "randomized_success": cats.get("friction_randomized", {}).get("success"),
             "randomized_count": _count(cats.get("friction_randomized")),
+            "hardware_success": cats.get("hardware_friction", {}).get("success"),
+            "hardware_count": _count(cats.get("hardware_friction")),
             "time_to_balance": m.get("time_to_balance"),
             "swing_up_time": m.get("swing_up_time"),
             "energy": m.get("energy"),
@@ -333,7 +339,76 @@ def category_figure(data: dict[str, Any], c: str) -> tuple[Any, str] | None:
     runs = sorted({lv["runs"] for v in per_policy.values() for lv in v["levels"]})
     if runs == [1]:
         return _pass_fail_figure(plt, data, c, specs, subs, per_policy, label)
+    if len(subs) > 1:
+        return _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label)
     return _fraction_figure(plt, data, c, specs, per_policy, label, runs)
+
+
+def _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label):
+    """One panel per sub-parameter, the success fraction of each policy against the level; the
+    panel's title names its runs per level (the friction category: one run per level on the
+    shoulder, repeats on the elbow)."""
+    ncol = min(3, len(subs))
+    nrow = -(-len(subs) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.9 * ncol + 0.4, 2.6 * nrow + 1.2), squeeze=False, sharey=True,
+                             layout="constrained")
+    flat = list(axes.flat)
+    for ax in flat[len(subs):]:
+        ax.set_visible(False)
+    for ax, sub in zip(flat, subs, strict=False):
+        n = set()
+        for k, p in enumerate(specs):
+            lv = sorted((r for r in per_policy[p]["levels"] if r["sub"] == sub), key=lambda r: r["level"])
+            if not lv:
+                continue
+            n.update(r["runs"] for r in lv)
+            ax.plot([r["level"] for r in lv], [r["success"] for r in lv], "o-", color=f"C{k % 10}", ms=3.5, lw=1.0,
+                    label=p if sub == subs[0] else None)
+        ax.set_ylim(-0.05, 1.05)
+        runs = "-".join(str(v) for v in sorted(n))
+        ax.set_title(f"{sub} ({runs} run{'s' if runs != '1' else ''} per level)", fontsize=8)
+        ax.set_xlabel(sub if "(" in sub else label, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=7)
+    for row in axes:
+        row[0].set_ylabel("fraction of the runs", fontsize=8)
+    fig.legend(loc="outside lower center", ncol=min(4, len(specs)), fontsize=7, frameon=False)
+    fig.suptitle(f"{c} ({data['plant']}): success against each sub-parameter, every policy", fontsize=10)
+    caption = (f"Category `{c}`: the fraction of successful runs at each level of each sub-parameter (panels; runs "
+               f"per level in each title), one line per policy")
+    return fig, caption
+
+
+def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
+    """Success against the elbow's Coulomb friction (the friction category's elbow sweep), every
+    swing-up policy on one axes; None when no policy ran it."""
+    from pendubot_gym.evaluation.protocol import ELBOW_SWEEPS
+
+    sub = ELBOW_SWEEPS[0][0]
+    specs = [p for p in _swing_up_policies(data) if "friction" in data["policies"][p]["categories"]]
+    lines = {}
+    for p in specs:
+        lv = sorted((r for r in data["policies"][p]["categories"]["friction"]["levels"] if r["sub"] == sub),
+                    key=lambda r: r["level"])
+        if lv:
+            lines[p] = lv
+    if not lines:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    for k, (p, lv) in enumerate(lines.items()):
+        ax.plot([r["level"] for r in lv], [r["success"] for r in lv], "o-", color=f"C{k % 10}", ms=4, label=p)
+    runs = "-".join(str(v) for v in sorted({r["runs"] for lv in lines.values() for r in lv}))
+    ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m; g5 = 200/pi, on top of the plant's shoulder "
+                  "friction)", fontsize=8)
+    ax.set_ylabel("fraction of the runs")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"Success against friction on the passive joint ({data['plant']}, {runs} runs per level)", fontsize=10)
+    caption = (f"Success against the elbow's Coulomb friction 0-0.3 N m for every swing-up policy ({runs} runs per "
+               "level; the friction category's elbow sweep)")
+    return fig, caption
 
 
 def _pass_fail_figure(plt, data, c, specs, subs, per_policy, label):
@@ -471,6 +546,12 @@ def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
         fig.savefig(out / name, dpi=110)
         plt.close(fig)
         files.append((name, caption))
+    made = elbow_coulomb_figure(data)
+    if made is not None:
+        fig, caption = made
+        fig.savefig(out / "success_elbow_coulomb.png", dpi=110)
+        plt.close(fig)
+        files.append(("success_elbow_coulomb.png", caption))
     for key, name, title, caption, mrad in (
         ("trajectories", "trajectories.png", "Swing-up: the first nominal episode of each policy",
          "Swing-up: the first nominal episode (seed shown) of each swing-up policy: angles from upright wrapped to "

@@ -347,7 +347,10 @@ def category_figure(data: dict[str, Any], c: str) -> tuple[Any, str] | None:
 def _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label):
     """One panel per sub-parameter, the success fraction of each policy against the level; the
     panel's title names its runs per level (the friction category: one run per level on the
-    shoulder, repeats on the elbow)."""
+    shoulder, repeats on the elbow, whose levels are in their own units)."""
+    from pendubot_gym.evaluation.protocol import ELBOW_SWEEPS
+
+    elbow_subs = {name for name, _, _ in ELBOW_SWEEPS}
     ncol = min(3, len(subs))
     nrow = -(-len(subs) // ncol)
     fig, axes = plt.subplots(nrow, ncol, figsize=(3.9 * ncol + 0.4, 2.6 * nrow + 1.2), squeeze=False, sharey=True,
@@ -367,7 +370,7 @@ def _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label):
         ax.set_ylim(-0.05, 1.05)
         runs = "-".join(str(v) for v in sorted(n))
         ax.set_title(f"{sub} ({runs} run{'s' if runs != '1' else ''} per level)", fontsize=8)
-        ax.set_xlabel(sub if "(" in sub else label, fontsize=8)
+        ax.set_xlabel(sub if sub in elbow_subs else label, fontsize=8)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
     for row in axes:

@@ -18,6 +18,7 @@ by its own log-uniform factor in ``[0.5, 2]`` per episode.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -79,9 +80,19 @@ def elbow_kwargs(coulomb: float = 0.0, viscous: float = 0.0, init_noise: float =
     return {**PLANT_KWARGS, "friction": {"actuated": shoulder, "unactuated": elbow}, "init_noise": init_noise}
 
 
+#: The shipped learner trained on the issue's scenario (the extended hybrid's swing-up).
+C1_MODEL = Path(__file__).resolve().parents[1] / "models" / "ppo_PendubotC1SwingUpFriction-v0"
+
+
 def make_policy(name: str, env: Any) -> Any:
     """``"paper"``: the paper's controller with the reference's ``dfki_c1`` design;
-    ``"extended"``: :class:`agents.extended.ExtendedReferencePolicy`."""
+    ``"extended"``: :class:`agents.extended.ExtendedReferencePolicy`; ``"extended-hybrid"``: the
+    extended reference with the shipped C.1 learner (:data:`C1_MODEL`) in its energy mode."""
+    if name == "extended-hybrid":
+        from agents.extended import ExtendedReferencePolicy
+        from agents.sb3_policy import SB3ModelPolicy
+
+        return ExtendedReferencePolicy.from_env(env, swing_up_policy=SB3ModelPolicy.load(C1_MODEL))
     if name == "paper":
         from agents.reference import ReferencePolicy
 
@@ -90,7 +101,7 @@ def make_policy(name: str, env: Any) -> Any:
         from agents.extended import ExtendedReferencePolicy
 
         return ExtendedReferencePolicy.from_env(env)
-    raise ValueError(f"unknown policy {name!r}; known: 'paper', 'extended'")
+    raise ValueError(f"unknown policy {name!r}; known: 'paper', 'extended', 'extended-hybrid'")
 
 
 def run_episodes(policy: Any | Callable[[Any], Any], env_kwargs: Mapping[str, Any], seeds: Sequence[int],
@@ -328,6 +339,10 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
                                                   "max": float(ratio.max())}
             if match == "limits":
                 traces[name] = (r, sc)
+    if (C1_MODEL / "model.zip").exists() and importlib.util.find_spec("stable_baselines3") is not None:
+        say(f"done-when scenario: extended-hybrid (learner {C1_MODEL.name}), {episodes} episodes")
+        r = run_episodes(lambda env: make_policy("extended-hybrid", env), scenario_kwargs(), seeds)
+        report["done_when"]["limits"]["extended-hybrid"] = _summary(score(r))
     say(f"held-out seeds {held_out_seed}..: extended")
     r = run_episodes(lambda env: make_policy("extended", env), scenario_kwargs(),
                      range(held_out_seed, held_out_seed + episodes))

@@ -60,8 +60,9 @@ pendubot_gym/PendubotSwingUpRandomized-v0:
 # 2 ms). Shipped as the learned swing-up of the extended hybrid (policy spec
 # "extended-hybrid:models/ppo_PendubotC1SwingUpFriction-v0"): the extended reference hands over
 # from it to its rigid swing-up once the energy is within 1 J of the top, which this policy
-# reaches in about 0.2 s (it pumps hard). On its own it does not balance (0 % after 3e5 and 5e5
-# steps: no linear or smooth policy of this size held the Coulomb elbow; see agents/README.md).
+# reaches in about 0.2 s (it pumps hard). On its own it swings the arm round and never balances
+# (0 % of 100 episodes after 5e5 steps, 11.5 min here; 0 % after 3e5 in a trial run). The hybrid:
+# 100 % of 100 (models/ppo_PendubotC1SwingUpFriction-v0/evaluation_extended_hybrid.json).
 pendubot_gym/PendubotC1SwingUpFriction-v0:
   n_timesteps: !!float 5e5
   policy: MlpPolicy

@@ -13,6 +13,7 @@ results.json and four PNGs; the experiments live in agents/friction_study.py.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 import time
@@ -68,6 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     cli.require("matplotlib", "for the figures")
     cli.output_dir(args.out)
     from agents import friction_study as fs
+
+    if importlib.util.find_spec("torch") is not None:
+        import torch
+
+        torch.set_num_threads(1)  # the learner of the extended hybrid: torch's threads fight the env's
 
     if args.quick:
         args.episodes, args.sweep_episodes = 4, 2

@@ -75,8 +75,7 @@ class JointObserver:
     def torques(self, omega: np.ndarray, terms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(d_a, d_u)`` (N m) of (E1) from the estimate ``omega`` ``(N, 2)``."""
         m11, m12, _, _ = self.model.inertia_and_bias(terms)
-        th2 = float(self.model.theta[1])
-        return m11 * omega[:, 0] + m12 * omega[:, 1], m12 * omega[:, 0] + th2 * omega[:, 1]
+        return m11 * omega[:, 0] + m12 * omega[:, 1], m12 * omega[:, 0] + self.model.m22 * omega[:, 1]
 
 
 @dataclass(frozen=True)

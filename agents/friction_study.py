@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import pendubot_gym  # noqa: F401  (registers the ids)
-from agents.dfki_friction import HARDWARE_B, HARDWARE_CF, atan_to_eq7, hardware_friction, hardware_randomization
+from agents.dfki_friction import HARDWARE_B, HARDWARE_CF, hardware_friction, hardware_randomization
 from agents.model import NominalModel
 from agents.policy import as_policy
 from agents.rollout import Rollout, success_and_time
@@ -63,11 +63,27 @@ HOLD = 2.0
 LIMIT_CYCLE_BAR = 5e-3
 
 
-def scenario_kwargs(match: str = "limits", low: float = 0.5, high: float = 2.0) -> dict[str, Any]:
-    """The done-when scenario's env kwargs: the C.1 plant, DFKI's friction on both joints
-    (``match`` as in :func:`agents.dfki_friction.atan_to_eq7`), each coefficient x log-U[low, high]."""
-    return {**PLANT_KWARGS, "friction": hardware_friction(match),
-            "randomize": hardware_randomization(low, high)}
+#: The unit-level reading of the mapping (the brief's wording: ``g4 = cf``, one ``tanh`` fitted to
+#: ``atan(100 v)`` by least squares on 0-10 rad/s, ``g5 = 114.7``): 36 % weaker at speed than the
+#: project's mapping. Only a second scenario for the study, not a mapping to use.
+_UNIT_LEVEL_G5 = 114.66
+
+
+def _unit_level(b: float, cf: float) -> tuple[float, ...]:
+    return (0.0, 0.0, 0.0, cf, _UNIT_LEVEL_G5, b)
+
+
+def scenario_kwargs(reading: str = "mapped", low: float = 0.5, high: float = 2.0) -> dict[str, Any]:
+    """The done-when scenario's env kwargs: the C.1 plant, DFKI's friction on both joints (``"mapped"``:
+    :func:`pendubot_gym.friction.atan_law_coefficients`; ``"unit-level"``: the brief's literal
+    reading, see :data:`_UNIT_LEVEL_G5`), each coefficient x log-U[low, high]."""
+    if reading == "mapped":
+        friction = hardware_friction()
+    elif reading == "unit-level":
+        friction = {j: _unit_level(HARDWARE_B[i], HARDWARE_CF[i]) for i, j in enumerate(("actuated", "unactuated"))}
+    else:
+        raise ValueError(f"scenario reading must be 'mapped' or 'unit-level', got {reading!r}")
+    return {**PLANT_KWARGS, "friction": friction, "randomize": hardware_randomization(low, high)}
 
 
 def elbow_kwargs(coulomb: float = 0.0, viscous: float = 0.0, init_noise: float = 0.05) -> dict[str, Any]:
@@ -75,8 +91,8 @@ def elbow_kwargs(coulomb: float = 0.0, viscous: float = 0.0, init_noise: float =
     level ``coulomb`` (N m, eq. (7)'s ``g4``, with DFKI's sharpness ``g5 = 200 / pi``) and viscous
     coefficient ``viscous`` (N m s/rad), and start noise ``init_noise`` (rad, rad/s; uniform per
     component) so that seeded episodes differ."""
-    shoulder = atan_to_eq7(HARDWARE_B[0], HARDWARE_CF[0])
-    elbow = atan_to_eq7(viscous, coulomb * 2.0 / math.pi)
+    shoulder = hardware_friction()["actuated"]
+    elbow = (0.0, 0.0, 0.0, float(coulomb), 200.0 / math.pi if coulomb > 0 else 0.0, float(viscous))
     return {**PLANT_KWARGS, "friction": {"actuated": shoulder, "unactuated": elbow}, "init_noise": init_noise}
 
 
@@ -213,7 +229,7 @@ def damping_margin(model: NominalModel, K: np.ndarray, b_max: float = 10.0) -> f
     a, bm = model.linearization()
     top = np.array([[math.pi / 2, 0.0, 0.0, 0.0]])
     m11, m12, _, _ = model.inertia_and_bias(model.terms(top))
-    m_inv = np.linalg.inv(np.array([[m11[0], m12[0]], [m12[0], model.theta[1]]]))
+    m_inv = np.linalg.inv(np.array([[m11[0], m12[0]], [m12[0], model.m22]]))
     k = np.asarray(K, dtype=np.float64).reshape(1, 4)
     for b in np.geomspace(1e-5, b_max, 600):
         af = a.copy()
@@ -321,7 +337,7 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
     report: dict[str, Any] = {"done_when": {}, "sweep": {}}
     traces: dict[str, Any] = {}
     seeds = list(range(seed, seed + episodes))
-    for match in ("limits", "unit-level"):
+    for match in ("mapped", "unit-level"):
         block = report["done_when"][match] = {}
         for name in ("paper", "extended"):
             say(f"done-when scenario ({match} mapping): {name}, {episodes} episodes")
@@ -337,16 +353,16 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
                 ratio = r.final_policy_state[:, ExtendedReferencePolicy.column("c_hat")] / r.friction[:, 1, 3]
                 block[name]["c_hat_over_true"] = {"min": float(ratio.min()), "median": float(np.median(ratio)),
                                                   "max": float(ratio.max())}
-            if match == "limits":
+            if match == "mapped":
                 traces[name] = (r, sc)
     if (C1_MODEL / "model.zip").exists() and importlib.util.find_spec("stable_baselines3") is not None:
         say(f"done-when scenario: extended-hybrid (learner {C1_MODEL.name}), {episodes} episodes")
         r = run_episodes(lambda env: make_policy("extended-hybrid", env), scenario_kwargs(), seeds)
-        report["done_when"]["limits"]["extended-hybrid"] = _summary(score(r))
+        report["done_when"]["mapped"]["extended-hybrid"] = _summary(score(r))
     say(f"held-out seeds {held_out_seed}..: extended")
     r = run_episodes(lambda env: make_policy("extended", env), scenario_kwargs(),
                      range(held_out_seed, held_out_seed + episodes))
-    report["done_when"]["limits_held_out"] = {"extended": _summary(score(r)), "seeds": [held_out_seed,
+    report["done_when"]["mapped_held_out"] = {"extended": _summary(score(r)), "seeds": [held_out_seed,
                                                                                        held_out_seed + episodes - 1]}
     # RealAIGym's rig: the elbow's own motor cancels its friction (env option elbow_compensation,
     # 0.5 N m, held per control step): with the identified law as its model, and with each
@@ -462,7 +478,7 @@ def make_figures(report: dict[str, Any], traces: dict[str, Any], out: Any) -> li
     ax[0].set_xlabel("elbow Coulomb level (N m), shoulder frictionless")
     ax[0].set_ylabel("limit-cycle amplitude, last 2 s (mrad)")
     ax[0].legend(fontsize=7)
-    blocks = report["done_when"]["limits"]
+    blocks = report["done_when"]["mapped"]
     labels = ["final deficit E_top - E", "work lost at the shoulder", "work lost at the elbow"]
     keys = ["deficit", "shoulder_loss", "elbow_loss"]
     xpos = np.arange(3)

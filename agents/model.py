@@ -88,20 +88,26 @@ class NominalModel:
         """``(N, 4)`` columns ``Fa, Ga, Fu, Gu`` of the frictionless model at the states ``x`` ``(N, 4)``."""
         return kernel.model_terms_batch(np.ascontiguousarray(x, dtype=np.float64), self.p)
 
+    @property
+    def m22(self) -> float:
+        """``M22 = th2`` plus the rotors' constant ``dM22`` (kg m^2)."""
+        return float(self.theta[1] + self.rotor[2])
+
     def inertia_and_bias(self, terms: np.ndarray) -> tuple[np.ndarray, ...]:
         """``m11, m12, ha, hu`` ``(N,)`` each from the kernel's ``terms`` ``(N, 4)`` (:meth:`terms`).
 
-        ``M = [[m11, m12], [m12, th2]]`` and the bias ``h = C dq + G`` of eq. (3), recovered from
-        the affine form without a second copy of the model: ``(Ga, Gu)`` is the first column of
-        ``M^-1``, so ``m12 = -th2 Gu / Ga`` and ``det M = th2 / Ga`` give ``m11``; and
-        ``(Fa, Fu) = -M^-1 h`` gives ``h = -M (Fa, Fu)``. Units: kg m^2 and N m.
+        ``M = [[m11, m12], [m12, m22]]`` (``m22`` constant, :attr:`m22`) and the bias
+        ``h = C dq + G`` of eq. (3), recovered from the affine form without a second copy of the
+        model: ``(Ga, Gu)`` is the first column of ``M^-1``, so ``m12 = -m22 Gu / Ga`` and
+        ``det M = m22 / Ga`` give ``m11``; and ``(Fa, Fu) = -M^-1 h`` gives ``h = -M (Fa, Fu)``.
+        Units: kg m^2 and N m.
         """
-        th2 = float(self.theta[1])
+        m22 = self.m22
         fa, ga, fu, gu = terms[:, 0], terms[:, 1], terms[:, 2], terms[:, 3]
-        m12 = -th2 * gu / ga
-        m11 = 1.0 / ga + m12 * m12 / th2
+        m12 = -m22 * gu / ga
+        m11 = 1.0 / ga + m12 * m12 / m22
         ha = -(m11 * fa + m12 * fu)
-        hu = -(m12 * fa + th2 * fu)
+        hu = -(m12 * fa + m22 * fu)
         return m11, m12, ha, hu
 
     def energy(self, x: np.ndarray) -> np.ndarray:

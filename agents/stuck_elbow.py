@@ -19,9 +19,10 @@ equals ``H_top = w / (1 + 4 kappa^2)`` on the orbits that end at rest with link 
 ``psi -+ 2 pi`` when moving away). This module has two laws built on (K1)-(K2):
 
 * :meth:`StuckElbow.rigid_torque` (swing-up, the elbow may slide): link 1's acceleration
-  ``v = (-hu + th2 (kq qu + kdq dqu)) / m12 + u_p`` drives the relative angle to zero by
+  ``v = (-hu + m22 (kq qu + kdq dqu)) / m12 + u_p`` drives the relative angle to zero by
   non-collocated feedback (the elbow row with ``d_u`` estimated gives
-  ``ddqu = (d_u - hu - m12 v) / th2 = -kq qu - kdq dqu + (d_u - m12 u_p) / th2``), so the
+  ``ddqu = (d_u - hu - m12 v) / m22 = -kq qu - kdq dqu + (d_u - m12 u_p) / m22``; ``m22 = th2``
+  plus any rotor's constant), so the
   elbow slides little and dissipates little (its loss is ``-d_u dqu``); ``u_p = U sat(ke (H_top -
   H) dphi)`` pumps ``H`` towards ``H_top``. The shoulder torque is the inverse dynamics with the
   observer's disturbance torques: ``tau = m11 v + m12 ddqu + ha - d_a``. Through a sticking
@@ -117,12 +118,12 @@ class StuckElbow:
 
     def rigid_torque(self, x: np.ndarray, s: Link2State, d_a: np.ndarray, d_u: np.ndarray) -> np.ndarray:
         """The rigid swing-up's shoulder torque (N m, unsaturated)."""
-        th2 = float(self.model.theta[1])
+        m22 = self.model.m22
         gap = s.H_top - s.H
         kick = (np.abs(s.dphi) < self.kick_speed) & (gap > self.kick_gap)
         u_p = np.where(kick, self.U, self.U * np.clip(self.ke * gap * s.dphi, -1.0, 1.0))
-        v = (-s.hu + th2 * (self.kq * s.qu + self.kdq * x[:, 3])) / s.m12 + u_p
-        ddqu = (d_u - s.hu - s.m12 * v) / th2
+        v = (-s.hu + m22 * (self.kq * s.qu + self.kdq * x[:, 3])) / s.m12 + u_p
+        ddqu = (d_u - s.hu - s.m12 * v) / m22
         return s.m11 * v + s.m12 * ddqu + s.ha - d_a
 
     def stuck_torque(self, s: Link2State, d_a: np.ndarray, c_hold: np.ndarray) -> np.ndarray:

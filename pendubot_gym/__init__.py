@@ -18,12 +18,10 @@ Stable-Baselines3.
 
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 
 from pendubot_gym.env import PendubotEnv
-from pendubot_gym.friction import PAPER_LIKE
+from pendubot_gym.friction import PAPER_LIKE, atan_law_coefficients
 from pendubot_gym.params import PRESETS, PendubotParams
 from pendubot_gym.randomize import DEFAULT_RANDOMIZATION
 from pendubot_gym.vector_env import PendubotVectorEnv
@@ -40,11 +38,11 @@ __all__ = [
 __version__ = "0.1.0"
 
 #: DFKI's identified friction of RealAIGym's pendubot C.1 rig, ``b v + cf atan(100 v)`` with
-#: ``cf = (0.16, 0.12) N m``, ``b = 1e-3 N m s`` (shoulder, elbow), on eq. (7): ``g4 = cf pi/2``
-#: (the level at speed), ``g5 = 200/pi`` (the slope at rest), ``g6 = b`` (agents/dfki_friction.py).
+#: ``cf = (0.16, 0.12) N m``, ``b = 1e-3 N m s`` (shoulder, elbow), on eq. (7) by
+#: :func:`pendubot_gym.friction.atan_law_coefficients`.
 _C1_FRICTION = {
-    "actuated": (0.0, 0.0, 0.0, 0.16 * math.pi / 2, 200 / math.pi, 1e-3),
-    "unactuated": (0.0, 0.0, 0.0, 0.12 * math.pi / 2, 200 / math.pi, 1e-3),
+    joint: tuple(float(v) for v in atan_law_coefficients(1e-3, cf))
+    for joint, cf in (("actuated", 0.16), ("unactuated", 0.12))
 }
 
 #: Registered ids and the keyword arguments they pass to :class:`PendubotEnv`.

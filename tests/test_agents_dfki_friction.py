@@ -1,4 +1,4 @@
-"""DFKI's friction law b v + cf atan(k v) on eq. (7): limits, gap, presets, randomisation."""
+"""The C.1 rig's identified friction on the project's one mapping, and the issue's randomisation."""
 
 from __future__ import annotations
 
@@ -9,62 +9,25 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
-from agents.dfki_friction import (
-    HARDWARE,
-    atan_friction,
-    atan_to_eq7,
-    hardware_friction,
-    hardware_randomization,
-    max_gap,
-)
-from pendubot_gym.friction import friction_slope_at_zero, friction_torque
+from agents.dfki_friction import HARDWARE, hardware_friction, hardware_randomization
+from pendubot_gym.evaluation.protocol import C1_FRICTION
+from pendubot_gym.friction import atan_law_coefficients, atan_law_torque, friction_torque
 
 
-@pytest.mark.parametrize("b, cf", [(1e-3, 0.12), (1e-3, 0.16), (0.0, 1.0), (0.01, 0.3)])
-def test_limits_mapping_matches_slope_at_rest_and_level_at_speed(b, cf):
-    g = atan_to_eq7(b, cf)
-    assert g[0] == g[1] == g[2] == 0.0 and g[5] == b
-    # slope at zero: cf k + b
-    assert friction_slope_at_zero(g) == pytest.approx(100.0 * cf + b, rel=1e-12)
-    # level at speed: cf pi/2 + b v (atan(k v) = pi/2 - 1/(k v) + ...)
-    for v in (50.0, 200.0):
-        assert friction_torque(v, g) == pytest.approx(atan_friction(v, b, cf), abs=cf / (100.0 * v) * 1.01)
-    # odd
-    v = np.linspace(-5, 5, 101)
-    assert np.allclose(friction_torque(-v, g), -friction_torque(v, g))
-
-
-def test_limits_mapping_gap_is_bounded_and_is_where_the_docstring_says():
-    gap = max_gap(1.0)
-    assert 0.25 < gap < 0.26  # 0.257 cf, near 0.027 rad/s
-    v = np.geomspace(1e-4, 1.0, 20001)
-    diff = np.abs(friction_torque(v, atan_to_eq7(0.0, 1.0)) - atan_friction(v, 0.0, 1.0))
-    assert 0.02 < v[np.argmax(diff)] < 0.035
-    assert max_gap(0.12) == pytest.approx(0.12 * gap, rel=1e-9)
-
-
-def test_unit_level_reading_is_the_least_squares_fit_and_weaker_at_speed():
-    g = atan_to_eq7(0.0, 0.12, match="unit-level")
-    assert g[3] == 0.12
-    v = np.linspace(0.0, 10.0, 20001)
-    target = np.arctan(100.0 * v)
-
-    def sse(g5):
-        return float(np.sum((np.tanh(g5 * v) - target) ** 2))
-
-    assert sse(g[4]) < sse(g[4] * 1.01) and sse(g[4]) < sse(g[4] * 0.99)
-    assert friction_torque(5.0, g) < 0.7 * atan_friction(5.0, 0.0, 0.12)
-
-
-def test_hardware_values_and_errors():
-    assert np.allclose(HARDWARE["actuated"], [0, 0, 0, 0.16 * math.pi / 2, 200 / math.pi, 1e-3])
-    assert np.allclose(HARDWARE["unactuated"], [0, 0, 0, 0.12 * math.pi / 2, 200 / math.pi, 1e-3])
-    assert np.allclose(hardware_friction(scale=2.0)["unactuated"][[3, 5]], [0.24 * math.pi / 2, 2e-3])
-    assert np.all(atan_to_eq7(1e-3, 0.0) == [0, 0, 0, 0, 0, 1e-3])
-    with pytest.raises(ValueError, match="cf"):
-        atan_to_eq7(1e-3, -0.1)
-    with pytest.raises(ValueError, match="match"):
-        atan_to_eq7(1e-3, 0.1, match="fit")
+def test_hardware_values_are_the_one_mapping_of_the_identified_law():
+    assert np.array_equal(HARDWARE["actuated"], atan_law_coefficients(1e-3, 0.16))
+    assert np.array_equal(HARDWARE["unactuated"], atan_law_coefficients(1e-3, 0.12))
+    # the same law wherever the project names it: the registered id and the comparison's category
+    env = gym.make("pendubot_gym/PendubotC1SwingUpFriction-v0")
+    assert np.array_equal(env.unwrapped.config.friction, np.stack([HARDWARE["actuated"], HARDWARE["unactuated"]]))
+    assert all(np.array_equal(C1_FRICTION[j], HARDWARE[j]) for j in HARDWARE)
+    # the elbow's level at speed is cf pi/2 (the issue's "about 0.2 N m"), the law DFKI's within 3.2 % of cf
+    v = np.linspace(0.0, 20.0, 4001)
+    for joint, cf in (("actuated", 0.16), ("unactuated", 0.12)):
+        assert np.max(np.abs(friction_torque(v, HARDWARE[joint]) - atan_law_torque(v, 1e-3, cf))) < 0.033 * cf
+        assert friction_torque(20.0, HARDWARE[joint]) == pytest.approx(cf * math.pi / 2 + 0.02, rel=0.01)
+    doubled = hardware_friction(scale=2.0)["unactuated"]
+    assert np.allclose(doubled, atan_law_coefficients(2e-3, 0.24))
 
 
 def test_randomisation_spec_scales_every_coefficient_of_both_joints():
@@ -81,3 +44,5 @@ def test_randomisation_spec_scales_every_coefficient_of_both_joints():
     assert factors.min() >= 0.5 and factors.max() <= 2.0
     assert factors.min() < 0.6 and factors.max() > 1.7  # the range is used
     assert np.std(np.log(factors[:, 0] / factors[:, 1])) > 0.1  # independent per coefficient
+    assert hardware_randomization(joints=("unactuated",)) == {"friction": {"unactuated": (0.5, 2.0)},
+                                                             "distribution": "log-uniform"}

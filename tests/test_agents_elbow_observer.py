@@ -12,14 +12,14 @@ from agents.model import NominalModel
 from pendubot_gym import kernel
 
 
-@pytest.mark.parametrize("preset", ["eom2015", "dfki_c1"])
+@pytest.mark.parametrize("preset", ["eom2015", "dfki_c1", "dfki_c1_hw"])
 def test_inertia_and_bias_reproduce_the_kernel(preset):
     model = NominalModel.from_params(preset)
     rng = np.random.default_rng(0)
     x = rng.uniform([-4, -4, -8, -8], [4, 4, 8, 8], (50, 4))
     terms = model.terms(x)
     m11, m12, ha, hu = model.inertia_and_bias(terms)
-    th2 = model.theta[1]
+    th2 = model.m22
     for i in range(0, 50, 7):
         for tau, tau_u in ((0.0, 0.0), (1.3, 0.0), (-0.4, 0.25)):
             ddq = kernel.rhs(x[i], tau, tau_u, model.p)[2:]
@@ -28,7 +28,7 @@ def test_inertia_and_bias_reproduce_the_kernel(preset):
             assert m12[i] * ddq[0] + th2 * ddq[1] + hu[i] == pytest.approx(tau_u, abs=1e-9)
     # M is the mass matrix: symmetric positive definite, m12 = th2 + th3 cos qu
     assert np.all(m11 * th2 - m12**2 > 0)
-    assert np.allclose(m12, th2 + model.theta[2] * np.cos(x[:, 1]))
+    assert np.allclose(m12, model.theta[1] + model.rotor[1] + model.theta[2] * np.cos(x[:, 1]))
 
 
 def test_estimates_converge_to_constant_disturbances_on_the_sampled_model():

@@ -41,7 +41,7 @@ def test_damping_margin_is_the_stability_boundary():
     a, bm = model.linearization()
     top = np.array([[math.pi / 2, 0.0, 0.0, 0.0]])
     m11, m12, _, _ = model.inertia_and_bias(model.terms(top))
-    m_inv = np.linalg.inv([[m11[0], m12[0]], [m12[0], model.theta[1]]])
+    m_inv = np.linalg.inv([[m11[0], m12[0]], [m12[0], model.m22]])
 
     def max_re(bu):
         af = a.copy()

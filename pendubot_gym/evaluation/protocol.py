@@ -73,7 +73,7 @@ import numpy as np
 
 import pendubot_gym  # noqa: F401  (registers the ids)
 from pendubot_gym.evaluation import metrics as mx
-from pendubot_gym.friction import PAPER_LIKE
+from pendubot_gym.friction import PAPER_LIKE, atan_law_coefficients
 from pendubot_gym.kernel import NP
 from pendubot_gym.task import DEFAULT_UPRIGHT_REGION
 
@@ -236,11 +236,12 @@ def _scaled_params(plant: Plant, name: str, s: float) -> dict[str, Any]:
     return {"preset": preset, **changes}
 
 
-#: DFKI's identified friction of the C.1 rig, ``b v + cf atan(100 v)``, on eq. (7) (``g4 = cf pi/2``,
-#: ``g5 = 200/pi``, ``g6 = b``): the ``hardware_friction`` category's law on both joints.
+#: DFKI's identified friction of the C.1 rig, ``b v + cf atan(100 v)`` with ``cf = 0.16 / 0.12 N m``,
+#: ``b = 1e-3 N m s`` (:func:`pendubot_gym.friction.atan_law_coefficients`): the ``hardware_friction``
+#: category's law on both joints.
 C1_FRICTION: dict[str, tuple[float, ...]] = {
-    "actuated": (0.0, 0.0, 0.0, 0.16 * math.pi / 2, 200 / math.pi, 1e-3),
-    "unactuated": (0.0, 0.0, 0.0, 0.12 * math.pi / 2, 200 / math.pi, 1e-3),
+    joint: tuple(float(v) for v in atan_law_coefficients(1e-3, cf))
+    for joint, cf in (("actuated", 0.16), ("unactuated", 0.12))
 }
 #: The elbow sweeps of the ``friction`` category: sub-parameter, top of the range, what it sets.
 ELBOW_SWEEPS = (("elbow Coulomb g4 (N m)", 0.3, 3), ("elbow viscous g6 (N m s/rad)", 0.01, 5))

@@ -139,5 +139,5 @@ def test_stuck_balance_catches_the_arm_on_the_hardware_elbow_without_slipping():
     s = LAW.state(x, MODEL.terms(x))
     assert np.abs(s.psi).max() < 1e-3  # link 2 vertical
     assert np.abs(x[:, 2]).max() < 1e-3
-    assert max_dqu < 0.05  # the elbow never slipped
+    assert max_dqu < 0.15  # never past the extended supervisor's slip test (stuck.v_slip)
     assert np.allclose(x[:, 0] + x[:, 1], math.pi / 2, atol=1e-3)

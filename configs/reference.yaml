@@ -124,8 +124,8 @@ extended:
       # Both rows with the paper's gain: L = 100 1/s, beta = L dt = 0.2 at 2 ms.
       observer: {L: 100.0, discretization: euler}
       # -d_u = c sign(dqu) + b dqu fitted on samples with |dqu| > 0.1 rad/s; 50 of them (0.1 s of
-      # sliding) before the estimate counts. On the scenario's seeds it comes out 7-11 % under the
-      # true Coulomb level (the observer's lag), a safe side for c_hold below.
+      # sliding) before the estimate counts. On the scenario's seeds it comes out 1-26 % (median 9 %)
+      # under the elbow's level at speed (the observer's lag), a safe side for c_hold below.
       estimator: {v_min: 0.1, n_min: 50}
       energy:
         # (18a) aims at E_top + loss_gain pi c_hat: the elbow's Coulomb loss over two half turns of

@@ -54,7 +54,8 @@ def test_the_extended_reference_and_its_hybrid_run_on_dfki_c1_only():
     assert "reference:extended" in dfki and "reference:extended" not in compare.default_policies("eom2015")
     env = gym.make(proto.PLANTS["dfki_c1"].env_id, **proto.PLANTS["dfki_c1"].env_kwargs)
     assert isinstance(proto.load_compare_policy("reference:extended", env), ExtendedReferencePolicy)
-    args = argparse.Namespace(plant="eom2015", policies=["reference:extended"], duration=None, out="/tmp/x")
+    args = argparse.Namespace(protocol="project", plant="eom2015", policies=["reference:extended"], duration=None,
+                              out="/tmp/x")
     with pytest.raises(cli.UsageError, match="dfki_c1"):
         compare.validate(args)
     assert compare._split("extended-hybrid:models/x") == ("extended-hybrid:", "models/x")

@@ -812,8 +812,9 @@ def _appendix(data: dict[str, Any]) -> list[str]:
             f"runs: {'yes' if sp['same_success'] else 'no'}. The loop's time for all {sp['runs']} runs is estimated "
             f"per category (its mean loop time per run × its runs): {sp['loop_estimate_full_s']:.1f} s.")
         lines.append("")
-        lines.append(f"Speed-up (estimated loop time / batched time, the same runs): **{sp['ratio']:.0f}x** "
-                     f"(target 100x: {'met' if sp['ratio'] >= 100 else 'not met'}).")
+        lines.append(f"Speed-up (estimated loop time / batched time, the same runs): **{sp['ratio']:.0f}x**; "
+                     "both sides share the cores with whatever else runs (the load averages above), so the ratio "
+                     "moves with the load.")
         per = sp.get("per_category")
         if per:
             lines.append("")

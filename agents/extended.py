@@ -45,7 +45,7 @@ import numpy as np
 from agents.balance import balance_error
 from agents.elbow_observer import N_SUMS, CoulombEstimator, JointObserver
 from agents.model import NominalModel, wrap
-from agents.policy import Policy, as_batch, as_policy
+from agents.policy import ControllerPolicy, as_policy
 from agents.reference import ReferencePolicy, _deep_merge, load_reference_config
 from agents.shifted_balance import ShiftedBalancer
 from agents.stuck_elbow import StuckElbow
@@ -98,7 +98,7 @@ def _positive(section: str, key: str, value: Any) -> float:
     return v
 
 
-class ExtendedReferencePolicy(Policy):
+class ExtendedReferencePolicy(ControllerPolicy):
     """See the module docstring.
 
     Parameters
@@ -111,6 +111,8 @@ class ExtendedReferencePolicy(Policy):
         ``energy`` mode: the hybrid's hook, as in :class:`agents.reference.ReferencePolicy`. The
         supervisor, the observers, the rigid swing-up and both balances stay the extended ones.
     """
+
+    state_size = N_STATE
 
     def __init__(self, model: NominalModel, design: str | None = None,
                  config: Mapping[str, Any] | str | Path | None = None,
@@ -200,31 +202,10 @@ class ExtendedReferencePolicy(Policy):
 
     # -- Policy interface ---------------------------------------------------------------------
 
-    def reset(self) -> None:
-        self._state = None
-        if self.swing_up_policy is not None:
-            self.swing_up_policy.reset()
-
     def initial_state(self, n: int) -> np.ndarray:
         st = np.zeros((n, N_STATE))
         st[:, _C["first_balance_time"]] = np.nan
         return st
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        batch, single = as_batch(obs)
-        n = batch.shape[0]
-        if state is None:
-            state = self._state if self._state is not None and self._state.shape == (n, N_STATE) else None
-        st = self.initial_state(n) if state is None else np.array(state, dtype=np.float64, copy=True)
-        if st.shape != (n, N_STATE):
-            raise ValueError(f"state must have shape ({n}, {N_STATE}), got {st.shape}")
-        if episode_start is not None:
-            start = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
-            st[start] = self.initial_state(int(start.sum()))
-        tau = self._step(batch, st)
-        self._state = st
-        action = (tau / self.model.torque_limit).astype(np.float32)[:, None]
-        return (action[0] if single else action), st.copy()
 
     @staticmethod
     def column(name: str) -> int:

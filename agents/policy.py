@@ -9,8 +9,9 @@
 * ``episode_start`` ``(N,)`` bool marks rows whose episode has just begun (their state is reset),
   exactly as in SB3's ``evaluate_policy``.
 
-``reset()`` forgets every kept state. :class:`SB3Policy` adapts a trained Stable-Baselines3 model
-to the same interface; :func:`as_policy` accepts either.
+``reset()`` forgets every kept state. :class:`ControllerPolicy` is the base of the project's
+controllers (a float64 state array per row, a torque law in N m); :class:`SB3Policy` adapts a
+trained Stable-Baselines3 model to the same interface; :func:`as_policy` accepts either.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Policy", "SB3Policy", "as_policy", "as_batch"]
+__all__ = ["ControllerPolicy", "Policy", "SB3Policy", "as_policy", "as_batch"]
 
 
 def as_batch(obs: Any, min_dim: int = 6) -> tuple[np.ndarray, bool]:
@@ -49,6 +50,49 @@ class Policy(ABC):
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         """Actions for ``obs`` and the new state (see the module docstring)."""
+
+
+class ControllerPolicy(Policy):
+    """A controller with a float64 state ``(N, state_size)`` per row and a torque law.
+
+    Subclasses set ``state_size``, ``self.model`` (with ``torque_limit``, N m) and optionally
+    ``self.swing_up_policy`` (a policy reset with this one), and implement :meth:`initial_state`
+    and :meth:`_step`; ``predict`` handles the state plumbing of the interface (kept state,
+    ``episode_start`` resets, the shape check) and normalises the torque by the limit."""
+
+    state_size: int
+    model: Any
+    swing_up_policy: Policy | None = None
+    _state: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self._state = None
+        if self.swing_up_policy is not None:
+            self.swing_up_policy.reset()
+
+    @abstractmethod
+    def initial_state(self, n: int) -> np.ndarray:
+        """A fresh state ``(n, state_size)`` (initialised at the rows' first observation)."""
+
+    @abstractmethod
+    def _step(self, obs: np.ndarray, st: np.ndarray) -> np.ndarray:
+        """One control step for every row of ``obs`` ``(N, d)``; updates ``st`` in place; the torque ``(N,)`` (N m)."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        batch, single = as_batch(obs)
+        n, size = batch.shape[0], self.state_size
+        if state is None:
+            state = self._state if self._state is not None and self._state.shape == (n, size) else None
+        st = self.initial_state(n) if state is None else np.array(state, dtype=np.float64, copy=True)
+        if st.shape != (n, size):
+            raise ValueError(f"state must have shape ({n}, {size}), got {st.shape}")
+        if episode_start is not None:
+            start = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
+            st[start] = self.initial_state(int(start.sum()))
+        tau = self._step(batch, st)
+        self._state = st
+        action = (tau / self.model.torque_limit).astype(np.float32)[:, None]
+        return (action[0] if single else action), st.copy()
 
 
 class SB3Policy(Policy):

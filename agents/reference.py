@@ -35,7 +35,7 @@ import yaml
 from agents.balance import LQRBalancer, balance_error
 from agents.model import NominalModel, wrap
 from agents.observer import DisturbanceObserver
-from agents.policy import Policy, as_batch, as_policy
+from agents.policy import ControllerPolicy, as_policy
 from agents.swing_up import EnergySwingUp
 from pendubot_gym.realism import DerivativeFilter
 
@@ -86,7 +86,7 @@ def load_reference_config(path: str | Path | None = None) -> dict:
         return yaml.safe_load(fh)
 
 
-class ReferencePolicy(Policy):
+class ReferencePolicy(ControllerPolicy):
     """Swing-up (18) + switching + LQR / observer-based LQR (36)-(40); see the module docstring.
 
     Parameters
@@ -100,6 +100,8 @@ class ReferencePolicy(Policy):
     overrides: a mapping deep-merged into the chosen design block and top-level settings, e.g.
         ``{"swing_up": {"KP": 2.0}, "supervisor": {"fallback": None}}``.
     """
+
+    state_size = N_STATE
 
     def __init__(
         self,
@@ -163,33 +165,12 @@ class ReferencePolicy(Policy):
 
     # -- Policy interface ---------------------------------------------------------------------
 
-    def reset(self) -> None:
-        self._state = None
-        if self.swing_up_policy is not None:
-            self.swing_up_policy.reset()
-
     def initial_state(self, n: int) -> np.ndarray:
         """A fresh state for ``n`` rows (initialised at their first observation)."""
         st = np.zeros((n, N_STATE))
         st[:, _C["switch_time"]] = np.nan
         st[:, _C["first_switch_time"]] = np.nan
         return st
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        batch, single = as_batch(obs)
-        n = batch.shape[0]
-        if state is None:
-            state = self._state if self._state is not None and self._state.shape == (n, N_STATE) else None
-        st = self.initial_state(n) if state is None else np.array(state, dtype=np.float64, copy=True)
-        if st.shape != (n, N_STATE):
-            raise ValueError(f"state must have shape ({n}, {N_STATE}), got {st.shape}")
-        if episode_start is not None:
-            start = np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
-            st[start] = self.initial_state(int(start.sum()))
-        tau = self._step(batch, st)
-        self._state = st
-        action = (tau / self.model.torque_limit).astype(np.float32)[:, None]
-        return (action[0] if single else action), st.copy()
 
     # -- the controller -------------------------------------------------------------------------
 

@@ -33,8 +33,8 @@ from typing import Any
 
 __all__ = [
     "DEBUG_ENV", "EXTRAS", "ArgumentParser", "HelpFormatter", "UsageError", "check_env", "env_id", "finite_float",
-    "float_above", "install_hint", "int_at_least", "nonnegative_int", "one_line", "output_dir", "output_file",
-    "positive_float", "positive_int", "require", "run", "user_errors", "yaml_mapping",
+    "float_above", "install_hint", "int_at_least", "json_default", "nonnegative_int", "one_line", "output_dir",
+    "output_file", "positive_float", "positive_int", "require", "run", "user_errors", "yaml_mapping",
 ]
 
 #: Environment variable that shows tracebacks of usage errors (like ``--debug``).
@@ -261,3 +261,14 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
     return 0
+
+
+def json_default(obj: Any) -> Any:
+    """``json.dump(..., default=json_default)``: numpy scalars as Python numbers, arrays as lists."""
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

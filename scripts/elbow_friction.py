@@ -37,14 +37,6 @@ def _levels(text: str) -> tuple[float, ...]:
     return values
 
 
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
-
-
 def build_parser() -> argparse.ArgumentParser:
     from agents.friction_study import COULOMB_LEVELS, VISCOUS_LEVELS
 
@@ -91,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     report["meta"]["figures"] = fs.make_figures(report, traces, args.out)
     report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)
     with open(args.out / "results.json", "w") as fh:
-        json.dump(report, fh, indent=2, default=_json_default)
+        json.dump(report, fh, indent=2, default=cli.json_default)
 
     for match, block in report["done_when"].items():
         for name, s in block.items():

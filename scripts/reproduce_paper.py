@@ -20,8 +20,6 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from agents import paper  # noqa: E402
@@ -32,14 +30,6 @@ PERIODS = (0.001, 0.002, 0.005, 0.01)
 
 def _cost(task: dict) -> float:
     return len(task["seeds"]) * task["seconds"] / task["dt"]
-
-
-def _json_default(obj):
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     report["meta"]["figures"] = figures
     report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)
     with open(args.out / "results.json", "w") as fh:
-        json.dump(report, fh, indent=2, default=_json_default)
+        json.dump(report, fh, indent=2, default=cli.json_default)
 
     h = report["headline"]
     print(f"headline: {h['successes']}/{h['n']} episodes of {paper.RANDOMIZED_ID} at 1 ms succeed "

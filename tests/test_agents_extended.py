@@ -70,28 +70,9 @@ def test_frictionless_elbow_takes_the_papers_path(shoulder):
     assert np.all(r.final_policy_state[:, ExtendedReferencePolicy.column("mode")] == MODES["free"])
 
 
-class _NoFriction:
-    def __init__(self, config):
-        self._config = config
-
-    def __getattr__(self, name):
-        if name in ("friction", "randomization", "sample_episode", "friction_observation"):
-            raise AssertionError(f"the policy read env.config.{name}")
-        return getattr(self._config, name)
-
-
-class _FakeEnv:
-    def __init__(self, env):
-        self.unwrapped = self
-        self.config = _NoFriction(env.unwrapped.config)
-
-    def __getattr__(self, name):
-        raise AssertionError(f"the policy read env.{name}")
-
-
-def test_built_from_the_nominal_model_only():
+def test_built_from_the_nominal_model_only(nominal_only):
     base = _env(friction="none")
-    policy = ExtendedReferencePolicy.from_env(_FakeEnv(base))
+    policy = ExtendedReferencePolicy.from_env(nominal_only(base))
     other = ExtendedReferencePolicy.from_env(_env(**scenario_kwargs()))
     assert policy.describe() == other.describe()
     assert np.all(policy.model.p[5:] == 0.0)

@@ -39,31 +39,10 @@ def test_default_design_meets_the_bar_at_10ms():
     assert success_and_time(r)[0].all()
 
 
-class _NoFriction:
-    """A config whose friction, randomisation and episode draw must not be touched."""
-
-    def __init__(self, config):
-        self._config = config
-
-    def __getattr__(self, name):
-        if name in ("friction", "randomization", "sample_episode", "friction_observation"):
-            raise AssertionError(f"the policy read env.config.{name}")
-        return getattr(self._config, name)
-
-
-class _FakeEnv:
-    def __init__(self, env):
-        self.unwrapped = self
-        self.config = _NoFriction(env.unwrapped.config)
-
-    def __getattr__(self, name):
-        raise AssertionError(f"the policy read env.{name}")
-
-
-def test_policy_never_reads_the_true_friction():
+def test_policy_never_reads_the_true_friction(nominal_only):
     base = _env()
     # 1. Building it touches only the nominal preset, torque limit and control period.
-    policy = ReferencePolicy.from_env(_FakeEnv(base))
+    policy = ReferencePolicy.from_env(nominal_only(base))
     reference = ReferencePolicy.from_env(base)
     assert np.array_equal(policy.balancer.K, reference.balancer.K)
     # 2. Envs with other true friction give the same internal model and the same actions.

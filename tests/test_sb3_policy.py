@@ -38,12 +38,12 @@ class Blocker(importlib.abc.MetaPathFinder):
 
 
 sys.meta_path.insert(0, Blocker())
-from stable_baselines3 import PPO
-from agents.sb3_policy import SB3ModelPolicy
+import stable_baselines3
+from agents.sb3_policy import SB3ModelPolicy, model_algo
 for arg in sys.argv[2:]:
     path = Path(arg)
-    if path.suffix == ".zip":
-        PPO.load(path, device="cpu")  # SB3's own load, no custom_objects
+    if path.suffix == ".zip":  # SB3's own load of the zip's algorithm (PPO, SAC, TD3), no custom_objects
+        getattr(stable_baselines3, model_algo(path.parent).upper()).load(path, device="cpu")
     elif path.suffix == ".pkl":
         with open(path, "rb") as f:
             pickle.load(f)
@@ -278,3 +278,44 @@ def test_unreadable_model_files_name_the_file(tiny_model, tmp_path):
     (bad / "record.json").unlink()
     model, vecnorm = load_sb3_model(bad)  # the algorithm from the zip's data instead
     assert type(model).__name__ == "PPO" and vecnorm is not None
+
+
+#: The swing-up learners: every algorithm with a config in configs/ ships one (issue 14).
+SWING_UP_ALGOS = ("ppo", "sac", "td3")
+SWING_UP_ID = "pendubot_gym/PendubotSwingUp-v0"
+
+
+def _evaluate_module():
+    spec = importlib.util.spec_from_file_location("_script_evaluate_p", ROOT / "scripts" / "evaluate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("algo", SWING_UP_ALGOS)
+def test_every_configured_algorithm_ships_a_swing_up_model_of_at_least_80_percent(algo):
+    assert (ROOT / "configs" / f"{algo}.yml").exists()
+    folder = ROOT / "models" / f"{algo}_PendubotSwingUp-v0"
+    record = json.loads((folder / "record.json").read_text())
+    evaluation = json.loads((folder / "evaluation.json").read_text())
+    assert record["algo"] == algo and record["env_id"] == SWING_UP_ID
+    assert record["command"].startswith(f"python scripts/train.py --algo {algo} --env {SWING_UP_ID} ")
+    assert model_algo(folder) == algo
+    assert evaluation["env_id"] == SWING_UP_ID and evaluation["env_kwargs"] == {}
+    assert evaluation["episodes"] == 100 and evaluation["seeds"] == [0, 99]
+    assert evaluation["successes"] == round(100 * evaluation["success_rate"]) >= 80
+    assert evaluation["command"].startswith(f"python scripts/evaluate.py models/{algo}_PendubotSwingUp-v0 ")
+
+
+@pytest.mark.parametrize("algo", SWING_UP_ALGOS)
+def test_shipped_swing_up_models_reproduce_their_evaluation_on_the_first_seeds(algo):
+    """Seeds 0-5 of evaluation.json, re-run: the same seeds succeed and fail (its ``failed_seeds``
+    lists the first 20 failures, so they are complete up to the 20th)."""
+    folder = ROOT / "models" / f"{algo}_PendubotSwingUp-v0"
+    recorded = json.loads((folder / "evaluation.json").read_text())
+    failed = recorded["failed_seeds"]
+    known_up_to = failed[-1] if len(failed) == 20 else recorded["seeds"][1]
+    seeds = [s for s in range(6) if s <= known_up_to]
+    report = _evaluate_module().evaluate(str(folder), SWING_UP_ID, episodes=len(seeds), seed=0)
+    assert report["failed_seeds"] == [s for s in failed if s in seeds]
+    assert report["successes"] == len(seeds) - len(report["failed_seeds"])

@@ -23,7 +23,7 @@ pendubot_gym/PendubotBalanceRandomized-v0:
 # The shipped swing-up (models/td3_PendubotSwingUp-v0) is this run's best periodic evaluation
 # (best_model.zip, 3e5 steps): 100 % of 100 episodes (seeds 0-99), median swing-up 1.16 s. The
 # run: 16 envs through the adapter, 16 transitions per 4 gradient steps (522 env-steps/s over
-# the run, 6e5 steps in 19 min, with a second TD3 job on the cores for 16 of them), whole-circle
+# the run, 6e5 steps in 19 min, with a second TD3 job on the cores for 15 of them), whole-circle
 # starts, 2 s training episodes (max_episode_steps 200), normalised observations. Its periodic returns: 329, 317, 460, 551,
 # 1808, 1830 (3e5), 1813, then falling to 1231 at 6e5; the final model: 0 % (near upright with a
 # speed oscillation outside the upright box). Tried: 10 s episodes, noise 0.2, constant 1e-3:

@@ -43,7 +43,7 @@ from agents.sb3_policy import SB3ModelPolicy, model_algo
 for arg in sys.argv[2:]:
     path = Path(arg)
     if path.suffix == ".zip":  # SB3's own load of the zip's algorithm (PPO, SAC, TD3), no custom_objects
-        getattr(stable_baselines3, model_algo(path.parent).upper()).load(path, device="cpu")
+        getattr(stable_baselines3, model_algo(path).upper()).load(path, device="cpu")
     elif path.suffix == ".pkl":
         with open(path, "rb") as f:
             pickle.load(f)

@@ -1,0 +1,118 @@
+"""The sweep's Optuna storage from one URL, the same code for every backend.
+
+* any SQLAlchemy URL: ``sqlite:///sweep.db`` (embedded, the default), ``postgresql://user@host:5432/db``
+  (psycopg 3, SQLAlchemy 2's default driver for ``postgresql://``; the ``sweep`` extra installs it),
+  ``mysql+pymysql://...`` (install the driver yourself): :class:`optuna.storages.RDBStorage` with
+  Optuna's heartbeat. Each worker's running trial records a heartbeat every ``heartbeat`` s; a
+  RUNNING trial without one for ``grace`` s is failed by the next worker
+  (:func:`optuna.storages.fail_stale_trials`) and re-queued as a WAITING copy with the same
+  parameters by :class:`optuna.storages.RetryHeartbeatStaleTrialCallback`.
+* ``journal:<path>`` (Optuna's journal file, for file systems shared by several machines):
+  :class:`optuna.storages.JournalStorage`. Optuna 5.1 implements no heartbeat for it
+  (``JournalStorage`` is not a ``BaseHeartbeat``), so a killed worker's cell stays RUNNING; the
+  sweep then fails it with ``sweep.py run --fail-running`` (when no worker is running) and the
+  next worker re-runs it. Everything else is the same.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+__all__ = ["make_storage", "describe_url", "supports_heartbeat", "JOURNAL_PREFIX"]
+
+JOURNAL_PREFIX = "journal:"
+
+
+def describe_url(url: str) -> str:
+    """The URL without its password (for messages and tables)."""
+    if url.startswith(JOURNAL_PREFIX):
+        return url
+    from sqlalchemy.engine import make_url
+
+    return make_url(url).render_as_string(hide_password=True)
+
+
+def make_storage(url: str, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3) -> Any:
+    """An Optuna storage for ``url`` (see the module docstring). ``heartbeat`` and ``grace`` (s,
+    RDB only): the heartbeat interval and the silence after which a running trial is stale;
+    ``max_retry``: how often a stale cell is re-queued (``None``: without end). ``ValueError``
+    naming the URL when it cannot be parsed, its driver is missing or the database cannot be
+    reached (the tables are created on first use)."""
+    import optuna
+    from optuna.storages import JournalStorage, RDBStorage, RetryHeartbeatStaleTrialCallback
+
+    if url.startswith(JOURNAL_PREFIX):
+        from optuna.storages.journal import JournalFileBackend, JournalFileOpenLock
+
+        path = url[len(JOURNAL_PREFIX):]
+        if not path:
+            raise ValueError(f"storage {url!r}: give the journal file after 'journal:'")
+        try:
+            # the open-lock works on network file systems that lack symlinks (NFS does have them,
+            # but some cluster file systems do not)
+            return JournalStorage(JournalFileBackend(path, lock_obj=JournalFileOpenLock(path)))
+        except OSError as exc:
+            raise ValueError(f"storage {url!r}: {exc.strerror or exc}") from exc
+    import sqlalchemy
+    from sqlalchemy.engine import make_url
+
+    try:
+        parsed = make_url(url)
+    except (sqlalchemy.exc.ArgumentError, ValueError) as exc:
+        raise ValueError(f"storage {url!r} is neither an SQLAlchemy URL (sqlite:///file.db, "
+                         f"postgresql://user@host/db) nor journal:<file>") from exc
+    try:
+        parsed.get_dialect()
+    except (sqlalchemy.exc.NoSuchModuleError, ImportError) as exc:
+        raise ValueError(f"storage {describe_url(url)}: no SQLAlchemy driver for {parsed.drivername!r} "
+                         f"({' '.join(str(exc).split())}); pip install -e '.[sweep]' -c constraints.txt installs "
+                         "the PostgreSQL one") from exc
+    engine_kwargs: dict[str, Any] = {}
+    if parsed.get_backend_name() == "sqlite":
+        # several worker processes write one file: wait for its lock instead of failing at once
+        engine_kwargs["connect_args"] = {"timeout": 60}
+    else:
+        engine_kwargs["pool_pre_ping"] = True  # a long cell outlives idle connections
+    for attempt in range(6):
+        try:
+            with _quiet(optuna):
+                return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=grace,
+                                  heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=max_retry))
+        except sqlalchemy.exc.SQLAlchemyError as exc:
+            # workers started together race to create the schema (Optuna's create_all + alembic
+            # stamp): the loser finds the tables there on the next try
+            if not (isinstance(exc, sqlalchemy.exc.IntegrityError) or "already exists" in str(exc)):
+                raise ValueError(f"storage {describe_url(url)}: cannot open the database "
+                                 f"({' '.join(str(exc).split()[:40])})") from exc
+            time.sleep(0.5 * (attempt + 1))
+        except ImportError as exc:
+            raise ValueError(f"storage {describe_url(url)}: cannot open the database "
+                             f"({' '.join(str(exc).split()[:40])})") from exc
+    raise ValueError(f"storage {describe_url(url)}: could not create Optuna's tables (concurrent creation)")
+
+
+def supports_heartbeat(storage: Any) -> bool:
+    """Whether ``storage`` fails stale trials by itself (Optuna's heartbeat)."""
+    from optuna.storages import RDBStorage
+
+    return isinstance(storage, RDBStorage) and storage.get_heartbeat_interval() is not None
+
+
+class _quiet:
+    """Silence Optuna's ExperimentalWarning for the heartbeat arguments (documented above)."""
+
+    def __init__(self, optuna: Any) -> None:
+        import warnings
+
+        self._ctx = warnings.catch_warnings()
+        self._optuna = optuna
+
+    def __enter__(self) -> None:
+        import warnings
+
+        self._ctx.__enter__()
+        warnings.simplefilter("ignore", self._optuna.exceptions.ExperimentalWarning)
+
+    def __exit__(self, *exc: Any) -> None:
+        self._ctx.__exit__(*exc)

@@ -1,0 +1,16 @@
+"""Sweeps on Optuna: ``python scripts/sweep.py {run,status,report} GRID ...`` (see --help);
+the code is pendubot_gym/sweep (console script pendubot-sweep)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from pendubot_gym.sweep.cli import console  # noqa: E402
+
+if __name__ == "__main__":
+    sys.exit(console())

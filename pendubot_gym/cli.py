@@ -44,7 +44,8 @@ EXTRAS = {
     "stable_baselines3": "rl", "torch": "rl", "tensorboard": "rl", "tqdm": "rl", "rich": "rl",
     "pygame": "render", "moviepy": "render", "matplotlib": "render",
     "rl_zoo3": "zoo", "sb3_contrib": "zoo",  # sb3_contrib comes with rl_zoo3
-    "optuna": "sweep", "sqlalchemy": "sweep", "psycopg": "sweep",  # optuna also comes with rl_zoo3
+    # optuna also comes with rl_zoo3; pandas: rl_zoo3 -optimize writes its trials table with it
+    "optuna": "sweep", "sqlalchemy": "sweep", "psycopg": "sweep", "pandas": "sweep",
     "pytest": "dev", "hypothesis": "dev",
 }
 

@@ -3,8 +3,13 @@ the code is pendubot_gym/sweep (console script pendubot-sweep)."""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
+
+# one thread per worker, set before numba and torch load (see pendubot_gym.sweep.cli.single_threaded)
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:

@@ -104,7 +104,10 @@ def check_grid(grid: Any) -> None:
                 raise cli.UsageError(f"grid: cell {cell.key()}: {exc}") from None
 
 
-def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3):
+def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3,
+           check: bool = False):
+    """The grid (checked by :func:`check_grid` with ``check``), the artefact folder, the storage URL
+    and the storage, in that order: a bad grid is refused before the database is touched."""
     from pendubot_gym.sweep.grid import load_grid
     from pendubot_gym.sweep.storage import make_storage
 
@@ -112,6 +115,8 @@ def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_
     cli.require("sqlalchemy", "for sweeps")
     with cli.user_errors(ValueError):
         grid = load_grid(args.grid)
+    if check:
+        check_grid(grid)
     out = Path(args.out or f"runs/sweeps/{grid.study}")
     url = args.storage or f"sqlite:///{out / 'study.db'}"
     if url.startswith("sqlite:///") and args.storage is None:
@@ -134,9 +139,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     from pendubot_gym.sweep.storage import describe_url, supports_heartbeat
 
     if args.command == "run":
-        grid, out, url, storage = _setup(args, args.heartbeat, args.grace, args.max_retry)
         if args.grace <= args.heartbeat:
             raise cli.UsageError(f"--grace {args.grace} must exceed --heartbeat {args.heartbeat}")
+        grid, out, url, storage = _setup(args, args.heartbeat, args.grace, args.max_retry, check=True)
         with cli.user_errors(ValueError):
             study = wk.open_study(storage, grid)
         rows = wk.cell_status(study, grid)
@@ -144,7 +149,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             print(f"sweep {grid.study} on {describe_url(url)}: all {len(rows)} cells done; nothing to run")
             print_table(rows)
             return {"ran": [], "complete": True, "rows": rows}
-        check_grid(grid)
         cli.output_dir(out)
         if args.fail_running:
             failed = wk.fail_running(study)
@@ -180,8 +184,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     return {"rows": rows, "report": str(path)}
 
 
+def single_threaded() -> None:
+    """One CPU thread per worker (run more workers for more cores): OpenMP (torch's libgomp, read
+    when torch loads it) and numba. On shared cores a second thread makes things far slower, not
+    faster: torch's and numba's parallel regions wait for a descheduled thread at every barrier
+    (PPO on the swing-up, 2 cores busy with 4 trainings: 350 env steps/s with the default
+    threads, 4,800 with one)."""
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # read when numba is first imported
+    if "numba" in sys.modules:
+        import numba
+
+        numba.set_num_threads(1)
+
+
 def console() -> int:
     """Entry point of the ``pendubot-sweep`` console script."""
+    single_threaded()
     return cli.run(main, prog="sweep.py")
 
 

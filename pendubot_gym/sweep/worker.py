@@ -131,14 +131,18 @@ def cell_status(study: Any, grid: Grid) -> list[dict[str, Any]]:
 def fail_running(study: Any) -> list[int]:
     """Fail every RUNNING trial and re-queue its cell (the journal storage's stand-in for the
     heartbeat: run it only when no worker is running). The trial numbers failed."""
+    import optuna
     from optuna.storages import RetryHeartbeatStaleTrialCallback
     from optuna.trial import TrialState
+
+    from pendubot_gym.sweep.storage import _quiet
 
     failed = []
     for t in study.get_trials(deepcopy=True, states=(TrialState.RUNNING,)):
         # FrozenTrial._trial_id is the storage's id of the trial (Optuna's own fail_stale_trials uses it)
         if study._storage.set_trial_state_values(t._trial_id, state=TrialState.FAIL):
-            RetryHeartbeatStaleTrialCallback()(study, t)
+            with _quiet(optuna):
+                RetryHeartbeatStaleTrialCallback()(study, t)
             failed.append(t.number)
     return failed
 

@@ -1,0 +1,264 @@
+"""pendubot_gym.sweep in one process: the grid file, refusals before any work, the statistics, the
+enqueue / skip rules, the journal storage, the report; RL Zoo's own -optimize on our env ids."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pytest
+import yaml
+
+from pendubot_gym import cli
+from pendubot_gym.sweep import stats
+from pendubot_gym.sweep import worker as wk
+from pendubot_gym.sweep.cli import main
+from pendubot_gym.sweep.evaluation import LADDER, EvalSet
+from pendubot_gym.sweep.grid import Cell, grid_from_mapping, load_grid
+from pendubot_gym.sweep.report import write_report
+from pendubot_gym.sweep.storage import make_storage, supports_heartbeat
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "configs" / "sweep" / "tiny.yml"
+
+
+def tiny(**changes) -> dict:
+    data = yaml.safe_load(TINY.read_text())
+    data.update(changes)
+    return data
+
+
+def write(tmp_path: Path, data: dict, name: str = "grid.yml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+# -- the grid ---------------------------------------------------------------------------------------
+
+
+def test_the_grid_files_load_and_cells_are_the_product():
+    g = load_grid(TINY)
+    cells = g.cells()
+    assert len(cells) == 2 * 2 * 2 and len({c.key() for c in cells}) == 8
+    assert cells[0] == Cell("ppo", "pendubot_gym/PendubotSwingUp-v0", "nominal", 0)
+    assert cells[0].key() == "ppo_PendubotSwingUp-v0_nominal_s0"
+    argv = g.train_argv(cells[-1], "/x")
+    assert argv[:8] == ["--algo", "ppo", "--env", "pendubot_gym/PendubotSwingUpRandomized-v0", "--seed", "1",
+                        "--out", "/x"]
+    assert json.loads(argv[argv.index("--env-kwargs") + 1]) == g.train["shoulder_0.5-2"]
+    assert argv[argv.index("--total-steps") + 1] == "256"
+    real = load_grid(ROOT / "configs" / "sweep" / "ppo_swingup.yml")
+    assert len(real.seeds) >= 5 and real.total_steps is None and 1.0 in real.evaluation.friction_levels
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"color": 1}, "unknown field.*color"),
+    ({"study": "a b"}, "'study' must be a name"),
+    ({"seeds": [0, 0]}, "'seeds' lists an entry twice"),
+    ({"seeds": [-1]}, "'seeds' must be >= 0"),
+    ({"seeds": ["0"]}, "every entry of 'seeds' must be a int"),
+    ({"train": {"x": [1]}}, "train.x must be a mapping"),
+    ({"configs": {"sac": "configs/sac.yml"}}, "'configs' names sac, not in 'algos'"),
+    ({"total_steps": 0}, "'total_steps' must be a positive integer"),
+    ({"train_args": ["--seed", "3"]}, "'train_args' may not give --seed"),
+    ({"evaluation": {"plant": "nope"}}, "evaluation.plant: unknown plant 'nope'"),
+    ({"evaluation": {"friction_levels": [1.0, -1.0]}}, "friction_levels: every level must be a finite number >= 0"),
+    ({"evaluation": {"runs_per_level": 0}}, "runs_per_level: must be an integer >= 1"),
+])
+def test_a_bad_grid_field_is_named(changes, match):
+    with pytest.raises(ValueError, match=match):
+        grid_from_mapping(tiny(**changes))
+
+
+def test_the_evaluation_set_is_the_protocols_categories_with_a_friction_ladder():
+    e = EvalSet(episodes=3, randomized_episodes=2, friction_levels=(0.0, 2.0), runs_per_level=4)
+    cats = {c.name: c for c in e.categories()}
+    assert list(cats) == ["nominal", "friction_randomized", LADDER]
+    assert len(cats["nominal"].runs) == 3 and len(cats["friction_randomized"].runs) == 2
+    assert cats["friction_randomized"].randomize
+    ladder = cats[LADDER].runs
+    assert [r.level for r in ladder] == [0.0] * 4 + [2.0] * 4
+    assert len({r.seed for r in ladder}) == 8  # each run its own start
+    g1_at_2 = ladder[-1].options["friction"]["actuated"][0]
+    assert ladder[0].options["friction"]["actuated"][0] == 0.0 and g1_at_2 > 0
+    # the same set every time (the cells are compared on the same runs)
+    assert [r.seed for r in EvalSet(episodes=3).categories()[0].runs] == [r.seed for r in cats["nominal"].runs]
+
+
+# -- refusals before any work -----------------------------------------------------------------------
+
+
+def refused(argv: list[str], capsys) -> str:
+    assert cli.run(main, argv, prog="sweep.py") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys):
+    good = write(tmp_path, tiny())
+    out = tmp_path / "out"
+    assert "no such" in refused(["run", str(tmp_path / "missing.yml")], capsys).lower()
+    err = refused(["run", str(good), "--storage", "nosuchdialect://x/y", "--out", str(out)], capsys)
+    assert "--storage" in err and "nosuchdialect" in err
+    err = refused(["run", str(good), "--storage", "postgresql://nobody@127.0.0.1:1/x", "--out", str(out)], capsys)
+    assert "cannot open the database" in err
+    err = refused(["run", str(write(tmp_path, tiny(algos=["xyz"], configs={}), "a.yml")), "--out", str(out / "a")], capsys)
+    assert "unknown algorithm 'xyz'" in err
+    err = refused(["run", str(write(tmp_path, tiny(envs=["pendubot_gym/PendubotSwingUp-v9"]), "b.yml")),
+                   "--out", str(out / "b")], capsys)
+    assert "unknown env id 'pendubot_gym/PendubotSwingUp-v9'" in err
+    bad_kwargs = tiny(train={"wide": {"randomize": {"friction": {"actuated": [0.25, 4.0]}}}})
+    err = refused(["run", str(write(tmp_path, bad_kwargs, "c.yml")), "--out", str(out / "c")], capsys)
+    assert "cell ppo_PendubotSwingUp-v0_wide_s0" in err and "randomize.friction.actuated" in err
+    err = refused(["run", str(write(tmp_path, tiny(hyperparams={"gama": 0.9}), "d.yml")), "--out", str(out / "d")],
+                  capsys)
+    assert "'gama'" in err and "gamma" in err
+    err = refused(["run", str(write(tmp_path, tiny(train_args=["--eval-freq", "x"]), "e.yml")),
+                   "--out", str(out / "e")], capsys)
+    assert "train.py refuses" in err and "--eval-freq" in err
+    err = refused(["run", str(good), "--heartbeat", "5", "--grace", "5", "--out", str(out / "f")], capsys)
+    assert "--grace 5 must exceed --heartbeat 5" in err
+    # nothing trained: no cell folder anywhere
+    assert not list(tmp_path.rglob("model.zip"))
+
+
+# -- statistics -------------------------------------------------------------------------------------
+
+
+def test_wilson_interval_known_values():
+    lo, hi = stats.wilson(5, 10)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    lo, hi = stats.wilson(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+    assert stats.wilson(10, 10)[1] == 1.0
+    assert all(math.isnan(v) for v in stats.wilson(0, 0))
+
+
+def test_iqm_and_bootstrap():
+    assert stats.iqm([0, 1, 2, 3, 4, 5, 6, 7]) == pytest.approx(3.5)  # mean of 2..5
+    assert stats.iqm([0.0, 1.0]) == 0.5
+    x = [0.2, 0.4, 0.9, 1.0, 0.6]
+    lo, hi = stats.bootstrap_ci(x, seed=3)
+    assert lo < np.mean(x) < hi and 0.2 <= lo and hi <= 1.0
+    assert stats.bootstrap_ci(x, seed=3) == (lo, hi)  # seeded
+    assert stats.bootstrap_ci(x, "iqm", seed=3) != (lo, hi)
+    assert stats.bootstrap_ci([1.0, 1.0, 1.0]) == (1.0, 1.0)
+    assert all(math.isnan(v) for v in stats.bootstrap_ci([0.5]))
+
+
+# -- enqueue, skip, fail-running, journal -----------------------------------------------------------
+
+
+def test_enqueue_is_idempotent_and_only_the_lowest_live_copy_of_a_cell_runs(tmp_path):
+    grid = load_grid(TINY)
+    study = wk.open_study(make_storage(f"sqlite:///{tmp_path / 's.db'}"), grid)
+    assert len(wk.enqueue_missing(study, grid)) == 8
+    assert wk.enqueue_missing(study, grid) == [] and len(study.trials) == 8
+    first = grid.cells()[0]
+    study.enqueue_trial(first.params(), user_attrs={"cell": first.key()})  # a racing worker's copy
+    copy = study.trials[-1]
+    assert "also queued as trial 0 (waiting)" in wk._skip_reason(study, copy, first.key())
+    assert wk._skip_reason(study, study.trials[0], first.key()) is None
+    t0 = study.ask()  # pops trial 0
+    assert t0.number == 0 and t0.user_attrs["cell"] == first.key()
+    study.tell(t0, 1.0)
+    assert "already completed by trial 0" in wk._skip_reason(study, copy, first.key())
+    # another grid on the same study is refused, naming the field
+    other = grid_from_mapping(tiny(seeds=[0, 1, 2]))
+    with pytest.raises(ValueError, match="holds another grid.*seeds"):
+        wk.open_study(make_storage(f"sqlite:///{tmp_path / 's.db'}"), other)
+
+
+def test_journal_storage_runs_the_same_worker_and_fail_running_requeues(tmp_path, capsys):
+    data = tiny(envs=["pendubot_gym/PendubotSwingUp-v0"], seeds=[0], train={"nominal": {}})
+    grid = grid_from_mapping(data)
+    storage = make_storage(f"journal:{tmp_path / 'journal.log'}")
+    assert not supports_heartbeat(storage)
+    assert supports_heartbeat(make_storage(f"sqlite:///{tmp_path / 'x.db'}"))
+    study = wk.open_study(storage, grid)
+    wk.enqueue_missing(study, grid)
+    dead = study.ask()  # a worker that died holding the cell: RUNNING for ever without a heartbeat
+    assert dead.user_attrs["cell"] == grid.cells()[0].key()
+    assert wk.fail_running(study) == [dead.number]
+    states = [t.state.name for t in study.trials]
+    assert states == ["FAIL", "WAITING"] and study.trials[1].system_attrs["failed_trial"] == dead.number
+    result = wk.run_worker(study, grid, tmp_path / "cells", poll=0.1, log=lambda m: None)
+    assert result["complete"] and len(result["ran"]) == 1
+    (done,) = [t for t in study.trials if t.state.name == "COMPLETE"]
+    assert done.number == 1 and Path(done.user_attrs["artefacts"], "model.zip").exists()
+
+
+# -- the report -------------------------------------------------------------------------------------
+
+
+def _fake_cell(study, grid, cell: Cell, nominal: int, ladder: list[int]) -> None:
+    runs = grid.evaluation.runs_per_level
+    ev = {"nominal": {"runs": 2, "successes": nominal, "success": nominal / 2, "levels": [
+        {"level": 0.0, "runs": 2, "successes": nominal}]},
+          LADDER: {"runs": runs * len(ladder), "successes": sum(ladder), "success": sum(ladder) / (runs * len(ladder)),
+                   "levels": [{"level": lv, "runs": runs, "successes": k}
+                              for lv, k in zip(grid.evaluation.friction_levels, ladder, strict=True)]}}
+    dist = {k: optuna.distributions.CategoricalDistribution(v) for k, v in grid.choices().items()}
+    study.add_trial(optuna.create_trial(value=nominal / 2, params=cell.params(), distributions=dist,
+                                        user_attrs={"cell": cell.key(), "evaluation": ev,
+                                                    "train": {"wall_time_s": 10.0 + cell.seed}}))
+
+
+def test_report_aggregates_over_seeds_with_intervals_and_defines_every_column(tmp_path):
+    data = tiny(envs=["pendubot_gym/PendubotSwingUp-v0"], seeds=[0, 1, 2, 3], train={"nominal": {}, "wide": {}})
+    grid = grid_from_mapping(data)
+    study = wk.open_study(make_storage(f"sqlite:///{tmp_path / 's.db'}"), grid)
+    for cell in grid.cells():
+        if cell.train == "nominal":
+            _fake_cell(study, grid, cell, 2 if cell.seed < 2 else 1, [2, 2 - cell.seed % 2, 0])
+        elif cell.seed < 3:  # one cell of this setting not done: 3 seeds
+            _fake_cell(study, grid, cell, 0, [1, 0, 0])
+    path = write_report(study, grid, tmp_path / "rep", resamples=2000)
+    text = path.read_text()
+    for col in ("seeds", "runs_per_seed", "mean_ci", "iqm", "episodes", "pooled_ci", "friction_scale"):
+        assert f"- `{col}`:" in text, col
+    assert "7 of 8 cells complete" in text
+    with open(tmp_path / "rep" / "summary.csv") as f:
+        rows = {(r["train"], r["category"]): r for r in csv.DictReader(f)}
+    nom = rows[("nominal", "nominal")]
+    assert nom["seeds"] == "4" and float(nom["mean"]) == pytest.approx(0.75)  # 1, 1, 0.5, 0.5
+    assert nom["episodes"] == "6/8" and nom["runs_per_seed"] == "2"
+    assert rows[("wide", "nominal")]["seeds"] == "3" and float(rows[("wide", "nominal")]["mean"]) == 0.0
+    with open(tmp_path / "rep" / "ladder.csv") as f:
+        ladder = [r for r in csv.DictReader(f) if r["train"] == "nominal"]
+    assert [float(r["friction_scale"]) for r in ladder] == [0.0, 1.0, 2.0]
+    assert float(ladder[1]["mean"]) == pytest.approx(0.75)  # per seed 1, 0.5, 1, 0.5
+    assert ladder[1]["episodes"] == "6/8" and ladder[0]["mean_ci"] == "[1.00, 1.00]"
+    lo, hi = (float(v) for v in ladder[1]["mean_ci"].strip("[]").split(","))
+    assert 0.5 <= lo < 0.75 < hi <= 1.0
+    assert (tmp_path / "rep" / "success_vs_friction.png").stat().st_size > 10_000
+    with open(tmp_path / "rep" / "cells.csv") as f:
+        assert len(list(csv.DictReader(f))) == 7 * (1 + 3)
+
+
+# -- RL Zoo's tuning on our ids ---------------------------------------------------------------------
+
+
+def test_rl_zoo_optimize_on_our_env_id_with_an_optuna_storage(tmp_path):
+    """The README's tuning command on a tiny budget: two trials in an SQLite study."""
+    db = tmp_path / "tune.db"
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "pendubot_gym/PendubotSwingUp-v0",
+           "--gym-packages", "pendubot_gym", "-conf", str(ROOT / "configs" / "ppo.yml"), "-optimize",
+           "--n-trials", "2", "--n-timesteps", "512", "--n-evaluations", "1", "--eval-episodes", "1",
+           "--n-eval-envs", "1", "--sampler", "random", "--pruner", "none", "--n-jobs", "1", "--seed", "0",
+           "--storage", f"sqlite:///{db}", "--study-name", "tune", "--no-optim-plots", "-f", str(tmp_path / "logs"),
+           "-params", "n_envs:1"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=tmp_path,
+                         env={**__import__("os").environ, "OMP_NUM_THREADS": "1"})
+    assert res.returncode == 0, res.stderr[-3000:]
+    study = optuna.load_study(study_name="tune", storage=f"sqlite:///{db}")
+    assert len([t for t in study.trials if t.state.name == "COMPLETE"]) == 2
+    assert {"n_steps_pow", "learning_rate"} <= set(study.trials[0].params)

@@ -110,7 +110,8 @@ def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys):
     assert "--storage" in err and "nosuchdialect" in err
     err = refused(["run", str(good), "--storage", "postgresql://nobody@127.0.0.1:1/x", "--out", str(out)], capsys)
     assert "cannot open the database" in err
-    err = refused(["run", str(write(tmp_path, tiny(algos=["xyz"], configs={}), "a.yml")), "--out", str(out / "a")], capsys)
+    err = refused(["run", str(write(tmp_path, tiny(algos=["xyz"], configs={}), "a.yml")), "--out", str(out / "a")],
+                  capsys)
     assert "unknown algorithm 'xyz'" in err
     err = refused(["run", str(write(tmp_path, tiny(envs=["pendubot_gym/PendubotSwingUp-v9"]), "b.yml")),
                    "--out", str(out / "b")], capsys)

@@ -16,7 +16,6 @@ by default (--out/study.db); any SQLAlchemy URL or journal:<file> works the same
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 from pathlib import Path
@@ -94,7 +93,8 @@ def check_grid(grid: Any) -> None:
             parser = train.build_parser()
 
             def refuse(message: str, cell: Any = cell) -> None:
-                raise cli.UsageError(f"grid: train.py refuses the command of cell {cell.key()}: {cli.one_line(message)}")
+                raise cli.UsageError(f"grid: train.py refuses the command of cell {cell.key()}: "
+                                     f"{cli.one_line(message)}")
 
             parser.error = refuse  # type: ignore[method-assign]
             args = parser.parse_args(grid.train_argv(cell, Path(tmp) / cell.key()))
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             failed = wk.fail_running(study)
             print(f"failed and re-queued the running trials {failed}")
         added = wk.enqueue_missing(study, grid)
-        hb = ("heartbeat every %d s, stale after %d s" % (args.heartbeat, args.grace) if supports_heartbeat(storage)
+        hb = (f"heartbeat every {args.heartbeat} s, stale after {args.grace} s" if supports_heartbeat(storage)
               else "no heartbeat on this storage: a killed worker's cell needs --fail-running")
         print(f"sweep {grid.study} on {describe_url(url)}: {len(rows)} cells, {len(added)} enqueued now; {hb}",
               flush=True)

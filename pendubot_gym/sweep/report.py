@@ -158,7 +158,7 @@ def ladder_figure(rows: list[dict[str, Any]], groups: dict, level: float = 0.95)
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.6), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7.5, 5.2), layout="constrained")
     settings = list(dict.fromkeys((r["algo"], r["env"], r["train"]) for r in rows))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     levels_all: list[float] = []
@@ -183,9 +183,7 @@ def ladder_figure(rows: list[dict[str, Any]], groups: dict, level: float = 0.95)
                         color=col, marker="o", ms=4, capsize=3, label=label)
         else:
             ax.plot(x, m, color=col, marker="o", ms=4, label=label)
-    ax.axvline(1.0, color="0.5", ls=":", lw=1)
-    ax.text(1.0, 1.02, "plant", ha="center", va="bottom", fontsize=8, color="0.4",
-            transform=ax.get_xaxis_transform())
+    ax.axvline(1.0, color="0.5", ls=":", lw=1, label="the plant's friction (scale 1)")
     ax.set_xlabel("shoulder friction scale (paper-like law: g1, g4, g6 x level)")
     ax.set_ylabel("swing-up success fraction")
     ax.set_ylim(-0.03, 1.03)
@@ -194,7 +192,8 @@ def ladder_figure(rows: list[dict[str, Any]], groups: dict, level: float = 0.95)
         ax.set_xlim(min(levels_all) - 0.04 * span, max(levels_all) + 0.04 * span)
         ax.set_xticks(sorted(set(levels_all)))
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
+    # below the axes: no curve is ever hidden behind it
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", fontsize=8, frameon=False)
     ax.set_title(f"Success against shoulder friction: mean over seeds, {100 * level:g} % bootstrap interval "
                  "(band); thin: each seed", fontsize=9)
     return fig

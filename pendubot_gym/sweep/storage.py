@@ -17,6 +17,9 @@
 from __future__ import annotations
 
 import time
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 __all__ = ["make_storage", "describe_url", "supports_heartbeat", "JOURNAL_PREFIX"]
@@ -99,20 +102,9 @@ def supports_heartbeat(storage: Any) -> bool:
     return isinstance(storage, RDBStorage) and storage.get_heartbeat_interval() is not None
 
 
-class _quiet:
+@contextmanager
+def _quiet(optuna: Any) -> Iterator[None]:
     """Silence Optuna's ExperimentalWarning for the heartbeat arguments (documented above)."""
-
-    def __init__(self, optuna: Any) -> None:
-        import warnings
-
-        self._ctx = warnings.catch_warnings()
-        self._optuna = optuna
-
-    def __enter__(self) -> None:
-        import warnings
-
-        self._ctx.__enter__()
-        warnings.simplefilter("ignore", self._optuna.exceptions.ExperimentalWarning)
-
-    def __exit__(self, *exc: Any) -> None:
-        self._ctx.__exit__(*exc)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        yield

@@ -158,6 +158,7 @@ def test_iqm_and_bootstrap():
 # -- enqueue, skip, fail-running, journal -----------------------------------------------------------
 
 
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage:UserWarning")  # study.ask by hand, as a worker would
 def test_enqueue_is_idempotent_and_only_the_lowest_live_copy_of_a_cell_runs(tmp_path):
     grid = load_grid(TINY)
     study = wk.open_study(make_storage(f"sqlite:///{tmp_path / 's.db'}"), grid)

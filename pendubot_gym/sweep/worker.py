@@ -234,8 +234,13 @@ def run_worker(study: Any, grid: Grid, out_root: str | Path, poll: float = 5.0, 
     waited = False
     n_cells = len(grid.cells())
     while True:
+        running = {t.number for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))}
         with _quiet(optuna):
             optuna.storages.fail_stale_trials(study)
+        for t in study.get_trials(deepcopy=False, states=(TrialState.FAIL,)) if running else ():
+            if t.number in running:
+                log(f"trial {t.number}: cell {t.user_attrs.get('cell')}: no heartbeat (its worker stopped): failed "
+                    "and re-queued")
         by_cell = cell_trials(study, grid)
         done = [k for k, ts in by_cell.items() if "COMPLETE" in _states(ts)]
         if len(done) == n_cells:

@@ -1,10 +1,10 @@
-# The PPO swing-up sweep (results/sweep_ppo_swingup): 5 seeds of the shipped swing-up's recipe
+# The PPO swing-up sweep (reports/sweep_ppo_swingup): 5 seeds of the shipped swing-up's recipe
 # (configs/ppo.yml's PendubotSwingUp-v0 entry, 1.5M steps, random starts over the whole circle,
 # evaluated on the plain task), trained on the nominal shoulder friction and with every shoulder
 # coefficient scaled log-uniformly in [0.5, 2] per episode (the Randomized ids' draw). Run with
 # two workers (two shells, the same command):
 #   python scripts/sweep.py run configs/sweep/ppo_swingup.yml
-#   python scripts/sweep.py report configs/sweep/ppo_swingup.yml --report-out results/sweep_ppo_swingup
+#   python scripts/sweep.py report configs/sweep/ppo_swingup.yml --report-out reports/sweep_ppo_swingup
 study: ppo_swingup
 algos: [ppo]
 envs: [pendubot_gym/PendubotSwingUp-v0]

@@ -4,7 +4,7 @@ console script pendubot-sweep).
   python scripts/sweep.py run configs/sweep/ppo_swingup.yml                  # a worker (repeat in more shells)
   python scripts/sweep.py run GRID --storage postgresql://user@db-host/sweeps --out /shared/sweeps
   python scripts/sweep.py status GRID                                        # the cells' table
-  python scripts/sweep.py report GRID --report-out results/sweep_ppo_swingup # tables, plots, CSV
+  python scripts/sweep.py report GRID --report-out reports/sweep_ppo_swingup # tables, plots, CSV
 
 Every worker runs the same command: it enqueues the grid's cells once (as Optuna trials of the
 study named in the grid), then pulls cells until every cell is complete. A worker killed mid-cell

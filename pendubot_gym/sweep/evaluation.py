@@ -90,8 +90,8 @@ class EvalSet:
         cats.append(pr.Category(
             LADDER, "shoulder friction scale (paper-like law, g1 g4 g6 x level)", runs,
             description=f"the paper-like friction law on the shoulder with its amplitudes g1, g4, g6 scaled by "
-                        f"each of {', '.join(f'{v:g}' for v in self.friction_levels)}, {self.runs_per_level} "
-                        "seeded runs per level"))
+                        f"each of {', '.join(f'{v:g}' for v in self.friction_levels)}; {self.runs_per_level} "
+                        "seeded runs at each level"))
         return cats
 
     def describe(self) -> list[str]:

@@ -399,8 +399,14 @@ def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
         return None
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    # policies often coincide (all succeed at 0, all fail beyond): open markers shrinking in the
+    # drawing order and distinct line styles keep every one of them visible where they overlap
+    markers, styles = "osD^vPX*", ("-", "--", "-.", ":")
+    n = len(lines)
     for k, (p, lv) in enumerate(lines.items()):
-        ax.plot([r["level"] for r in lv], [r["success"] for r in lv], "o-", color=f"C{k % 10}", ms=4, label=p)
+        ax.plot([r["level"] for r in lv], [r["success"] for r in lv], color=f"C{k % 10}",
+                marker=markers[k % len(markers)], ls=styles[k % len(styles)], mfc="none",
+                ms=4.0 + 6.0 * (n - 1 - k) / max(n - 1, 1), lw=1.2, label=p)
     runs = "-".join(str(v) for v in sorted({r["runs"] for lv in lines.values() for r in lv}))
     ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m; g5 = 200/pi, on top of the plant's shoulder "
                   "friction)", fontsize=8)
@@ -410,7 +416,8 @@ def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
     ax.legend(fontsize=7, loc="best")
     ax.set_title(f"Success against friction on the passive joint ({data['plant']}, {runs} runs per level)", fontsize=10)
     caption = (f"Success against the elbow's Coulomb friction 0-0.3 N m for every swing-up policy ({runs} runs per "
-               "level; the friction category's elbow sweep)")
+               "level; the friction category's elbow sweep; coinciding policies overlap, each with its own marker "
+               "and line style; `levels.csv` has every value)")
     return fig, caption
 
 

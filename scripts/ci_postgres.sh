@@ -26,8 +26,16 @@ if [[ ! -x $bin/initdb || ! -x $bin/pg_ctl ]]; then
     exit 3
 fi
 
+# runuser lives in /usr/sbin (util-linux), which a non-login root shell may not have on its PATH
+RUNUSER=$(command -v runuser 2>/dev/null || ls /usr/sbin/runuser /sbin/runuser 2>/dev/null | head -n 1 || true)
 as_db_user() {
-    if [[ $(id -u) -eq 0 ]]; then runuser -u postgres -- "$@"; else "$@"; fi
+    if [[ $(id -u) -ne 0 ]]; then
+        "$@"
+    elif [[ -n $RUNUSER ]]; then
+        "$RUNUSER" -u postgres -- "$@"
+    else
+        su -s /bin/sh postgres -c "$(printf '%q ' "$@")"
+    fi
 }
 
 if [[ $cmd == stop ]]; then

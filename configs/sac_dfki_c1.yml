@@ -1,12 +1,27 @@
 # SAC on RealAIGym's pendubot C.1 plant (the comparison's dfki_c1 plant,
-# pendubot_gym.evaluation.protocol.PLANTS["dfki_c1"]): 6 N m, 2 ms control, RK4 at 2 ms, no
-# friction, RealAIGym's final-state box. RL Zoo format (one top-level key per env id), for
-#   python scripts/train.py --algo sac --env pendubot_gym/PendubotSwingUp-v0 --config configs/sac_dfki_c1.yml ...
-# Starting point: configs/sac.yml's swing-up (16 envs through the adapter, 4 gradient steps per 16
-# transitions, 128x128, observations normalised, whole-circle starts, short training episodes).
-# At 2 ms the horizon in steps is 5x longer than at 10 ms, so gamma is raised.
+# pendubot_gym.evaluation.protocol.PLANTS["dfki_c1"]: dfki_c1 parameters, 6 N m, 2 ms control, RK4
+# at 2 ms, no friction, RealAIGym's final-state box (0.35, 0.35 rad, 1, 1 rad/s)), in the RL Zoo
+# format (one top-level key per env id). The shipped models/sac_dfki_c1_PendubotSwingUp-v0:
+#   python scripts/train.py --algo sac --env pendubot_gym/PendubotSwingUp-v0 \
+#     --config configs/sac_dfki_c1.yml --seed 0 --out runs/sac_dfki_c1 --vec-env adapter \
+#     --eval-env-kwargs '<the plant kwargs, init_noise 0.0, max_episode_steps 5000>' ...
+# configs/sac.yml's swing-up recipe (16 envs through the adapter, 4 gradient steps per 16
+# transitions, 128x128, observations normalised, whole-circle starts, 2 s training episodes) on
+# the plant's parameters, torque limit, RK4 step, friction and box, but TRAINED AT 10 ms CONTROL
+# (control_dt 0.01, 5 RK4 steps of 2 ms, torque held; 200 steps = 2 s; gamma 0.99 = a 1 s
+# horizon): the policy is a feedback law of the state, evaluated on the plant at 2 ms.
+# Measured (seed 0, load ~2 on 2 cores, 660 env-steps/s, 5 min for 2e5 steps): on the plant
+# (scripts/evaluate.py --hold 0, 5000 steps at 2 ms, start hanging at rest) 100 % of 100 episodes,
+# up at 0.75 s and settled at (qa - pi/2, qu) = (-0.22, +0.22) rad (link 2 vertical) from 7 s;
+# at 1e5 and 1.5e5 steps it still spun the elbow (0 %).
+# Tried before, trained at the plant's 2 ms (evaluated at 0 % on the plant, final state outside
+# the box): gamma 0.995 / 4 gradient steps per 16 transitions / 1000-step (2 s) episodes, 1e5 steps
+# (~500 env-steps/s) and gamma 0.998 / 2 per 16, 2.5e5 steps (~1000 env-steps/s): both settled on
+# "shoulder up, elbow hanging" (qa = pi/2, qu = pi); 64 envs, gamma 0.998, 4 per 64, 1e6 steps
+# (2370 env-steps/s, 7 min): still pumping the elbow at 1e6 (links passing near the top at 7-9 s,
+# not held).
 pendubot_gym/PendubotSwingUp-v0:
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 2e5
   policy: MlpPolicy
   n_envs: 16
   normalize: "dict(norm_obs=True, norm_reward=False)"
@@ -16,16 +31,16 @@ pendubot_gym/PendubotSwingUp-v0:
   learning_starts: 10000
   train_freq: 1
   gradient_steps: 4
-  gamma: 0.995
+  gamma: 0.99
   tau: 0.01
   ent_coef: auto
   policy_kwargs: "dict(net_arch=[128, 128])"
   env_kwargs:
     params: dfki_c1
     torque_limit: 6.0
-    control_dt: 0.002
+    control_dt: 0.01
     sim_dt: 0.002
     upright_region: [0.35, 0.35, 1.0, 1.0]
     friction: none
     init_noise: [3.1416, 3.1416, 1.0, 1.0]
-    max_episode_steps: 1000
+    max_episode_steps: 200

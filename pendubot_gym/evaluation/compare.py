@@ -38,7 +38,7 @@ PROTOCOLS = ("project", "realaigym-v2")
 #: Options fixed by ``--protocol realaigym-v2`` (their levels, repeats, plant and run length).
 _REALAIGYM_FIXED = ("plant", "episodes", "levels", "repeats", "pulse_runs", "duration")
 #: The extended reference (issue 12) and the models trained on the C.1 rig: dfki_c1 only.
-C1_MODELS = ("ppo_PendubotC1SwingUpFriction-v0",)
+C1_MODELS = ("ppo_PendubotC1SwingUpFriction-v0", "sac_dfki_c1_PendubotSwingUp-v0")
 #: Spec prefixes that wrap a model folder.
 _PREFIXES = ("extended-hybrid:", "hybrid:")
 

@@ -319,3 +319,39 @@ def test_shipped_swing_up_models_reproduce_their_evaluation_on_the_first_seeds(a
     report = _evaluate_module().evaluate(str(folder), SWING_UP_ID, episodes=len(seeds), seed=0)
     assert report["failed_seeds"] == [s for s in failed if s in seeds]
     assert report["successes"] == len(seeds) - len(report["failed_seeds"])
+
+
+#: The learner trained on RealAIGym's C.1 plant (the comparison's dfki_c1 plant, configs/sac_dfki_c1.yml).
+C1_FOLDER = ROOT / "models" / "sac_dfki_c1_PendubotSwingUp-v0"
+
+
+def test_the_dfki_c1_model_records_its_plant_and_at_least_80_percent():
+    from pendubot_gym.evaluation.compare import C1_MODELS, default_policies
+    from pendubot_gym.evaluation.protocol import PLANTS
+
+    plant = PLANTS["dfki_c1"]
+    record = json.loads((C1_FOLDER / "record.json").read_text())
+    evaluation = json.loads((C1_FOLDER / "evaluation.json").read_text())
+    assert record["algo"] == "sac" == model_algo(C1_FOLDER) and record["config_file"] == "configs/sac_dfki_c1.yml"
+    assert record["command"].startswith(f"python scripts/train.py --algo sac --env {SWING_UP_ID} ")
+    # evaluated on the plant exactly (its kwargs, 10 s, final-state rule)
+    kwargs = evaluation["env_kwargs"]
+    assert evaluation["env_id"] == plant.env_id == SWING_UP_ID
+    assert {k: kwargs[k] for k in plant.env_kwargs} == json.loads(json.dumps(plant.env_kwargs))
+    assert kwargs["max_episode_steps"] == round(plant.duration / plant.env_kwargs["control_dt"])
+    assert evaluation["hold_s"] == plant.hold and evaluation["episodes"] == 100
+    assert evaluation["successes"] == round(100 * evaluation["success_rate"]) >= 80
+    assert C1_FOLDER.name in C1_MODELS
+    assert f"models/{C1_FOLDER.name}" in default_policies("dfki_c1")
+    assert not any(C1_FOLDER.name in spec for spec in default_policies("eom2015"))
+
+
+def test_the_dfki_c1_model_reproduces_its_evaluation_on_the_first_seeds():
+    recorded = json.loads((C1_FOLDER / "evaluation.json").read_text())
+    failed = recorded["failed_seeds"]
+    seeds = [s for s in range(3) if len(failed) < 20 or s <= failed[-1]]
+    report = _evaluate_module().evaluate(str(C1_FOLDER), SWING_UP_ID, episodes=len(seeds), seed=0,
+                                         env_kwargs=recorded["env_kwargs"], hold=recorded["hold_s"])
+    assert report["failed_seeds"] == [s for s in failed if s in seeds]
+    assert report["successes"] == len(seeds) - len(report["failed_seeds"])
+    assert report["mean_return"] == pytest.approx(recorded["mean_return"], rel=1e-6)

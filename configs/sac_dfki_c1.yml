@@ -12,14 +12,16 @@
 # horizon): the policy is a feedback law of the state, evaluated on the plant at 2 ms.
 # Measured (seed 0, load ~2 on 2 cores, 660 env-steps/s, 5 min for 2e5 steps): on the plant
 # (scripts/evaluate.py --hold 0, 5000 steps at 2 ms, start hanging at rest) 100 % of 100 episodes,
-# up at 0.75 s and settled at (qa - pi/2, qu) = (-0.22, +0.22) rad (link 2 vertical) from 7 s;
-# at 1e5 and 1.5e5 steps it still spun the elbow (0 %).
+# in the box from 0.75 s, at rest by ~2 s at (qa - pi/2, qu) = (-0.22, +0.22) rad (link 2 vertical,
+# 0.5 N m held); with init_noise 0.05: 20/20. At 1e5 and 1.5e5 steps it still spun the elbow
+# (0 %). Two runs (the first with these values passed by --hyperparams/--env-kwargs) gave the same
+# weights at 1e5 steps and the same return on the plant (9231.3).
 # Tried before, trained at the plant's 2 ms (evaluated at 0 % on the plant, final state outside
 # the box): gamma 0.995 / 4 gradient steps per 16 transitions / 1000-step (2 s) episodes, 1e5 steps
 # (~500 env-steps/s) and gamma 0.998 / 2 per 16, 2.5e5 steps (~1000 env-steps/s): both settled on
 # "shoulder up, elbow hanging" (qa = pi/2, qu = pi); 64 envs, gamma 0.998, 4 per 64, 1e6 steps
 # (2370 env-steps/s, 7 min): still pumping the elbow at 1e6 (links passing near the top at 7-9 s,
-# not held).
+# not held); the same with gSDE (use_sde, train_freq 16, 64 gradient steps): 0 % at 5e5.
 pendubot_gym/PendubotSwingUp-v0:
   n_timesteps: !!float 2e5
   policy: MlpPolicy

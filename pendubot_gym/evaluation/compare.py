@@ -387,8 +387,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                      "the balance task only and is not ranked in the swing-up or robustness tables.")
     notes += skipped
     if args.plant == "dfki_c1":
-        notes.append("dfki_c1: the shipped learners were trained on eom2015 (5 N m, 10 ms) and are left out by "
-                     "default (name them in --policies to run them anyway). The reference runs its own design "
+        notes.append("dfki_c1: the learners trained on this rig (" + ", ".join(f"`models/{m}`" for m in C1_MODELS)
+                     + ", their records say how) run here with their extended hybrids; those trained on eom2015 "
+                     "(5 N m, 10 ms) are left out by default (name them in --policies to run them anyway). "
+                     "The reference runs its own design "
                      "`dfki_c1` of configs/reference.yaml (swing-up KE 0.6, KD 0.34, KP 2.6 satisfying "
                      "KD/KE > 2 th1 (th4 + th5) on this plant, dlqr at 2 ms, a supervisor for the heavier arm).")
     data = {

@@ -408,8 +408,8 @@ def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
                 marker=markers[k % len(markers)], ls=styles[k % len(styles)], mfc="none",
                 ms=4.0 + 6.0 * (n - 1 - k) / max(n - 1, 1), lw=1.2, label=p)
     runs = "-".join(str(v) for v in sorted({r["runs"] for lv in lines.values() for r in lv}))
-    ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m; g5 = 200/pi, on top of the plant's shoulder "
-                  "friction)", fontsize=8)
+    ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m; g5 = 200/pi; the plant's own friction kept)",
+                  fontsize=8)
     ax.set_ylabel("fraction of the runs")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)

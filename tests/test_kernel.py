@@ -542,14 +542,7 @@ def test_integrate_batch_flags_bit_identical(theta_eom, elbow, share):
     p = np.stack([kernel.model_vector(theta_eom, fi) for fi in f])
     ua, uu = rng.uniform(-5, 5, n), rng.uniform(-0.1, 0.1, n)
     h, n_sub = np.full(n, 1e-3), rng.integers(5, 15, n)
-    expected = x.copy()
-    for i in range(n):
-        kernel.integrate(expected[i], ua[i], uu[i], p[i], h[i], n_sub[i], 1e3)
-    for fn in (kernel.integrate_batch, kernel.integrate_batch_parallel):
-        got, status = x.copy(), np.empty(n, dtype=np.int64)
-        fn(got, ua, uu, p, h, n_sub, 1e3, status)
-        assert got.tobytes() == expected.tobytes()
-        assert (status == kernel.STATUS_OK).all()
+    _assert_batches_match_scalar(x, ua, uu, p, h, n_sub)
 
 
 # --- rotor inertia 0 changes nothing: numbers of the code before the rotor terms -------------------
@@ -658,13 +651,7 @@ def test_rotor_batch_bit_identical_to_scalar(theta_eom):
                   for i, fi in enumerate(f)])
     ua, uu = rng.uniform(-3, 3, n), rng.uniform(-0.2, 0.2, n)
     h, n_sub = np.full(n, 1e-3), rng.integers(3, 12, n)
-    expected = x.copy()
-    for i in range(n):
-        kernel.integrate(expected[i], ua[i], uu[i], p[i], h[i], n_sub[i], 1e3)
-    for fn in (kernel.integrate_batch, kernel.integrate_batch_parallel):
-        got, status = x.copy(), np.empty(n, dtype=np.int64)
-        fn(got, ua, uu, p, h, n_sub, 1e3, status)
-        assert got.tobytes() == expected.tobytes()
+    _assert_batches_match_scalar(x, ua, uu, p, h, n_sub)
 
 
 def test_rotor_terms_enter_only_through_the_rotor_entries(theta_eom):
@@ -681,3 +668,15 @@ def test_inverse_dynamics_inverts_the_accelerations(theta):
     u = rng.uniform(-3, 3, (100, 2))
     ddq = np.array([kernel.accelerations(*xi, *ui, p) for xi, ui in zip(x, u, strict=True)])
     np.testing.assert_allclose(kernel.inverse_dynamics_batch(x, ddq, p), u, rtol=1e-9, atol=1e-11)
+
+
+def _assert_batches_match_scalar(x, ua, uu, p, h, n_sub):
+    """Both batch loops give, bit for bit, what kernel.integrate gives row by row, all rows OK."""
+    expected = x.copy()
+    for i in range(len(x)):
+        kernel.integrate(expected[i], ua[i], uu[i], p[i], h[i], n_sub[i], 1e3)
+    for fn in (kernel.integrate_batch, kernel.integrate_batch_parallel):
+        got, status = x.copy(), np.empty(len(x), dtype=np.int64)
+        fn(got, ua, uu, p, h, n_sub, 1e3, status)
+        assert got.tobytes() == expected.tobytes()
+        assert (status == kernel.STATUS_OK).all()

@@ -38,7 +38,6 @@ if str(ROOT) not in sys.path:
 
 from pendubot_gym import cli  # noqa: E402
 from pendubot_gym.realaigym import controllers as ct  # noqa: E402
-from pendubot_gym.realaigym import protocol as rp  # noqa: E402
 from pendubot_gym.realaigym import trajopt as to  # noqa: E402
 
 
@@ -96,19 +95,8 @@ def main(argv: list[str] | None = None) -> dict:
     primary.save(out, description="iLQR swing-up for the v2 score, tracked by TVLQR, LQR at the top; the "
                  "reference takes over when the arm is far off the trajectory", fallback=fallback)
     wall = time.perf_counter() - t0
-    policy = ct.load_controller(out)
-    sim = rp.simulation_benchmark(policy)
-    evaluation = {"command": "python scripts/realaigym.py benchmark " + str(out),
-                  "simulation_v2": {k: float(v) for k, v in sim.items() if not isinstance(v, np.ndarray)},
-                  "robustness_v2": {}}
-    for seed in args.seeds:
-        rob = rp.robustness_benchmark(policy, seed=seed)
-        evaluation["robustness_v2"][f"seed_{seed}"] = {"scores": rob.scores(), "runs": len(rob.runs),
-                                                      "include_rotor_inertia": rob.include_rotor_inertia}
-    if args.seeds:
-        overall = [v["scores"]["overall"] for v in evaluation["robustness_v2"].values()]
-        evaluation["robustness_v2"]["overall_mean"] = float(np.mean(overall))
-        evaluation["robustness_v2"]["overall_min"] = float(np.min(overall))
+    evaluation = ct.evaluate_folder(out, args.seeds)
+    sim = evaluation["simulation_v2"]
     given = argv if argv is not None else sys.argv[1:]
     record = {"command": "python scripts/realaigym_optimize.py " + " ".join(shlex.quote(a) for a in given),
               "arguments": vars(args), "optimiser": {"first_stage_cost": first.cost, "cost": sol.cost,

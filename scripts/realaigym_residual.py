@@ -71,7 +71,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise cli.UsageError(f"--batch-size {args.batch_size} exceeds a rollout ({args.n_steps} x {args.n_envs})")
     cli.require("stable_baselines3", "to train")
     from pendubot_gym.realaigym import controllers as ct
-    from pendubot_gym.realaigym import protocol as rp
     from pendubot_gym.realaigym import residual as rs
 
     base_dir = Path(args.base) if Path(args.base).exists() else ROOT / args.base
@@ -137,17 +136,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                           "trained on the robustness benchmark's imperfections"}
     (out / "controller.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
 
-    policy = ct.load_controller(out)
-    sim = rp.simulation_benchmark(policy)
-    evaluation: dict[str, Any] = {
-        "command": f"python scripts/realaigym.py benchmark {out}",
-        "simulation_v2": {k: float(v) for k, v in sim.items() if not isinstance(v, np.ndarray)},
-        "robustness_v2": {}}
-    for seed in args.eval_seeds:
-        rob = rp.robustness_benchmark(policy, seed=seed)
-        evaluation["robustness_v2"][f"seed_{seed}"] = {"scores": rob.scores(), "runs": len(rob.runs),
-                                                      "include_rotor_inertia": rob.include_rotor_inertia}
-        print(f"robustness v2 seed {seed}: {rob.scores()['overall']:.4f}", flush=True)
+    evaluation = ct.evaluate_folder(out, args.eval_seeds,
+                                    log=lambda seed, v: print(f"robustness v2 seed {seed}: {v:.4f}", flush=True))
+    sim = evaluation["simulation_v2"]
     given = argv if argv is not None else sys.argv[1:]
     import stable_baselines3
 

@@ -20,7 +20,7 @@ from agents.model import NominalModel
 from agents.policy import Policy, as_batch
 from pendubot_gym.realaigym.plant import LEADERBOARD, RealAIGymParams
 
-__all__ = ["TrajectoryPolicy", "FallbackPolicy", "load_controller", "nominal_model"]
+__all__ = ["TrajectoryPolicy", "FallbackPolicy", "load_controller", "evaluate_folder", "nominal_model"]
 
 
 def nominal_model(params: RealAIGymParams = LEADERBOARD, torque_limit: float = 6.0,
@@ -227,3 +227,31 @@ def load_controller(folder: str | Path) -> Policy:
 
     return FallbackPolicy(primary, make_policy(fb["policy"]), after=int(fb.get("after", 10**9)),
                           lost=fb.get("lost", (1.0, 1.0)), max_deviation=float(fb.get("max_deviation", np.inf)))
+
+
+def evaluate_folder(folder: str | Path, seeds: Sequence[int], log: Any = None) -> dict[str, Any]:
+    """The ``evaluation.json`` of a shipped controller folder: RealAIGym's simulation leaderboard v2
+    (its scalar results) and the robustness leaderboard v2 at each noise seed of ``seeds`` (scores,
+    runs, whether the rotor-inertia category ran), with the overall score's mean and minimum over
+    the seeds; ``log(seed, overall)`` after each seed when given."""
+    from pendubot_gym.realaigym import protocol as rp
+
+    policy = load_controller(folder)
+    sim = rp.simulation_benchmark(policy)
+    evaluation: dict[str, Any] = {
+        "command": f"python scripts/realaigym.py benchmark {folder}",
+        "simulation_v2": {k: float(v) for k, v in sim.items() if not isinstance(v, np.ndarray)},
+        "robustness_v2": {}}
+    overall = []
+    for seed in seeds:
+        rob = rp.robustness_benchmark(policy, seed=seed)
+        scores = rob.scores()
+        evaluation["robustness_v2"][f"seed_{seed}"] = {"scores": scores, "runs": len(rob.runs),
+                                                      "include_rotor_inertia": rob.include_rotor_inertia}
+        overall.append(scores["overall"])
+        if log is not None:
+            log(seed, scores["overall"])
+    if overall:
+        evaluation["robustness_v2"]["overall_mean"] = float(np.mean(overall))
+        evaluation["robustness_v2"]["overall_min"] = float(np.min(overall))
+    return evaluation

@@ -102,7 +102,7 @@ class Options:
     delays: tuple[float, ...] | None = None  # default: 0..15 ms (commanded), -10..10 ms (measured), 0.5 ms steps
     g5_grid: tuple[float, ...] = tuple(float(v) for v in np.geomspace(3.0, 500.0, 12))
     stribeck_ratios: tuple[float | None, ...] = (None, 0.03, 0.1, 0.3)
-    stribeck_min_gain: float = 0.01  # a hump must lower the weighted squared residual by this fraction
+    stribeck_min_gain: float = 0.01  # without refinement: a hump must lower the weighted squared residual this much
     elbow_rotor: bool | None = None  # None: when the prior has an elbow rotor (Ir2 > 0)
     fixed: tuple[str, ...] = ()  # base parameters (BASE_NAMES) taken from the prior, not fitted
     rounds: int = 2
@@ -110,6 +110,8 @@ class Options:
     block: float = 0.5
     refine: bool = True
     refine_horizon: float = 0.5
+    refine_warmup: tuple[float, ...] = (0.1, 0.25)  # s: shorter horizons refined first, each from the last
+    refine_state_cutoff: float | None = 8.0  # Hz: the windows' start states (None: ``cutoff``'s)
     refine_stride: float = 0.2
     refine_every: int = 5  # samples between residuals
     refine_max_nfev: int = 20
@@ -369,8 +371,10 @@ def _check_mass_matrix(base: dict[str, float], l1: float) -> None:
 # -- the method -------------------------------------------------------------------------------------
 
 
-def _search(fit: _Design | _Fit, opts: Options, shapes: list[FrictionShape], delays: np.ndarray):
-    """Coordinate search over the delay and each joint's friction shape (:class:`_Fit`)."""
+def _search(fit: _Design | _Fit, opts: Options, shapes: list[FrictionShape], delays: np.ndarray,
+            min_gain: float):
+    """Coordinate search over the delay and each joint's friction shape (:class:`_Fit`); a hump
+    is kept when it lowers the weighted squared residual by the fraction ``min_gain``."""
     history = {}
     delay = float(delays[0])
     for _ in range(opts.rounds):
@@ -387,11 +391,11 @@ def _search(fit: _Design | _Fit, opts: Options, shapes: list[FrictionShape], del
                     hump = ratio is not None and x[fit.design.names.index(f"g1_{_JOINT[j]}")] > 0
                     if hump not in best or sse < best[hump][0]:
                         best[hump] = (sse, trial[j] if hump else FrictionShape(float(g5)))
-            # parsimony: a hump (two more parameters) only for a clear gain; with the filtered
-            # rows' effective count (about n * 2 cutoff / rate) a BIC asks about as much
+            # parsimony (without a refinement): a hump (two more parameters) only for a clear gain;
+            # with the filtered rows' effective count (about n * 2 cutoff / rate) a BIC asks about as much
             plain = best.get(False)
             humped = best.get(True)
-            keep_hump = humped is not None and (plain is None or humped[0] < (1 - opts.stribeck_min_gain) * plain[0])
+            keep_hump = humped is not None and (plain is None or humped[0] < (1 - min_gain) * plain[0])
             shapes[j] = (humped if keep_hump else plain)[1]
     costs = [fit.solve(shapes, d)[1] for d in delays]
     delay = float(delays[int(np.argmin(costs))])
@@ -434,14 +438,14 @@ class _Refiner:
     replay (the windows repeated once per perturbed model), the delay's one more."""
 
     def __init__(self, smoothed: Sequence[Smoothed], opts: Options, names: Sequence[str], shapes, l1: float,
-                 g: float) -> None:
+                 g: float, horizon: float) -> None:
         self.recs = [s.rec for s in smoothed]
         self.opts = opts
         self.names = list(names)
         self.shapes = list(shapes)
         self.l1, self.g = l1, g
         margin = opts.edge + 0.012
-        self.windows = window_starts(self.recs, opts.refine_horizon, opts.refine_stride, margin=margin)
+        self.windows = window_starts(self.recs, horizon, opts.refine_stride, margin=margin)
         w = self.windows
         self.x0 = np.array([smoothed[r].state_at([self.recs[r].t[s]])[0] for r, s in zip(w.rec, w.start, strict=True)])
         self.cols = np.arange(opts.refine_every, w.length, opts.refine_every)
@@ -528,7 +532,10 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
     x0, _ = fit.solve(default, float(delays[np.argmin(np.abs(delays))]))
     rms = fit.residual_rms(x0, default, float(delays[np.argmin(np.abs(delays))]))
     fit = _Fit(design, opts.torque, tuple(1.0 / np.maximum(rms, 1e-6)), fixed, ub)
-    shapes, delay, history = _search(fit, opts, default, delays)
+    # the regression is blind to friction near zero speed (a sticking joint's torque has no
+    # regressor there), so with a refinement the simulation error decides a hump: it starts in
+    # and the refinement may shrink its g1 to zero
+    shapes, delay, history = _search(fit, opts, default, delays, -math.inf if opts.refine else opts.stribeck_min_gain)
     x, _ = fit.solve(shapes, delay)
     samples = _bootstrap(fit, shapes, delay, opts) if opts.bootstrap else np.empty((0, x.size))
     std = samples.std(axis=0, ddof=1) if len(samples) > 1 else np.full(x.size, np.nan)
@@ -563,7 +570,12 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
     _check_mass_matrix(base, prior.l1)
     base_to_params(base, prior)
     if opts.refine:
-        ref = _Refiner(smoothed, opts, names, shapes, prior.l1, prior.g)
+        # the windows start from the states a rollout evaluation starts from (its own filter)
+        starts = smoothed if opts.refine_state_cutoff is None else [
+            smooth(r, opts.refine_state_cutoff, opts.filter_order) for r in recordings]
+        refiners = [_Refiner(starts, opts, names, shapes, prior.l1, prior.g, h)
+                    for h in (*opts.refine_warmup, opts.refine_horizon)]
+        ref = refiners[-1]
         d_lo = 0.0 if opts.torque == "commanded" else float(delays.min())
         z0 = np.concatenate([x, np.log([s.g5 for s in shapes]), [delay]])
         lo = np.concatenate([_lower_bounds(names), np.log([opts.g5_bounds[0]] * 2), [d_lo]])
@@ -584,19 +596,26 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
 
         cost0 = float(np.mean(ref.residuals(z0) ** 2))
         t0 = time.perf_counter()
-        sol = least_squares(lambda v: ref.residuals(full(v)), z0[free],
-                            jac=lambda v: ref.jacobian(full(v), hi)[:, free],
-                            bounds=(lo[free], hi[free]), loss="soft_l1", f_scale=opts.refine_f_scale,
-                            x_scale="jac", max_nfev=opts.refine_max_nfev, ftol=opts.refine_ftol, method="trf",
-                            verbose=opts.verbose)
+        nfev = []
+        # continuation: a short horizon's cost has fewer local minima; each fit starts the next
+        for r_h in refiners:
+            sol = least_squares(lambda v, r_h=r_h: r_h.residuals(full(v)), z0[free],
+                                jac=lambda v, r_h=r_h: r_h.jacobian(full(v), hi)[:, free],
+                                bounds=(lo[free], hi[free]), loss="soft_l1", f_scale=opts.refine_f_scale,
+                                x_scale="jac", max_nfev=opts.refine_max_nfev, ftol=opts.refine_ftol,
+                                method="trf", verbose=opts.verbose)
+            nfev.append(int(sol.nfev))
+            z0 = full(sol.x)
         z = full(sol.x)
         delay = float(z[-1])
         base, friction = ref.unpack(z[:-1])
         shapes = (replace(shapes[0], g5=float(np.exp(z[-3]))), replace(shapes[1], g5=float(np.exp(z[-2]))))
         diagnostics["refinement"] = {"windows": len(ref.windows), "horizon_s": opts.refine_horizon,
+                                     "warmup_horizons_s": list(opts.refine_warmup),
+                                     "state_cutoff_Hz": opts.refine_state_cutoff,
                                      "mean_sq_error_before_rad2": cost0,
                                      "mean_sq_error_after_rad2": float(np.mean(ref.residuals(z) ** 2)),
-                                     "nfev": int(sol.nfev), "status": int(sol.status),
+                                     "nfev": nfev, "status": int(sol.status),
                                      "seconds": time.perf_counter() - t0}
     for j in range(2):
         validate_coefficients(friction[j], f"identified friction.{('actuated', 'unactuated')[j]}")

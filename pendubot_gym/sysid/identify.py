@@ -23,14 +23,20 @@ The method, in order:
 3. **Outer search** of the nonlinear ones on grids: the Coulomb sharpness ``g5`` (log grid), a
    Stribeck hump or none (``g2 = g5``, ``g3 = ratio g5``), per joint by coordinate descent, and
    the **actuation delay** (the torque acting at ``t`` is the command of ``t - d``), two rounds.
+   Without a refinement a hump needs a clear gain (``stribeck_min_gain``); with one, each joint
+   keeps its best hump (``g1 > 0``) and the simulation error decides it, since the regression
+   cannot see friction at a sticking joint (no speed, no regressor, any torque).
 4. **Uncertainty** by a block bootstrap (blocks of ``block`` seconds of each recording, so that
    the filtered rows' correlation is kept inside blocks), and an **identifiability warning** for
    each parameter whose relative spread is large or whose contribution to the torque is tiny.
 5. **Refinement** (optional): all parameters but the Stribeck ratios, started from step 2, by
    ``scipy.optimize.least_squares`` on the wrapped angle error of many windows replayed
    through the kernel (:mod:`pendubot_gym.sysid.replay`; the Jacobian's finite differences are
-   one batched replay), robust ``soft_l1`` loss; then the delay by a local search on the same
-   cost.
+   one batched replay), robust ``soft_l1`` loss, the delay among the parameters. The windows
+   start from the states a rollout evaluation starts from (``refine_state_cutoff``, as
+   :mod:`pendubot_gym.sysid.evaluate`'s scoring), and the horizon grows by continuation
+   (``refine_warmup``: 0.1 and 0.25 s windows first, each fit starting the next, then
+   ``refine_horizon``): a long horizon's cost alone has more local minima.
 6. **Physical parameters** (``PendubotParams``) from the base parameters with the prior's
    masses, lengths, ``g``, gear ratios and shoulder rotor inertia (not separable from the link
    inertia ``I1`` by any data): ``Ir2`` from ``dM22``, ``lc2 = m2lc2 / m2``, ``I2``, ``lc1``,
@@ -118,6 +124,7 @@ class Options:
     refine_ftol: float = 1e-4  # stop when the cost falls by less than this fraction in a step
     refine_f_scale: float = 0.05  # rad, soft_l1's scale
     g5_bounds: tuple[float, float] = (2.0, 500.0)
+    hump_min_share: float = 0.1  # a refined hump peaking below this share of the Coulomb level is dropped
     sim_dt: float = 1e-3
     warn_relative_std: float = 0.3
     warn_contribution: float = 0.005
@@ -424,6 +431,12 @@ def _bootstrap(fit: _Fit, shapes, delay, opts: Options) -> np.ndarray:
     return out
 
 
+def _hump_peak(ratio: float) -> float:
+    """``max_x tanh(x) - tanh(ratio x)``: a hump's peak per unit ``g1``."""
+    x = np.geomspace(1e-3, 1e3, 2001)
+    return float(np.max(np.tanh(x) - np.tanh(ratio * x)))
+
+
 def _friction_matrix(x: np.ndarray, names: Sequence[str], shapes: Sequence[FrictionShape]) -> np.ndarray:
     v = dict(zip(names, x, strict=True))
     return np.vstack([shapes[j].coefficients(v[f"g1_{jn}"], v[f"g4_{jn}"], v[f"g6_{jn}"])
@@ -509,6 +522,11 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
         raise ValueError(f"torque must be 'commanded' or 'measured', got {opts.torque!r}")
     if not recordings:
         raise ValueError("identify needs at least one recording")
+    if not all(0 < h < opts.refine_horizon for h in opts.refine_warmup):
+        raise ValueError(f"refine_warmup horizons must be in (0, refine_horizon = {opts.refine_horizon}) s, "
+                         f"got {opts.refine_warmup}")
+    if opts.refine_state_cutoff is not None and not opts.refine_state_cutoff > 0:
+        raise ValueError(f"refine_state_cutoff must be > 0 Hz or None, got {opts.refine_state_cutoff!r}")
     for r in recordings:
         r.torque(opts.torque)
     prior = resolve_params(prior)
@@ -594,22 +612,43 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
             z[free] = zf_
             return z
 
+        def drop_small_humps() -> list[str]:
+            """Joints whose refined hump peaks below ``hump_min_share`` of their Coulomb level
+            lose it (parsimony; its g5 is then the Coulomb's alone)."""
+            dropped = []
+            for j, jn in enumerate(_JOINT):
+                i1 = names.index(f"g1_{jn}")
+                if ref.shapes[j].ratio is None or not free[i1]:
+                    continue
+                peak = z0[i1] * _hump_peak(ref.shapes[j].ratio)
+                if peak < opts.hump_min_share * z0[names.index(f"g4_{jn}")]:
+                    z0[i1], free[i1] = 0.0, False
+                    for r_h in refiners:
+                        r_h.shapes[j] = FrictionShape(r_h.shapes[j].g5)
+                    dropped.append(jn)
+            return dropped
+
         cost0 = float(np.mean(ref.residuals(z0) ** 2))
         t0 = time.perf_counter()
         nfev = []
-        # continuation: a short horizon's cost has fewer local minima; each fit starts the next
-        for r_h in refiners:
+        # continuation: a short horizon's cost has fewer local minima; each fit starts the next;
+        # the last horizon once more if a negligible hump was dropped
+        stages = list(refiners)
+        while stages:
+            r_h = stages.pop(0)
             sol = least_squares(lambda v, r_h=r_h: r_h.residuals(full(v)), z0[free],
                                 jac=lambda v, r_h=r_h: r_h.jacobian(full(v), hi)[:, free],
                                 bounds=(lo[free], hi[free]), loss="soft_l1", f_scale=opts.refine_f_scale,
                                 x_scale="jac", max_nfev=opts.refine_max_nfev, ftol=opts.refine_ftol,
                                 method="trf", verbose=opts.verbose)
             nfev.append(int(sol.nfev))
-            z0 = full(sol.x)
-        z = full(sol.x)
+            z0[:] = full(sol.x)
+            if not stages and drop_small_humps():
+                stages = [ref]
+        z = z0.copy()
         delay = float(z[-1])
         base, friction = ref.unpack(z[:-1])
-        shapes = (replace(shapes[0], g5=float(np.exp(z[-3]))), replace(shapes[1], g5=float(np.exp(z[-2]))))
+        shapes = tuple(replace(ref.shapes[j], g5=float(np.exp(z[-3 + j]))) for j in range(2))
         diagnostics["refinement"] = {"windows": len(ref.windows), "horizon_s": opts.refine_horizon,
                                      "warmup_horizons_s": list(opts.refine_warmup),
                                      "state_cutoff_Hz": opts.refine_state_cutoff,

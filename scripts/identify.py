@@ -50,7 +50,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-refine", action="store_true", help="skip the simulation-error refinement")
     p.add_argument("--refine-horizon", type=float, default=0.5, help="window length of the refinement (s)")
     p.add_argument("--refine-warmup", type=float, nargs="*", default=[0.1, 0.25], metavar="S",
-                   help="shorter horizons (s) refined first, each fit starting the next (none: just --refine-horizon)")
+                   help="horizons (s) below --refine-horizon refined first, each fit starting the next (none: just --refine-horizon)")
     p.add_argument("--refine-state-cutoff", type=float, default=8.0,
                    help="filter cutoff (Hz) of the refinement windows' start states, as the scoring's (0: --cutoff)")
     p.add_argument("--max-nfev", type=int, default=20, help="refinement's evaluations at most")
@@ -122,9 +122,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"{name} must be > 0, got {v}")
         if args.parallel_cutoff < 0 or args.bootstrap < 0 or args.max_nfev < 1:
             raise ValueError("--parallel-cutoff and --bootstrap must be >= 0, --max-nfev >= 1")
-        if not all(0 < h < args.refine_horizon for h in args.refine_warmup):
-            raise ValueError(f"--refine-warmup horizons must be in (0, --refine-horizon = {args.refine_horizon}) s, "
-                             f"got {args.refine_warmup}")
+        if not all(h > 0 for h in args.refine_warmup):
+            raise ValueError(f"--refine-warmup horizons must be > 0 s, got {args.refine_warmup}")
         if args.refine_state_cutoff < 0:
             raise ValueError(f"--refine-state-cutoff must be >= 0 Hz, got {args.refine_state_cutoff}")
         if not all(h > 0 for h in args.horizons):

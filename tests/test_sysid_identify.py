@@ -122,6 +122,8 @@ def test_synthetic_truth_refined_reaches_the_noise_floor(truth, synthetic):
         assert res.base[k] == pytest.approx(v, rel=0.005 if k != "dM22" else 0.03), k
     np.testing.assert_allclose(res.friction[:, 3], truth.friction[:, 3], rtol=0.01)
     np.testing.assert_allclose(res.friction[:, 4], truth.friction[:, 4], rtol=0.15)
+    # the regression's humps entered the refinement, which found them negligible and dropped them
+    assert np.all(res.friction[:, :3] == 0.0)
     assert abs(res.delay - truth.actuation_delay) <= 3e-4
     sm = [smooth(r, 8.0) for r in test]
     horizons = (0.1, 0.25, 0.5)
@@ -136,6 +138,36 @@ def test_synthetic_truth_refined_reaches_the_noise_floor(truth, synthetic):
     off = ModelFile(tp.replace(I1=tp.I1 * 1.05, I2=tp.I2 * 1.05, m2=tp.m2 * 1.05), truth.friction,
                     truth.actuation_delay)
     assert rollout_errors(off, sm, horizons=horizons).rms[0.5] > 1.5 * floor.rms[0.5]
+
+
+def test_synthetic_stiction_hump_is_kept_by_the_refinement(truth):
+    """A rig whose elbow has a Stribeck hump (static friction above the Coulomb level, eq. (7)'s
+    g1..g3): the refinement keeps and tunes it -- hump within 10 %, sharpness within 15 % -- and the
+    held-out rollouts stay within 15 % (0.1, 0.25 s) and 20 % (0.5 s) of the generating model's own
+    error; the same fit with the hump left out is worse at 0.5 s."""
+    humped = ModelFile(truth.params, np.array([[0, 0, 0, 0.18, 80.0, 0.008], [0.3, 100.0, 30.0, 0.12, 100.0, 0.004]]),
+                       truth.actuation_delay, "humped")
+    rng = np.random.default_rng(7)
+    train = [synthetic_recording(humped, 5.0, rng, name=f"train{i}") for i in range(2)]
+    test = [synthetic_recording(humped, 4.0, rng, name="test")]
+    res = identify(train, prior=HW, refine_stride=0.25, refine_max_nfev=8, bootstrap=0)
+    assert res.shapes[1].ratio == pytest.approx(0.3) and res.shapes[0].ratio is None
+    assert res.friction[1, 0] == pytest.approx(0.3, rel=0.1)
+    assert res.friction[1, 4] == pytest.approx(100.0, rel=0.15)
+    sm = [smooth(r, 8.0) for r in test]
+    fitted = rollout_errors(res.model(), sm, horizons=(0.1, 0.25, 0.5))
+    floor = rollout_errors(humped, sm, horizons=(0.1, 0.25, 0.5))
+    for h, tol in ((0.1, 1.15), (0.25, 1.15), (0.5, 1.2)):
+        assert fitted.rms[h] <= tol * floor.rms[h], (h, fitted.rms[h], floor.rms[h])
+    plain = ModelFile(res.params, res.friction * np.array([0, 1, 1, 1, 1, 1]), res.delay)
+    assert rollout_errors(plain, sm, horizons=(0.5,)).rms[0.5] > 1.3 * fitted.rms[0.5]
+
+
+def test_refine_warmup_must_be_positive(synthetic):
+    with pytest.raises(ValueError, match="refine_warmup"):
+        identify(synthetic[0], prior=HW, refine_warmup=(0.0,), bootstrap=0)
+    with pytest.raises(ValueError, match="refine_state_cutoff"):
+        identify(synthetic[0], prior=HW, refine_state_cutoff=-1.0, bootstrap=0)
 
 
 def test_env_recordings_identified_with_a_passive_elbow():

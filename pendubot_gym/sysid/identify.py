@@ -116,7 +116,7 @@ class Options:
     block: float = 0.5
     refine: bool = True
     refine_horizon: float = 0.5
-    refine_warmup: tuple[float, ...] = (0.1, 0.25)  # s: shorter horizons refined first, each from the last
+    refine_warmup: tuple[float, ...] = (0.1, 0.25)  # s: those below refine_horizon refined first, each from the last
     refine_state_cutoff: float | None = 8.0  # Hz: the windows' start states (None: ``cutoff``'s)
     refine_stride: float = 0.2
     refine_every: int = 5  # samples between residuals
@@ -522,9 +522,8 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
         raise ValueError(f"torque must be 'commanded' or 'measured', got {opts.torque!r}")
     if not recordings:
         raise ValueError("identify needs at least one recording")
-    if not all(0 < h < opts.refine_horizon for h in opts.refine_warmup):
-        raise ValueError(f"refine_warmup horizons must be in (0, refine_horizon = {opts.refine_horizon}) s, "
-                         f"got {opts.refine_warmup}")
+    if not all(h > 0 for h in opts.refine_warmup):
+        raise ValueError(f"refine_warmup horizons must be > 0 s, got {opts.refine_warmup}")
     if opts.refine_state_cutoff is not None and not opts.refine_state_cutoff > 0:
         raise ValueError(f"refine_state_cutoff must be > 0 Hz or None, got {opts.refine_state_cutoff!r}")
     for r in recordings:
@@ -588,11 +587,12 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
     _check_mass_matrix(base, prior.l1)
     base_to_params(base, prior)
     if opts.refine:
+        dropped_all: list[str] = []
         # the windows start from the states a rollout evaluation starts from (its own filter)
         starts = smoothed if opts.refine_state_cutoff is None else [
             smooth(r, opts.refine_state_cutoff, opts.filter_order) for r in recordings]
         refiners = [_Refiner(starts, opts, names, shapes, prior.l1, prior.g, h)
-                    for h in (*opts.refine_warmup, opts.refine_horizon)]
+                    for h in (*sorted(h for h in opts.refine_warmup if h < opts.refine_horizon), opts.refine_horizon)]
         ref = refiners[-1]
         d_lo = 0.0 if opts.torque == "commanded" else float(delays.min())
         z0 = np.concatenate([x, np.log([s.g5 for s in shapes]), [delay]])
@@ -643,9 +643,14 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
                                 method="trf", verbose=opts.verbose)
             nfev.append(int(sol.nfev))
             z0[:] = full(sol.x)
-            if not stages and drop_small_humps():
-                stages = [ref]
+            if not stages:
+                dropped = drop_small_humps()
+                if dropped:
+                    dropped_all += dropped
+                    stages = [ref]
         z = z0.copy()
+        # the stage-2 warnings of a hump that is gone no longer apply
+        warnings = [w for w in warnings if not any(w.startswith(f"g1_{jn} ") for jn in dropped_all)]
         delay = float(z[-1])
         base, friction = ref.unpack(z[:-1])
         shapes = tuple(replace(ref.shapes[j], g5=float(np.exp(z[-3 + j]))) for j in range(2))

@@ -50,7 +50,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-refine", action="store_true", help="skip the simulation-error refinement")
     p.add_argument("--refine-horizon", type=float, default=0.5, help="window length of the refinement (s)")
     p.add_argument("--refine-warmup", type=float, nargs="*", default=[0.1, 0.25], metavar="S",
-                   help="horizons (s) below --refine-horizon refined first, each fit starting the next (none: just --refine-horizon)")
+                   help="horizons (s) below --refine-horizon refined first, each fit starting the next "
+                        "(none: just --refine-horizon)")
     p.add_argument("--refine-state-cutoff", type=float, default=8.0,
                    help="filter cutoff (Hz) of the refinement windows' start states, as the scoring's (0: --cutoff)")
     p.add_argument("--max-nfev", type=int, default=20, help="refinement's evaluations at most")

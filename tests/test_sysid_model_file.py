@@ -21,6 +21,7 @@ from pendubot_gym.sysid.model_file import ModelFile, load_model, model_from_dfki
 
 ROOT = Path(__file__).resolve().parents[1]
 DFKI_FILE = ROOT / "configs" / "models" / "dfki_c1_model_1.0.yaml"
+IDENTIFIED_FILE = ROOT / "configs" / "models" / "dfki_c1_identified.yaml"
 
 
 def test_round_trip_is_exact(tmp_path):
@@ -109,10 +110,12 @@ def test_dfki_yml_import(tmp_path):
         model_from_dfki_yaml(path)
 
 
-def test_env_from_a_model_file_runs_the_reference_and_a_learner():
-    """gym.make with a model file's plant (rotors, friction on both joints): the reference policy
-    built from it (its dfki_c1 design) and a shipped learner run (smoke: finite, no divergence)."""
-    m = load_model(DFKI_FILE)
+@pytest.mark.parametrize("path", [DFKI_FILE, IDENTIFIED_FILE], ids=["dfki_model_1.0", "identified"])
+def test_env_from_a_model_file_runs_the_reference_and_a_learner(path):
+    """gym.make with a shipped model file's plant (DFKI's, and the one identified from the shared
+    recordings: rotors, friction on both joints, actuation delay): the reference policy built from
+    it (its dfki_c1 design) and a shipped learner run (smoke: finite, no divergence)."""
+    m = load_model(path)
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", control_dt=0.002, torque_limit=6.0, max_episode_steps=500,
                    **m.env_kwargs())
     np.testing.assert_array_equal(env.unwrapped.episode.p, m.model_vector())

@@ -569,8 +569,9 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
             continue
         if (rel > opts.warn_relative_std and contribution > 0) or contribution < opts.warn_contribution * scale:
             share = 100 * contribution / scale
-            warnings.append(f"{name} is poorly identified ({x[i]:.4g} +- {std[i]:.2g}, {share:.2g} % "
-                            "of the torque): the data do not excite it enough")
+            # the bootstrap is of the regression: its value, not the refined one
+            warnings.append(f"{name} is poorly identified by the regression ({x[i]:.4g} +- {std[i]:.2g}, "
+                            f"{share:.2g} % of the torque): the data do not excite it enough")
     costs = np.array(history["delay_cost"][1])
     if (costs.max() - costs.min()) < 0.01 * costs.min():
         warnings.append("the actuation delay is not identifiable from these data (flat cost over the grid)")

@@ -173,7 +173,8 @@ def write_report(out: Path, summary: Mapping[str, Any], final: Mapping[str, Any]
     md += ["", "Method: `pendubot_gym.sysid.identify` (zero-phase filtered derivatives, inverse-dynamics least "
            "squares in "
            "the base parameters, rotor and linear friction coefficients with an outer search of the friction shapes "
-           "and the actuation delay, block-bootstrap uncertainty, simulation-error refinement over replayed windows). "
+           "and the actuation delay, block-bootstrap uncertainty, simulation-error refinement over replayed windows, "
+           "the horizon grown by continuation, which also decides each Stribeck hump). "
            "Rollout error: windows started from the filtered state, replayed with the recorded torques on both joints; "
            "the wrapped angle error at the horizon, RMS over windows and both joints.", ""]
     for torque, fin in final.items():

@@ -32,6 +32,8 @@ def _parser() -> argparse.ArgumentParser:
                                            "<name>/trajectory.csv)")
     p.add_argument("--test", nargs="*", default=[], help="recordings held out for scoring only")
     p.add_argument("--splits", action="store_true", help="also hold out each recording in turn (fit on the others)")
+    p.add_argument("--halves", action="store_true",
+                   help="also fit on the first half of every recording and score on the second halves, and back")
     p.add_argument("--layout", default="dfki", help="CSV layout name (pendubot_gym.sysid.recordings.LAYOUTS)")
     p.add_argument("--prior", default="dfki_c1_hw", choices=sorted(PRESETS),
                    help="preset with the rig's geometry, g, gear ratios, shoulder rotor and masses")
@@ -144,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
                           refine_max_nfev=args.max_nfev, seed=args.seed, fixed=tuple(args.fix))
         torques = ("commanded", "measured") if args.torque == "both" else (args.torque,)
         study = Study(train=train, test=test, layout=args.layout, prior=args.prior, torques=torques,
-                      splits=args.splits, compare=list(args.compare), baseline=args.baseline or None,
+                      splits=args.splits, halves=args.halves, compare=list(args.compare),
+                      baseline=args.baseline or None,
                       options=options, eval_stride=args.eval_stride, horizons=tuple(sorted(args.horizons)),
                       name=args.name,
                       command="python scripts/identify.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:])))

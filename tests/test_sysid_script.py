@@ -80,6 +80,26 @@ def test_whole_workflow_on_the_excerpt(tmp_path, capsys):
     assert load_model(out / "identified_measured.yaml").torque_input == "measured"
 
 
+def test_halves_fit_on_one_half_and_score_the_other(tmp_path, capsys):
+    """--halves: two more splits, fitted on the first (second) half of every recording and scored
+    on the other halves, labelled so; the fit beats the frictionless plant on both."""
+    rec = load_recording(EXCERPT)
+    path = write_recording(rec, tmp_path / "part0.csv")
+    out = tmp_path / "out"
+    code = _script().main([str(path), "--halves", "--torque", "commanded", "--fix", "M11", "M12", "dM22",
+                           "m2lc2", "th4", "--horizons", "0.1", "0.2", "--eval-stride", "0.05",
+                           "--refine-horizon", "0.2", "--max-nfev", "3", "--bootstrap", "5", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    res = json.loads((out / "results.json").read_text())
+    labels = ["second halves (fit on the first)", "first halves (fit on the second)"]
+    assert [s["test"] for s in res["splits"]] == labels
+    assert res["splits"][0]["train"] == ["part0[0:300]"] and res["splits"][1]["train"] == ["part0[300:600]"]
+    for split in res["splits"]:
+        r = split["rollout"]["commanded"]
+        assert r["identified"]["rms"]["0.2"] < r["dfki_c1 (frictionless)"]["rms"]["0.2"]
+    assert "second halves (fit on the first)" in (out / "report.md").read_text()
+
+
 def test_benchmark_runs_the_replay(capsys):
     res = _script().benchmark(n_windows=50, repeats=1)
     assert set(res) == {"delay_0ms", "delay_4ms"} and all(v > 0 for v in res.values())

@@ -9,6 +9,9 @@ compare with given models, write the model files, ``results.json`` and the repor
   RMS angle error against the horizon and torque residuals
   (:mod:`pendubot_gym.sysid.evaluate`), with the **commanded** and the **measured** torque as the
   input; with ``--test`` the given recordings are the one held-out split;
+* **halves**: with ``--halves``, the models are fitted on the first half of every recording and
+  scored on the second halves, then the other way round: held-out data from the same runs, for
+  a rig with few recordings;
 * **compared models**: a frictionless preset (the rigid body only) and any model file or
   RealAIGym ``model_parameters.yml`` given (their friction law mapped to eq. (7)).
 """
@@ -84,6 +87,7 @@ class Study:
     prior: str = "dfki_c1_hw"
     torques: tuple[str, ...] = ("commanded", "measured")
     splits: bool = False
+    halves: bool = False
     compare: list[str] = field(default_factory=list)
     baseline: str | None = "dfki_c1"
     options: Options = field(default_factory=Options)
@@ -155,14 +159,18 @@ def run_study(study: Study, out: Path, log=print) -> dict[str, Any]:
             log(f"  warning: {w}")
 
     # held-out scores
-    split_sets: list[tuple[list[Recording], list[Recording]]] = []
+    split_sets: list[tuple[list[Recording], list[Recording], str | None]] = []
     if test:
-        split_sets.append((train, test))
+        split_sets.append((train, test, None))
     if study.splits:
         if len(train) < 2:
             raise ValueError("--splits needs at least two recordings")
-        split_sets += [([r for j, r in enumerate(train) if j != i], [train[i]]) for i in range(len(train))]
-    for fit_on, held in split_sets:
+        split_sets += [([r for j, r in enumerate(train) if j != i], [train[i]], None) for i in range(len(train))]
+    if study.halves:
+        halves = [(r.slice(0, r.n // 2), r.slice(r.n // 2, r.n)) for r in train]
+        split_sets += [([h[0] for h in halves], [h[1] for h in halves], "second halves (fit on the first)"),
+                       ([h[1] for h in halves], [h[0] for h in halves], "first halves (fit on the second)")]
+    for fit_on, held, label in split_sets:
         models: dict[str, Any] = {}
         if held is test:
             models["identified"] = final_models
@@ -172,7 +180,7 @@ def run_study(study: Study, out: Path, log=print) -> dict[str, Any]:
                 models["identified"][torque] = _fit(fit_on, study, torque).model("identified")
         models.update(compared)
         score = _score(models, held, study, study.torques)
-        split = {"test": ", ".join(r.name for r in held), "train": [r.name for r in fit_on], **score}
+        split = {"test": label or ", ".join(r.name for r in held), "train": [r.name for r in fit_on], **score}
         results["splits"].append(split)
         for torque in study.torques:
             row = "  ".join(f"{n}: " + "/".join(f"{v['rms'][h]:.4f}" for h in study.horizons)

@@ -195,7 +195,7 @@ class ExtendedReferencePolicy(ControllerPolicy):
             if not matches:
                 raise ValueError(
                     f"no extended reference design for this plant (preset {names[0] if names else 'custom'!r}); "
-                    f"known designs: {known}; pass design= to use one anyway"
+                    f"known designs: {known}; pass design= (policy spec reference:extended@<design>) to use one anyway"
                 )
             design = matches[0]
         return cls(NominalModel.from_env(env), design=design, **kwargs)

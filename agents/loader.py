@@ -3,9 +3,12 @@
 ``load_policy(spec, env)``:
 
 * ``"reference"`` (alias ``"reference:paper"``): the paper's controller, observer-based balancing
-  (``ReferencePolicy.from_env``); ``"reference:lqr"`` the same without the observer;
+  (``ReferencePolicy.from_env``); ``"reference:lqr"`` the same without the observer; either with
+  ``@<design>`` (``"reference@dfki_c1"``) takes that design's gains (``configs/reference.yaml``),
+  e.g. for a rig loaded from a model file;
 * ``"reference:extended"``: the paper's controller extended to friction on the elbow
-  (:class:`agents.extended.ExtendedReferencePolicy`; plants with an ``extended`` design only);
+  (:class:`agents.extended.ExtendedReferencePolicy`; plants with an ``extended`` design only;
+  ``"reference:extended@dfki_c1"`` takes that design for any plant);
 * a model folder (``models/ppo_PendubotBalanceRandomized-v0``) or a ``.zip`` inside one: a saved
   SB3 model with its ``VecNormalize`` statistics (:class:`agents.sb3_policy.SB3ModelPolicy`);
   ``<folder>:best`` takes ``best_model.zip``;
@@ -48,14 +51,19 @@ def load_policy(spec: Any, env: Any) -> Policy:
     if not isinstance(spec, str | Path):
         return as_policy(spec)
     spec = str(spec)
-    if spec in ("reference", "reference:paper", "reference:observer", "reference:lqr"):
+    base, _, design = spec.partition("@")
+    if base in ("reference", "reference:paper", "reference:observer", "reference:lqr"):
         from agents.reference import ReferencePolicy
 
-        return ReferencePolicy.from_env(env, use_observer=spec != "reference:lqr")
-    if spec == "reference:extended":
+        if spec.endswith("@"):
+            raise ValueError(f"policy spec {spec!r}: name a design after '@' (e.g. reference@dfki_c1)")
+        return ReferencePolicy.from_env(env, use_observer=base != "reference:lqr", design=design or None)
+    if base == "reference:extended":
         from agents.extended import ExtendedReferencePolicy
 
-        return ExtendedReferencePolicy.from_env(env)
+        if spec.endswith("@"):
+            raise ValueError(f"policy spec {spec!r}: name a design after '@' (e.g. reference:extended@dfki_c1)")
+        return ExtendedReferencePolicy.from_env(env, design=design or None)
     if spec.startswith("extended-hybrid:"):
         from agents.extended import ExtendedReferencePolicy
 

@@ -131,7 +131,11 @@ class ReferencePolicy(ControllerPolicy):
         dt = model.control_dt
 
         sw = dict(settings["swing_up"])
-        self.swing_up = EnergySwingUp(model, robust=self.robust_swing_up, **{k: float(v) for k, v in sw.items()})
+        try:
+            self.swing_up = EnergySwingUp(model, robust=self.robust_swing_up, **{k: float(v) for k, v in sw.items()})
+        except ValueError as exc:  # the usual cause: a design tuned for another plant
+            raise ValueError(f"reference design {design!r} does not suit this plant: {exc}; choose another with "
+                             f"design= (policy spec reference@<design>), known: {sorted(raw['designs'])}") from exc
         bal = dict(settings["balance"])
         self.balancer = LQRBalancer(
             model, Q=tuple(float(q) for q in bal["Q"]), R=float(bal["R"]), discrete=bool(bal.get("discrete", False))

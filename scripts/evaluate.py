@@ -6,7 +6,9 @@ r"""Evaluate a policy over N seeded episodes of any id: success rate, return, sw
   python scripts/evaluate.py hybrid:models/ppo_PendubotSwingUp-v0 --env pendubot_gym/PendubotSwingUpRandomized-v0
 
 The policy is anything agents.loader.load_policy takes: a model folder (<folder>:best for
-best_model.zip), reference, reference:lqr, hybrid:<folder>. Episode i is reset with seed
+best_model.zip), reference, reference:lqr, reference:extended (each with @<design> for another
+plant's gains, e.g. reference:extended@dfki_c1 on a rig from a model file), hybrid:<folder>,
+extended-hybrid:<folder>. Episode i is reset with seed
 seed + i; all episodes run in lockstep with one batched predict per step.
 
 Success (the reference controller's definition, agents.rollout.success_and_time): the episode
@@ -146,7 +148,9 @@ def record_video(policy, env_id: str, seeds: list[int], env_kwargs: dict[str, An
 
 def build_parser() -> argparse.ArgumentParser:
     p = cli.ArgumentParser(prog="evaluate.py", description=__doc__)
-    p.add_argument("policy", help="model folder, reference, reference:lqr or hybrid:<model folder>")
+    p.add_argument("policy", help="model folder, reference[@design], reference:lqr[@design], "
+                                  "reference:extended[@design], hybrid:<model folder> or "
+                                  "extended-hybrid:<model folder>")
     p.add_argument("--env", type=cli.env_id, default=None, help="env id (default: the model's record.json env_id)")
     p.add_argument("--env-kwargs", type=cli.yaml_mapping, default=None,
                    help="YAML/JSON mapping passed to gym.make (default: none)")

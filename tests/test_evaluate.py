@@ -66,3 +66,39 @@ def test_main_writes_json_and_reads_the_model_record(tmp_path):
     assert saved["command"].startswith("python scripts/evaluate.py reference")
     for key in ("success_rate", "mean_return", "median_swing_up_time_s", "episodes", "diverged"):
         assert key in saved
+
+
+IDENTIFIED = ROOT / "configs" / "models" / "dfki_c1_identified.yaml"
+C1_RIG = {"model": str(IDENTIFIED), "control_dt": 0.002, "torque_limit": 6.0, "max_episode_steps": 5000}
+
+
+def test_reference_design_by_spec_on_a_model_file_plant():
+    """A rig loaded from a model file is no preset: ``reference`` keeps the default (eom2015)
+    design and refuses with a message naming the designs; ``reference@dfki_c1`` takes C.1's
+    gains; ``reference@`` alone is refused."""
+    import gymnasium as gym
+    import pytest
+
+    from agents.loader import load_policy
+
+    env = gym.make("pendubot_gym/PendubotSwingUp-v0", **C1_RIG)
+    with pytest.raises(ValueError, match=r"does not suit this plant.*reference@<design>.*dfki_c1"):
+        load_policy("reference", env)
+    assert load_policy("reference@dfki_c1", env).design == "dfki_c1"
+    assert load_policy("reference:lqr@dfki_c1", env).use_observer is False
+    with pytest.raises(ValueError, match="name a design"):
+        load_policy("reference@", env)
+    with pytest.raises(ValueError, match=r"reference:extended@<design>"):
+        load_policy("reference:extended", env)
+
+
+def test_extended_reference_swings_up_the_identified_c1_rig():
+    """The rig identified from the shared C.1 recordings (rotors, friction on both joints with an
+    elbow Stribeck hump, 8 ms actuation delay): the extended reference with C.1's design swings up
+    and balances in every episode; the paper's controller, which assumes a frictionless elbow,
+    in none (issue 12's finding, on the identified rig)."""
+    ext = evaluate.evaluate("reference:extended@dfki_c1", "pendubot_gym/PendubotSwingUp-v0", episodes=4,
+                            env_kwargs=C1_RIG)
+    assert ext["successes"] == 4 and ext["diverged"] == 0
+    paper = evaluate.evaluate("reference@dfki_c1", "pendubot_gym/PendubotSwingUp-v0", episodes=4, env_kwargs=C1_RIG)
+    assert paper["successes"] == 0

@@ -13,9 +13,10 @@
   SB3 model with its ``VecNormalize`` statistics (:class:`agents.sb3_policy.SB3ModelPolicy`);
   ``<folder>:best`` takes ``best_model.zip``;
 * ``"hybrid:<folder>"``: that model as the swing-up, handing over to the reference balancing
-  (:class:`agents.hybrid.HybridPolicy`);
+  (:class:`agents.hybrid.HybridPolicy`); ``"hybrid:<folder>@<design>"`` with that design;
 * ``"extended-hybrid:<folder>"``: that model in the extended reference's energy mode, handing over
-  to its rigid swing-up and balances (``ExtendedReferencePolicy(swing_up_policy=...)``);
+  to its rigid swing-up and balances (``ExtendedReferencePolicy(swing_up_policy=...)``); also
+  with ``@<design>``;
 * an object that already is a policy, or anything with ``predict``: returned as a policy.
 
 ``env`` is any env (or wrapper) of the id the policy will run on; the reference parts read only
@@ -46,30 +47,38 @@ def _model(spec: str) -> Policy:
     return SB3ModelPolicy.load(path, file)
 
 
+def _design_suffix(spec: str, text: str) -> tuple[str, str | None]:
+    """``text`` without a trailing ``@<design>``, and the design (None without one)."""
+    if "@" not in text:
+        return text, None
+    body, design = text.rsplit("@", 1)
+    if not design:
+        raise ValueError(f"policy spec {spec!r}: name a design after '@' (e.g. reference@dfki_c1)")
+    return body, design
+
+
 def load_policy(spec: Any, env: Any) -> Policy:
     """The policy named by ``spec`` for ``env`` (see the module docstring)."""
     if not isinstance(spec, str | Path):
         return as_policy(spec)
     spec = str(spec)
-    base, _, design = spec.partition("@")
+    for kind in ("extended-hybrid:", "hybrid:"):
+        if spec.startswith(kind):
+            folder, design = _design_suffix(spec, spec[len(kind):])
+            if kind == "extended-hybrid:":
+                from agents.extended import ExtendedReferencePolicy
+
+                return ExtendedReferencePolicy.from_env(env, design=design, swing_up_policy=_model(folder))
+            from agents.hybrid import HybridPolicy
+
+            return HybridPolicy.from_env(_model(folder), env, design=design)
+    base, design = _design_suffix(spec, spec)
     if base in ("reference", "reference:paper", "reference:observer", "reference:lqr"):
         from agents.reference import ReferencePolicy
 
-        if spec.endswith("@"):
-            raise ValueError(f"policy spec {spec!r}: name a design after '@' (e.g. reference@dfki_c1)")
-        return ReferencePolicy.from_env(env, use_observer=base != "reference:lqr", design=design or None)
+        return ReferencePolicy.from_env(env, use_observer=base != "reference:lqr", design=design)
     if base == "reference:extended":
         from agents.extended import ExtendedReferencePolicy
 
-        if spec.endswith("@"):
-            raise ValueError(f"policy spec {spec!r}: name a design after '@' (e.g. reference:extended@dfki_c1)")
-        return ExtendedReferencePolicy.from_env(env, design=design or None)
-    if spec.startswith("extended-hybrid:"):
-        from agents.extended import ExtendedReferencePolicy
-
-        return ExtendedReferencePolicy.from_env(env, swing_up_policy=_model(spec[len("extended-hybrid:"):]))
-    if spec.startswith("hybrid:"):
-        from agents.hybrid import HybridPolicy
-
-        return HybridPolicy.from_env(_model(spec[len("hybrid:"):]), env)
+        return ExtendedReferencePolicy.from_env(env, design=design)
     return _model(spec)

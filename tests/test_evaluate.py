@@ -90,6 +90,11 @@ def test_reference_design_by_spec_on_a_model_file_plant():
         load_policy("reference@", env)
     with pytest.raises(ValueError, match=r"reference:extended@<design>"):
         load_policy("reference:extended", env)
+    learner = str(ROOT / "models" / "ppo_PendubotC1SwingUpFriction-v0")
+    assert load_policy(f"extended-hybrid:{learner}@dfki_c1", env).design == "dfki_c1"
+    assert load_policy(f"hybrid:{learner}@dfki_c1", env).design == "dfki_c1"
+    with pytest.raises(ValueError, match="name a design"):
+        load_policy(f"hybrid:{learner}@", env)
 
 
 def test_extended_reference_swings_up_the_identified_c1_rig():

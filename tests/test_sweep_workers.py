@@ -173,3 +173,45 @@ def test_two_workers_on_postgresql_finish_the_grid_once_and_a_rerun_does_nothing
 
 def test_a_worker_killed_mid_cell_loses_only_that_cell_on_postgresql(tmp_path, postgres_url):
     _kill_mid_cell_then_finish(tmp_path, postgres_url)
+
+
+_POP = """
+import json, sys, warnings
+import optuna
+from pendubot_gym.sweep.storage import make_storage
+optuna.logging.set_verbosity(optuna.logging.ERROR)
+warnings.simplefilter("ignore")
+study = optuna.load_study(study_name="race", storage=make_storage(sys.argv[1], heartbeat=1, grace=60))
+got = []
+while study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.WAITING,)):
+    got.append(study.ask().number)
+json.dump(got, open(sys.argv[2], "w"))
+"""
+
+
+@pytest.mark.parametrize("backend", ["sqlite", "postgresql"])
+def test_two_processes_never_pop_the_same_waiting_trial(tmp_path, backend, request):
+    """Two processes popping 300 enqueued trials as fast as they can: each trial goes to exactly
+    one process (on SQLite, Python's sqlite3 made the pop a non-atomic read-then-write: before
+    ``BEGIN IMMEDIATE`` about 5 of 300 trials went to both)."""
+    import optuna
+
+    from pendubot_gym.sweep.storage import make_storage
+
+    url = f"sqlite:///{tmp_path / 'race.db'}" if backend == "sqlite" else request.getfixturevalue("postgres_url")
+    name = f"race_{uuid.uuid4().hex[:10]}"  # the PostgreSQL server is shared between tests
+    study = optuna.create_study(study_name=name, storage=make_storage(url))
+    for i in range(300):
+        study.enqueue_trial({"x": i})
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    code = _POP.replace('study_name="race"', f'study_name="{name}"')
+    outs = [tmp_path / f"pop{i}.json" for i in range(2)]
+    procs = [subprocess.Popen([sys.executable, "-c", code, url, str(o)], env=env) for o in outs]
+    for p in procs:
+        assert p.wait(timeout=600) == 0
+    import json
+
+    a, b = (set(json.loads(o.read_text())) for o in outs)
+    assert not a & b, sorted(a & b)
+    # (a process that asks when the other has just taken the last one gets a new trial, 300 on)
+    assert set(range(300)) <= a | b

@@ -80,8 +80,12 @@ def make_storage(url: str, heartbeat: int = 30, grace: int = 120, max_retry: int
     for attempt in range(6):
         try:
             with _quiet(optuna):
-                return RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat, grace_period=grace,
-                                  heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=max_retry))
+                storage = RDBStorage(url, engine_kwargs=engine_kwargs, heartbeat_interval=heartbeat,
+                                     grace_period=grace,
+                                     heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=max_retry))
+            if parsed.get_backend_name() == "sqlite":
+                _immediate_transactions(storage.engine)
+            return storage
         except sqlalchemy.exc.SQLAlchemyError as exc:
             # workers started together race to create the schema (Optuna's create_all + alembic
             # stamp): the loser finds the tables there on the next try
@@ -93,6 +97,29 @@ def make_storage(url: str, heartbeat: int = 30, grace: int = 120, max_retry: int
             raise ValueError(f"storage {describe_url(url)}: cannot open the database "
                              f"({' '.join(str(exc).split()[:40])})") from exc
     raise ValueError(f"storage {describe_url(url)}: could not create Optuna's tables (concurrent creation)")
+
+
+def _immediate_transactions(engine: Any) -> None:
+    """Make every transaction on an SQLite ``engine`` take the write lock when it begins.
+
+    Python's sqlite3 opens a transaction only at the first write, so Optuna's read-check-write of
+    a WAITING trial (``set_trial_state_values(..., RUNNING)``, whose ``FOR UPDATE`` SQLite
+    ignores) is not atomic between processes: two workers could pop, train and write the same
+    cell (seen: 5 of 300 trials popped twice by two processes asking in a loop). ``BEGIN
+    IMMEDIATE`` serialises the transactions (SQLAlchemy's recipe for pysqlite); the others wait
+    for the lock (the connection's 60 s timeout). The pool is emptied so that every connection
+    is made with it."""
+    from sqlalchemy import event
+
+    @event.listens_for(engine, "connect")
+    def _no_implicit_transactions(dbapi_connection: Any, _record: Any) -> None:
+        dbapi_connection.isolation_level = None  # SQLAlchemy's BEGIN below, not sqlite3's own
+
+    @event.listens_for(engine, "begin")
+    def _begin_immediate(connection: Any) -> None:
+        connection.exec_driver_sql("BEGIN IMMEDIATE")
+
+    engine.dispose()
 
 
 def supports_heartbeat(storage: Any) -> bool:

@@ -35,8 +35,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--halves", action="store_true",
                    help="also fit on the first half of every recording and score on the second halves, and back")
     p.add_argument("--layout", default="dfki", help="CSV layout name (pendubot_gym.sysid.recordings.LAYOUTS)")
-    p.add_argument("--prior", default="dfki_c1_hw", choices=sorted(PRESETS),
-                   help="preset with the rig's geometry, g, gear ratios, shoulder rotor and masses")
+    p.add_argument("--prior", default="dfki_c1_hw",
+                   help="the rig's geometry, g, gear ratios, shoulder rotor and masses: a preset ("
+                        + ", ".join(sorted(PRESETS)) + "), a model file or a RealAIGym model_parameters.yml")
     p.add_argument("--torque", choices=["commanded", "measured", "both"], default="both",
                    help="recorded torque used as the input")
     p.add_argument("--compare", nargs="*", default=[],
@@ -106,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"replay 1000 windows x 0.5 s ({k.replace('_', ' ')}): {v:.3f} s  (target <= 1 s)")
         return 0
     from pendubot_gym.sysid.identify import Options
-    from pendubot_gym.sysid.workflow import Study, find_recordings, load_compare_model, run_study
+    from pendubot_gym.sysid.workflow import Study, find_recordings, load_compare_model, load_prior, run_study
 
     try:
         if not args.data:
@@ -119,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError("no recording left to fit on after --test")
         for spec in args.compare:
             load_compare_model(spec)
+        prior = args.prior if args.prior in PRESETS else load_prior(args.prior)
         for name, v in (("--cutoff", args.cutoff), ("--refine-horizon", args.refine_horizon),
                         ("--eval-stride", args.eval_stride)):
             if not v > 0:
@@ -145,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
                           refine_state_cutoff=args.refine_state_cutoff or None,
                           refine_max_nfev=args.max_nfev, seed=args.seed, fixed=tuple(args.fix))
         torques = ("commanded", "measured") if args.torque == "both" else (args.torque,)
-        study = Study(train=train, test=test, layout=args.layout, prior=args.prior, torques=torques,
+        study = Study(train=train, test=test, layout=args.layout, prior=prior, torques=torques,
                       splits=args.splits, halves=args.halves, compare=list(args.compare),
                       baseline=args.baseline or None,
                       options=options, eval_stride=args.eval_stride, horizons=tuple(sorted(args.horizons)),

@@ -100,6 +100,24 @@ def test_halves_fit_on_one_half_and_score_the_other(tmp_path, capsys):
     assert "second halves (fit on the first)" in (out / "report.md").read_text()
 
 
+def test_prior_from_a_realaigym_yml(tmp_path, capsys):
+    """--prior takes a RealAIGym model_parameters.yml (or a model file): its geometry, rotors and
+    gear ratios (here 8, not the preset's 6) carry into the identified model; a prior that is
+    neither a preset nor a file is one line and exit 2."""
+    yml = tmp_path / "model_parameters.yml"
+    yml.write_text("m1: 0.52\nm2: 0.63\nl1: 0.2\nl2: 0.3\nr1: 0.2\nr2: 0.256\nI1: 0.031\nI2: 0.051\n"
+                   "g: 9.81\nIr: 4.0e-5\ngr: 8\nb1: 0.001\nb2: 0.001\ncf1: 0.16\ncf2: 0.12\n")
+    path = write_recording(load_recording(EXCERPT), tmp_path / "rec.csv")
+    out = tmp_path / "out"
+    common = ["--torque", "commanded", "--fix", "M11", "M12", "dM22", "m2lc2", "th4", "--horizons", "0.1",
+              "--refine-horizon", "0.2", "--max-nfev", "2", "--bootstrap", "0", "--out", str(out)]
+    assert _script().main([str(path), "--prior", str(yml), *common]) == 0, capsys.readouterr().err
+    model = load_model(out / "identified.yaml")
+    assert model.params.gr1 == 8 and model.params.gr2 == 8 and model.params.Ir1 == 4.0e-5
+    assert _script().main([str(path), "--prior", "no_such_rig", *common]) == 2
+    assert "prior 'no_such_rig': neither a preset" in capsys.readouterr().err
+
+
 def test_benchmark_runs_the_replay(capsys):
     res = _script().benchmark(n_windows=50, repeats=1)
     assert set(res) == {"delay_0ms", "delay_4ms"} and all(v > 0 for v in res.values())

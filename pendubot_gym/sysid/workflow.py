@@ -29,14 +29,14 @@ import numpy as np
 import yaml
 
 from pendubot_gym.friction import atan_law_torque
-from pendubot_gym.params import resolve_params
+from pendubot_gym.params import PRESETS, PendubotParams, resolve_params
 from pendubot_gym.sysid.derivatives import smooth
 from pendubot_gym.sysid.evaluate import HORIZONS, rollout_errors, torque_residuals
 from pendubot_gym.sysid.identify import Identified, Options, identify
 from pendubot_gym.sysid.model_file import ModelFile, load_model, model_from_dfki_yaml, save_model
 from pendubot_gym.sysid.recordings import Recording, load_recording
 
-__all__ = ["Study", "find_recordings", "load_compare_model", "run_study"]
+__all__ = ["Study", "find_recordings", "load_compare_model", "load_prior", "run_study"]
 
 
 def find_recordings(paths: Sequence[str | Path]) -> list[Path]:
@@ -77,6 +77,16 @@ def load_compare_model(spec: str) -> ModelFile:
     return load_model(path)
 
 
+def load_prior(spec: str) -> PendubotParams:
+    """The prior's physical parameters: a preset name, a model file or a RealAIGym
+    ``model_parameters.yml`` (its geometry, ``g``, rotors and masses; friction is not used)."""
+    if spec in PRESETS:
+        return resolve_params(spec)
+    if not Path(spec).is_file():
+        raise ValueError(f"prior {spec!r}: neither a preset ({', '.join(sorted(PRESETS))}) nor a file")
+    return load_compare_model(spec).params
+
+
 @dataclass
 class Study:
     """What the workflow does (see the module docstring)."""
@@ -84,7 +94,7 @@ class Study:
     train: list[Path]
     test: list[Path] = field(default_factory=list)
     layout: str = "dfki"
-    prior: str = "dfki_c1_hw"
+    prior: str | PendubotParams = "dfki_c1_hw"
     torques: tuple[str, ...] = ("commanded", "measured")
     splits: bool = False
     halves: bool = False

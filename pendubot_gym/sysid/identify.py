@@ -592,8 +592,8 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
         # the windows start from the states a rollout evaluation starts from (its own filter)
         starts = smoothed if opts.refine_state_cutoff is None else [
             smooth(r, opts.refine_state_cutoff, opts.filter_order) for r in recordings]
-        refiners = [_Refiner(starts, opts, names, shapes, prior.l1, prior.g, h)
-                    for h in (*sorted(h for h in opts.refine_warmup if h < opts.refine_horizon), opts.refine_horizon)]
+        warmup = sorted(h for h in opts.refine_warmup if h < opts.refine_horizon)
+        refiners = [_Refiner(starts, opts, names, shapes, prior.l1, prior.g, h) for h in (*warmup, opts.refine_horizon)]
         ref = refiners[-1]
         d_lo = 0.0 if opts.torque == "commanded" else float(delays.min())
         z0 = np.concatenate([x, np.log([s.g5 for s in shapes]), [delay]])
@@ -656,7 +656,7 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
         base, friction = ref.unpack(z[:-1])
         shapes = tuple(replace(ref.shapes[j], g5=float(np.exp(z[-3 + j]))) for j in range(2))
         diagnostics["refinement"] = {"windows": len(ref.windows), "horizon_s": opts.refine_horizon,
-                                     "warmup_horizons_s": list(opts.refine_warmup),
+                                     "warmup_horizons_s": warmup,
                                      "state_cutoff_Hz": opts.refine_state_cutoff,
                                      "mean_sq_error_before_rad2": cost0,
                                      "mean_sq_error_after_rad2": float(np.mean(ref.residuals(z) ** 2)),

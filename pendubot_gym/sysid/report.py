@@ -13,6 +13,7 @@ split and torque input) and writes ``report.md`` with its figures beside it:
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -117,17 +118,20 @@ def _plot_residuals(path: Path, splits: Sequence[Mapping[str, Any]], torque: str
     import matplotlib.pyplot as plt
 
     names = list(splits[0]["residuals"][torque])
-    fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, axs = plt.subplots(1, 2, figsize=(max(10.0, 2.2 * len(splits)), 4.0))
     width = 0.8 / len(names)
+    labels = [textwrap.fill(s["test"], 18) for s in splits]  # split names can be long ("second halves ...")
     for j, ax in enumerate(axs):
         for i, name in enumerate(names):
             vals = [s["residuals"][torque][name][j] for s in splits]
             ax.bar(np.arange(len(splits)) + i * width, vals, width, label=name)
-        ax.set_xticks(np.arange(len(splits)) + 0.4 - width / 2, [s["test"] for s in splits], fontsize=7)
+        ax.set_xticks(np.arange(len(splits)) + 0.4 - width / 2, labels, fontsize=7, rotation=25, ha="right",
+                      rotation_mode="anchor")
         ax.set_title(f"held-out torque residual RMS, {_JOINTS[j]}", fontsize=9)
         ax.set_ylabel("N m")
+        ax.set_ylim(0, 1.25 * ax.get_ylim()[1])  # room for the legend above the bars
         ax.grid(alpha=0.3, axis="y")
-    axs[0].legend(fontsize=7)
+    axs[0].legend(fontsize=7, ncol=len(names), loc="upper center")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -62,16 +62,16 @@ def load_policy(spec: Any, env: Any) -> Policy:
     if not isinstance(spec, str | Path):
         return as_policy(spec)
     spec = str(spec)
-    for kind in ("extended-hybrid:", "hybrid:"):
-        if spec.startswith(kind):
-            folder, design = _design_suffix(spec, spec[len(kind):])
-            if kind == "extended-hybrid:":
-                from agents.extended import ExtendedReferencePolicy
+    if spec.startswith("extended-hybrid:"):
+        from agents.extended import ExtendedReferencePolicy
 
-                return ExtendedReferencePolicy.from_env(env, design=design, swing_up_policy=_model(folder))
-            from agents.hybrid import HybridPolicy
+        folder, design = _design_suffix(spec, spec[len("extended-hybrid:"):])
+        return ExtendedReferencePolicy.from_env(env, design=design, swing_up_policy=_model(folder))
+    if spec.startswith("hybrid:"):
+        from agents.hybrid import HybridPolicy
 
-            return HybridPolicy.from_env(_model(folder), env, design=design)
+        folder, design = _design_suffix(spec, spec[len("hybrid:"):])
+        return HybridPolicy.from_env(_model(folder), env, design=design)
     base, design = _design_suffix(spec, spec)
     if base in ("reference", "reference:paper", "reference:observer", "reference:lqr"):
         from agents.reference import ReferencePolicy

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from agents.model import HALF_PI, NominalModel, wrap
+from agents.model import HALF_PI, NominalModel
+from pendubot_gym.dynamics.angles import wrap
 
 __all__ = ["LQRBalancer", "balance_error"]
 

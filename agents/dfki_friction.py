@@ -2,7 +2,7 @@
 
 DFKI's ``double_pendulum`` plant has, on each joint, ``F(v) = b v + cf atan(100 v)``; their pendubot
 C.1 rig was identified with ``cf = (0.16, 0.12) N m`` and ``b = (1e-3, 1e-3) N m s/rad``
-(shoulder, elbow). The mapping onto eq. (7) is :func:`pendubot_gym.friction.atan_law_coefficients`
+(shoulder, elbow). The mapping onto eq. (7) is :func:`pendubot_gym.dynamics.friction.atan_law_coefficients`
 (the project's one: ``g6 = b``, the ``atan`` fitted by two ``tanh`` to 3.2 % of ``cf``; its level at
 speed is ``cf pi/2``, 0.25 / 0.19 N m here, the "about 0.2 N m" of the issue). This module only
 names the rig's values and the issue's per-episode randomisation.
@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from pendubot_gym.friction import atan_law_coefficients
+from pendubot_gym.dynamics.friction import atan_law_coefficients
 
 __all__ = ["HARDWARE_CF", "HARDWARE_B", "HARDWARE", "hardware_friction", "hardware_randomization"]
 

@@ -44,12 +44,13 @@ import numpy as np
 
 from agents.balance import balance_error
 from agents.elbow_observer import N_SUMS, CoulombEstimator, JointObserver
-from agents.model import NominalModel, wrap
+from agents.model import NominalModel
 from agents.policy import ControllerPolicy, as_policy
 from agents.reference import ReferencePolicy, _deep_merge, load_reference_config
 from agents.shifted_balance import ShiftedBalancer
 from agents.stuck_elbow import StuckElbow
-from pendubot_gym.params import PRESETS
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.dynamics.params import PRESETS
 
 __all__ = ["ExtendedReferencePolicy", "EXTENDED_STATE_COLUMNS", "MODES"]
 

@@ -1,6 +1,6 @@
 """The controllers' nominal model: the rigid-body pendubot the controllers believe in.
 
-Every term here is computed by :mod:`pendubot_gym.kernel` (the one implementation of ``M``, ``C``,
+Every term here is computed by :mod:`pendubot_gym.dynamics.kernel` (the one implementation of ``M``, ``C``,
 ``G``) called with the *nominal* lumped parameters and **zero friction**. A controller built from
 an env reads only the env's configured preset, torque limit and control period
 (``env.unwrapped.config``), never the friction or parameters drawn for an episode.
@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
-from pendubot_gym import kernel
-from pendubot_gym.evaluation.metrics import wrap
-from pendubot_gym.params import PendubotParams, resolve_params
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.dynamics.params import PendubotParams, resolve_params
 
 __all__ = ["NominalModel", "wrap"]
 
@@ -137,7 +137,7 @@ class NominalModel:
         return a, b
 
     def numerical_linearization(self, eps: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
-        """``A``, ``B`` at the top by central differences of the kernel's :func:`~pendubot_gym.kernel.rhs`."""
+        """``A``, ``B`` at the top by central differences of the kernel's :func:`~pendubot_gym.dynamics.kernel.rhs`."""
         x0 = np.array([HALF_PI, 0.0, 0.0, 0.0])
         a = np.empty((4, 4))
         for j in range(4):

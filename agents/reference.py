@@ -4,7 +4,7 @@ Per control step and per row (all rows at once, numpy only):
 
 1. Angles from the observation by ``atan2`` (the observation's cos/sin); velocities from the
    observation, or, with ``measured_angles=True``, from the angles through the paper's derivative
-   filter (50) (:class:`pendubot_gym.realism.DerivativeFilter`, on angles unwrapped step to step).
+   filter (50) (:class:`pendubot_gym.envs.realism.DerivativeFilter`, on angles unwrapped step to step).
 2. The nominal model's ``Fa, Ga`` and energy (:mod:`agents.model`, i.e. the kernel with the
    nominal parameters and no friction) and the observer's estimate ``Omega_a_hat``.
 3. Supervisor (section V-B): swing-up until the state enters the switching region
@@ -33,11 +33,12 @@ import numpy as np
 import yaml
 
 from agents.balance import LQRBalancer, balance_error
-from agents.model import NominalModel, wrap
+from agents.model import NominalModel
 from agents.observer import DisturbanceObserver
 from agents.policy import ControllerPolicy, as_policy
 from agents.swing_up import EnergySwingUp
-from pendubot_gym.realism import DerivativeFilter
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.envs.realism import DerivativeFilter
 
 __all__ = ["ReferencePolicy", "load_reference_config", "DEFAULT_CONFIG_PATH", "STATE_COLUMNS"]
 

@@ -48,7 +48,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.model import HALF_PI, NominalModel, wrap
+from agents.model import HALF_PI, NominalModel
+from pendubot_gym.dynamics.angles import wrap
 
 __all__ = ["StuckElbow", "Link2State"]
 

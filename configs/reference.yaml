@@ -67,7 +67,7 @@ designs:
     observer: {L: 100.0, discretization: euler, compensate_swing_up: true}
 
   # RealAIGym's pendubot C.1 (params="dfki_c1": m = (0.523, 0.626) kg, l1 = 0.2 m) at their
-  # leaderboard settings: 6 N m, 2 ms, frictionless (pendubot_gym.evaluation.protocol passes
+  # leaderboard settings: 6 N m, 2 ms, frictionless (pendubot_gym.benchmarks.comparison passes
   # design="dfki_c1" for that plant; from_env never picks it by itself). Tuned on seeds 100-131 of
   # PendubotSwingUp-v0 with params="dfki_c1", torque_limit=6, control_dt=0.002, friction="none".
   dfki_c1:

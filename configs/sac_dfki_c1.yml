@@ -1,5 +1,5 @@
 # SAC on RealAIGym's pendubot C.1 plant (the comparison's dfki_c1 plant,
-# pendubot_gym.evaluation.protocol.PLANTS["dfki_c1"]: dfki_c1 parameters, 6 N m, 2 ms control, RK4
+# pendubot_gym.benchmarks.comparison.PLANTS["dfki_c1"]: dfki_c1 parameters, 6 N m, 2 ms control, RK4
 # at 2 ms, no friction, RealAIGym's final-state box (0.35, 0.35 rad, 1, 1 rad/s)), in the RL Zoo
 # format (one top-level key per env id). The shipped models/sac_dfki_c1_PendubotSwingUp-v0:
 #   python scripts/train.py --algo sac --env pendubot_gym/PendubotSwingUp-v0 \

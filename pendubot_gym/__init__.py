@@ -12,19 +12,16 @@ Importing the package registers five ids, each with 10 s episodes:
 
 ``gym.make("pendubot_gym:pendubot_gym/PendubotSwingUp-v0")`` imports the package first.
 ``gym.make_vec(id, num_envs=N)`` builds the batched :class:`PendubotVectorEnv` (compiled loops
-step all ``N``); ``pendubot_gym.sb3.make_sb3_vec_env(id, n_envs=N)`` presents it to
+step all ``N``); ``pendubot_gym.envs.sb3.make_sb3_vec_env(id, n_envs=N)`` presents it to
 Stable-Baselines3.
 """
 
 from __future__ import annotations
 
-import gymnasium as gym
+import importlib
+from typing import Any
 
-from pendubot_gym.env import PendubotEnv
-from pendubot_gym.friction import PAPER_LIKE, atan_law_coefficients
-from pendubot_gym.params import PRESETS, PendubotParams
-from pendubot_gym.randomize import DEFAULT_RANDOMIZATION
-from pendubot_gym.vector_env import PendubotVectorEnv
+from pendubot_gym.envs.registry import ENV_IDS, register
 
 __all__ = [
     "PendubotEnv",
@@ -37,43 +34,22 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
-#: DFKI's identified friction of RealAIGym's pendubot C.1 rig, ``b v + cf atan(100 v)`` with
-#: ``cf = (0.16, 0.12) N m``, ``b = 1e-3 N m s`` (shoulder, elbow), on eq. (7) by
-#: :func:`pendubot_gym.friction.atan_law_coefficients`.
-_C1_FRICTION = {
-    joint: tuple(float(v) for v in atan_law_coefficients(1e-3, cf))
-    for joint, cf in (("actuated", 0.16), ("unactuated", 0.12))
+#: Names this package hands on, and the module that defines each: imported on first use, so
+#: that ``import pendubot_gym`` (which every ``gym.make`` of an id does) compiles nothing.
+_LAZY = {
+    "PendubotEnv": "pendubot_gym.envs.env",
+    "PendubotVectorEnv": "pendubot_gym.envs.vector_env",
+    "PendubotParams": "pendubot_gym.dynamics.params",
+    "PRESETS": "pendubot_gym.dynamics.params",
+    "PAPER_LIKE": "pendubot_gym.dynamics.friction",
+    "DEFAULT_RANDOMIZATION": "pendubot_gym.envs.randomize",
 }
 
-#: Registered ids and the keyword arguments they pass to :class:`PendubotEnv`.
-ENV_IDS: dict[str, dict] = {
-    "pendubot_gym/PendubotSwingUp-v0": {"task": "swing_up"},
-    "pendubot_gym/PendubotBalance-v0": {"task": "balance"},
-    "pendubot_gym/PendubotSwingUpRandomized-v0": {"task": "swing_up", "randomize": True},
-    "pendubot_gym/PendubotBalanceRandomized-v0": {"task": "balance", "randomize": True},
-    # Issue 12's scenario: RealAIGym's C.1 rig at their settings (6 N m, 2 ms, RK4 at 2 ms, start
-    # at rest, their final-state box), its identified friction on both joints, every coefficient
-    # x log-U[0.5, 2] per episode; 10 s = 5000 steps.
-    "pendubot_gym/PendubotC1SwingUpFriction-v0": {
-        "task": "swing_up", "params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "sim_dt": 0.002,
-        "init_noise": 0.0, "upright_region": (0.35, 0.35, 1.0, 1.0), "friction": _C1_FRICTION,
-        "randomize": {"friction": {"actuated": (0.5, 2.0), "unactuated": (0.5, 2.0)}, "distribution": "log-uniform"},
-    },
-}
-#: Episode lengths (steps) other than the 1000 of 10 ms.
-_MAX_EPISODE_STEPS = {"pendubot_gym/PendubotC1SwingUpFriction-v0": 5000}
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'pendubot_gym' has no attribute {name!r}")
 
 
-def _register() -> None:
-    for env_id, kwargs in ENV_IDS.items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="pendubot_gym.env:PendubotEnv",
-                vector_entry_point="pendubot_gym.vector_env:PendubotVectorEnv",
-                max_episode_steps=_MAX_EPISODE_STEPS.get(env_id, 1000),
-                kwargs=dict(kwargs),
-            )
-
-
-_register()
+register()

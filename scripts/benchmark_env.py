@@ -33,7 +33,8 @@ import gymnasium as gym
 import numpy as np
 
 import pendubot_gym
-from pendubot_gym import cli, kernel
+from pendubot_gym.cli import common as cli
+from pendubot_gym.dynamics import kernel
 
 SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
 SUBSTEPS = 10  # 10 ms / 1 ms

@@ -4,9 +4,9 @@
     python scripts/compare.py --plant dfki_c1 --out results/compare_dfki
     python scripts/compare.py --quick --out /tmp/cmp          # a tiny budget (tests)
 
-A thin entry point: the command is ``pendubot_gym.evaluation.compare`` (also installed as
-``pendubot-compare``); the protocol ``pendubot_gym.evaluation.protocol``; the report
-``pendubot_gym.evaluation.report``. ``--help`` lists the options.
+A thin entry point: the command is ``pendubot_gym.cli.compare`` (also installed as
+``pendubot-compare``); the protocol ``pendubot_gym.benchmarks.comparison``; the report
+``pendubot_gym.reporting.comparison``. ``--help`` lists the options.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from pendubot_gym import cli  # noqa: E402
-from pendubot_gym.evaluation.compare import main  # noqa: E402
+from pendubot_gym.cli import common as cli  # noqa: E402
+from pendubot_gym.cli.compare import main  # noqa: E402
 
 if __name__ == "__main__":
     sys.exit(cli.run(main, prog="compare.py"))

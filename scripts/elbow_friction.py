@@ -23,7 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pendubot_gym import cli  # noqa: E402
+from pendubot_gym.cli import common as cli  # noqa: E402
 
 
 def _levels(text: str) -> tuple[float, ...]:
@@ -38,7 +38,7 @@ def _levels(text: str) -> tuple[float, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from agents.friction_study import COULOMB_LEVELS, VISCOUS_LEVELS
+    from pendubot_gym.benchmarks.elbow_study import COULOMB_LEVELS, VISCOUS_LEVELS
 
     parser = cli.ArgumentParser(prog="elbow_friction.py", description=__doc__)
     parser.add_argument("--out", type=Path, default=Path("results/elbow"), help="output folder (created)")
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     cli.require("matplotlib", "for the figures")
     cli.output_dir(args.out)
-    from agents import friction_study as fs
+    from pendubot_gym.benchmarks import elbow_study as fs
 
     if importlib.util.find_spec("torch") is not None:
         import torch

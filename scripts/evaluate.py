@@ -5,13 +5,13 @@ r"""Evaluate a policy over N seeded episodes of any id: success rate, return, sw
   python scripts/evaluate.py reference --env pendubot_gym/PendubotSwingUpRandomized-v0
   python scripts/evaluate.py hybrid:models/ppo_PendubotSwingUp-v0 --env pendubot_gym/PendubotSwingUpRandomized-v0
 
-The policy is anything agents.loader.load_policy takes: a model folder (<folder>:best for
+The policy is anything pendubot_gym.policies.spec.load_policy takes: a model folder (<folder>:best for
 best_model.zip), reference, reference:lqr, reference:extended (each with @<design> for another
 plant's gains, e.g. reference:extended@dfki_c1 on a rig from a model file), hybrid:<folder>,
 extended-hybrid:<folder>. Episode i is reset with seed
 seed + i; all episodes run in lockstep with one batched predict per step.
 
-Success (the reference controller's definition, agents.rollout.success_and_time): the episode
+Success (the reference controller's definition, pendubot_gym.rollout.loop.success_and_time): the episode
 runs its full length without diverging and the true state is in the upright region (the env's
 info["upright"], the paper's switching region) at the end and at every step of the last --hold
 seconds. Swing-up time: the first time of the final uninterrupted upright stretch of a successful
@@ -38,12 +38,12 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import pendubot_gym  # noqa: E402,F401  (registers the ids)
-from agents.rollout import Rollout, success_and_time  # noqa: E402
-from pendubot_gym import cli  # noqa: E402
+from pendubot_gym.cli import common as cli  # noqa: E402
+from pendubot_gym.rollout.loop import Rollout, success_and_time  # noqa: E402
 
 
 def _load(spec: Any, env_id: str, env_kwargs: dict[str, Any]):
-    from agents.loader import load_policy
+    from pendubot_gym.policies.spec import load_policy
 
     if not isinstance(spec, str):
         return spec
@@ -192,7 +192,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     dt = float(env.unwrapped.config.control_dt)
     try:
         with cli.user_errors(FileNotFoundError, ValueError, prefix=f"policy {args.policy!r}: "):
-            from agents.loader import load_policy
+            from pendubot_gym.policies.spec import load_policy
 
             policy = load_policy(args.policy, env)
     finally:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pendubot_gym.params import PRESETS
+from pendubot_gym.dynamics.params import PRESETS
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -72,7 +72,7 @@ def benchmark(n_windows: int = 1000, duration: float = 0.5, repeats: int = 3) ->
     """Best-of-``repeats`` seconds to replay ``n_windows`` windows of ``duration`` s (2 ms samples
     with jitter, torques on both joints, DFKI's C.1 hardware with friction on both joints), with
     and without a 4 ms actuation delay; the first run (compilation) is not timed."""
-    from pendubot_gym import kernel
+    from pendubot_gym.dynamics import kernel
     from pendubot_gym.sysid.replay import simulate
 
     hw = PRESETS["dfki_c1_hw"]
@@ -106,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         for k, v in res.items():
             print(f"replay 1000 windows x 0.5 s ({k.replace('_', ' ')}): {v:.3f} s  (target <= 1 s)")
         return 0
+    from pendubot_gym.reporting.sysid import write_study_report
     from pendubot_gym.sysid.identify import Options
     from pendubot_gym.sysid.workflow import Study, find_recordings, load_compare_model, load_prior, run_study
 
@@ -158,7 +159,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     t0 = time.perf_counter()
     try:
-        run_study(study, Path(args.out))
+        outcome = run_study(study, Path(args.out))
+        report = write_study_report(Path(args.out), outcome)
+        print(f"wrote {report}, results.json and the figures in {args.out}")
     except ValueError as exc:  # bad data found while reading or fitting
         print(f"identify.py: error: {exc}", file=sys.stderr)
         return 2

@@ -7,7 +7,7 @@
 score: every criterion, success and the three scores (v2 with the simulation and with the
 real-hardware normalisers, v1) of each trajectory CSV in their layout (time, pos_meas1/2,
 vel_meas1/2, tau_con1/2; .csv.gz too). benchmark: the simulation leaderboard v2 and the
-robustness leaderboard v2 (pendubot_gym.realaigym.protocol) of a policy spec (reference, a
+robustness leaderboard v2 (pendubot_gym.benchmarks.realaigym.protocol) of a policy spec (reference, a
 model folder, hybrid:<folder>, a folder with controller.yaml), built for the project's dfki_c1
 plant (6 N m, 2 ms). For one report with the published rows:
 python scripts/compare.py --protocol realaigym-v2.
@@ -28,9 +28,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from pendubot_gym import cli  # noqa: E402
-from pendubot_gym.realaigym import protocol as rp  # noqa: E402
-from pendubot_gym.realaigym import scoring as sc  # noqa: E402
+from pendubot_gym.benchmarks.realaigym import protocol as rp  # noqa: E402
+from pendubot_gym.benchmarks.realaigym import scoring as sc  # noqa: E402
+from pendubot_gym.cli import common as cli  # noqa: E402
 
 _SCORED = ("success",) + sc.CRITERIA + ("score_v2_simulation", "score_v2_real_hardware", "score_v1")
 

@@ -2,7 +2,7 @@
 
     python scripts/realaigym_optimize.py --out models/realaigym_trajopt_tvlqr
 
-1. iLQR (pendubot_gym.realaigym.trajopt.optimize) from a gentle sine warm start
+1. iLQR (pendubot_gym.training.trajopt.optimize) from a gentle sine warm start
    (--warm-amplitude N m at --warm-frequency Hz over --warm-duration s) to upright without an
    elbow revolution;
 2. the horizon extended to --duration s and iLQR again, asking for the tip up from --up-from s
@@ -36,9 +36,10 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from pendubot_gym import cli  # noqa: E402
-from pendubot_gym.realaigym import controllers as ct  # noqa: E402
-from pendubot_gym.realaigym import trajopt as to  # noqa: E402
+from agents.trajectory import TrajectoryPolicy, nominal_model
+from pendubot_gym.benchmarks.realaigym import protocol as rp
+from pendubot_gym.cli import common as cli  # noqa: E402
+from pendubot_gym.training import trajopt as to  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,7 +72,7 @@ def main(argv: list[str] | None = None) -> dict:
                              f"{args.warm_duration:g}, {args.duration:g}, {args.up_from:g}")
     from agents.balance import LQRBalancer
 
-    model = ct.nominal_model()
+    model = nominal_model()
     q, r = tuple(args.Q), args.R
     with cli.user_errors(ValueError, ArithmeticError, np.linalg.LinAlgError, prefix="--Q / --R: "):
         top = LQRBalancer(model, Q=q, R=r, discrete=True)  # refuses weights without a stabilising LQR
@@ -89,13 +90,13 @@ def main(argv: list[str] | None = None) -> dict:
     sol = to.optimize(u1, w_term=args.terminal_weight, iterations=args.iterations, branch=(0, 0),
                       up_from=args.up_from)
     gains = to.tvlqr(sol.x, sol.u, np.diag(q), r, top.P)
-    primary = ct.TrajectoryPolicy(sol.u, sol.x, gains, q, r, model, R_strong=args.R_strong,
+    primary = TrajectoryPolicy(sol.u, sol.x, gains, q, r, model, R_strong=args.R_strong,
                                   strong_above=args.strong_above)
     fallback = {"policy": "reference", "max_deviation": args.max_deviation}
     primary.save(out, description="iLQR swing-up for the v2 score, tracked by TVLQR, LQR at the top; the "
                  "reference takes over when the arm is far off the trajectory", fallback=fallback)
     wall = time.perf_counter() - t0
-    evaluation = ct.evaluate_folder(out, args.seeds)
+    evaluation = rp.evaluate_folder(out, args.seeds)
     sim = evaluation["simulation_v2"]
     given = argv if argv is not None else sys.argv[1:]
     record = {"command": "python scripts/realaigym_optimize.py " + " ".join(shlex.quote(a) for a in given),

@@ -3,8 +3,8 @@
     python scripts/realaigym_residual.py --out models/realaigym_residual_ppo
 
 PPO (Stable-Baselines3) learns a torque residual of at most --scale N m, held for --hold control
-steps, added to the base controller's torque (pendubot_gym.realaigym.residual). It trains in
-pendubot_gym.realaigym.residual.ResidualVecEnv: RealAIGym's simulator step on --n-envs runs at
+steps, added to the base controller's torque (pendubot_gym.policies.residual). It trains in
+pendubot_gym.policies.residual.ResidualVecEnv: RealAIGym's simulator step on --n-envs runs at
 once, each run drawn at random from the robustness benchmark's ranges (model parameters, velocity
 and torque noise, torque response, delay, perturbations; continuous levels, seeded by --seed),
 rewarded for staying on the base's trajectory and then upright, with the torque and the
@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from pendubot_gym import cli  # noqa: E402
+from pendubot_gym.cli import common as cli  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -70,17 +70,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.batch_size > args.n_steps * args.n_envs:
         raise cli.UsageError(f"--batch-size {args.batch_size} exceeds a rollout ({args.n_steps} x {args.n_envs})")
     cli.require("stable_baselines3", "to train")
-    from pendubot_gym.realaigym import controllers as ct
-    from pendubot_gym.realaigym import residual as rs
+    from agents.trajectory import TrajectoryPolicy
+    from pendubot_gym.benchmarks.realaigym import protocol as rp
+    from pendubot_gym.policies import controller_folder as ct
+    from pendubot_gym.training import residual as rt
 
     base_dir = Path(args.base) if Path(args.base).exists() else ROOT / args.base
     with cli.user_errors(FileNotFoundError, ValueError, KeyError, prefix=f"--base {args.base}: "):
-        base = ct.load_controller(base_dir)
+        base = ct.load_controller(base_dir, rp.make_policy)
         primary = getattr(base, "primary", base)
-        if not isinstance(primary, ct.TrajectoryPolicy):
+        if not isinstance(primary, TrajectoryPolicy):
             raise ValueError("not a trajectory_tvlqr controller")
     with cli.user_errors(TypeError, ValueError, prefix="--reward-weights: "):
-        weights = rs.RewardWeights(**(args.reward_weights or {}))
+        weights = rt.RewardWeights(**(args.reward_weights or {}))
     out = cli.output_dir(args.out)
 
     import torch
@@ -90,7 +92,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    env = rs.ResidualVecEnv.make(base, primary.x, n_envs=args.n_envs, hold=args.hold, scale=args.scale,
+    env = rt.ResidualVecEnv.make(base, primary.x, n_envs=args.n_envs, hold=args.hold, scale=args.scale,
                                  seed=args.seed, weights=weights, smooth=args.smooth)
     venv = VecNormalize(env, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=args.gamma)
     curve: list[dict[str, Any]] = []
@@ -136,7 +138,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                           "trained on the robustness benchmark's imperfections"}
     (out / "controller.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
 
-    evaluation = ct.evaluate_folder(out, args.eval_seeds,
+    evaluation = rp.evaluate_folder(out, args.eval_seeds,
                                     log=lambda seed, v: print(f"robustness v2 seed {seed}: {v:.4f}", flush=True))
     sim = evaluation["simulation_v2"]
     given = argv if argv is not None else sys.argv[1:]

@@ -22,8 +22,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents import paper  # noqa: E402
-from pendubot_gym import cli  # noqa: E402
+from pendubot_gym.benchmarks import paper  # noqa: E402
+from pendubot_gym.cli import common as cli  # noqa: E402
 
 PERIODS = (0.001, 0.002, 0.005, 0.01)
 

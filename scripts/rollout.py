@@ -2,7 +2,7 @@
 
   python scripts/rollout.py --env pendubot_gym/PendubotSwingUpRandomized-v0 --policy reference --out rollout.png
 
---policy is anything agents.loader.load_policy takes: reference (the paper's controller, the
+--policy is anything pendubot_gym.policies.spec.load_policy takes: reference (the paper's controller, the
 default), reference:lqr, a model folder such as models/ppo_PendubotSwingUp-v0, or hybrid:<folder>.
 The picture holds a strip of rendered frames above the angles and torque over time (needs the
 render extra: matplotlib and pygame).
@@ -19,9 +19,11 @@ import gymnasium as gym
 import numpy as np
 
 import pendubot_gym  # noqa: F401  (registers the ids)
-from agents.loader import load_policy
-from pendubot_gym import cli, kernel
-from pendubot_gym.evaluation.metrics import time_to_stay, wrap
+from pendubot_gym.cli import common as cli
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.policies.spec import load_policy
+from pendubot_gym.rollout.metrics import time_to_stay
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -15,7 +15,7 @@ evaluations.npz and record.json (exact command, versions, seed, hyperparameters,
 evaluation). The saved zips pickle only SB3, torch, numpy, Gymnasium and standard-library objects:
 they load with the rl extra alone.
 
-Vectorisation (--vec-env): auto uses the batched adapter pendubot_gym.sb3 when it is installed,
+Vectorisation (--vec-env): auto uses the batched adapter pendubot_gym.envs.sb3 when it is installed,
 else SB3's make_vec_env with a DummyVecEnv (subprocess envs only cost on a few cores).
 """
 
@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from pendubot_gym import cli  # noqa: E402
+from pendubot_gym.cli import common as cli  # noqa: E402
 
 ALGOS = ("ppo", "sac", "td3", "a2c", "ddpg", "tqc")
 #: Keys of a zoo entry that are not arguments of the algorithm.
@@ -65,8 +65,8 @@ def algo_class(name: str):
 
 
 def adapter_available() -> bool:
-    """Whether the batched env's SB3 adapter (``pendubot_gym.sb3``) is installed."""
-    return importlib.util.find_spec("pendubot_gym.sb3") is not None
+    """Whether the batched env's SB3 adapter (``pendubot_gym.envs.sb3``) is installed."""
+    return importlib.util.find_spec("pendubot_gym.envs.sb3") is not None
 
 
 def load_zoo_entry(path: str | Path | None, env_id: str) -> dict[str, Any]:
@@ -90,7 +90,7 @@ def load_zoo_entry(path: str | Path | None, env_id: str) -> dict[str, Any]:
 
 def check_keys(entry: dict[str, Any], algo: str, source: str) -> None:
     """Every key of a zoo entry is a zoo setting or an argument of the algorithm, else a
-    :class:`pendubot_gym.cli.UsageError` naming the key and ``source``."""
+    :class:`pendubot_gym.cli.common.UsageError` naming the key and ``source``."""
     import inspect
 
     known = set(_ZOO_KEYS) | set(inspect.signature(algo_class(algo).__init__).parameters) - {"self", "env"}
@@ -164,7 +164,7 @@ def make_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], ve
     """An SB3 ``VecEnv`` of ``n_envs`` copies of ``env_id`` seeded ``seed, seed+1, ...``."""
     use_adapter = vec_env == "adapter" or (vec_env == "auto" and adapter_available())
     if use_adapter:
-        sb3_adapter = importlib.import_module("pendubot_gym.sb3")
+        sb3_adapter = importlib.import_module("pendubot_gym.envs.sb3")
         return sb3_adapter.make_sb3_vec_env(env_id, n_envs=n_envs, seed=seed, **env_kwargs), "adapter"
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -217,7 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="env steps to train (default: the config's n_timesteps)")
     p.add_argument("--out", default=None, help="output folder (default: runs/<algo>_<EnvName>_s<seed>)")
     p.add_argument("--vec-env", choices=("auto", "adapter", "dummy"), default="auto",
-                   help="auto: the batched pendubot_gym.sb3 adapter when installed, else DummyVecEnv")
+                   help="auto: the batched pendubot_gym.envs.sb3 adapter when installed, else DummyVecEnv")
     p.add_argument("--eval-freq", type=cli.nonnegative_int, default=20_000,
                    help="env steps between evaluations (0: none)")
     p.add_argument("--eval-episodes", type=cli.positive_int, default=10, help="episodes per periodic evaluation")
@@ -233,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _prepare(args: argparse.Namespace) -> dict[str, Any]:
-    """Every check before training, each a one-line :class:`pendubot_gym.cli.UsageError`: the
+    """Every check before training, each a one-line :class:`pendubot_gym.cli.common.UsageError`: the
     packages, the config and hyperparameters, the env kwargs (the env is built once), the out
     folder. Returns the resolved settings."""
     cli.require("stable_baselines3", "to train")

@@ -23,9 +23,9 @@ import numpy as np
 import pendubot_gym  # noqa: F401
 from agents.balance import LQRBalancer
 from agents.model import NominalModel
-from pendubot_gym import kernel
-from pendubot_gym.friction import PAPER_LIKE
-from pendubot_gym.params import PRESETS
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.friction import PAPER_LIKE
+from pendubot_gym.dynamics.params import PRESETS
 
 GOLDEN = Path(__file__).parent / "data" / "golden_rotor_zero.json"
 ELBOW = np.array([0.002, 100.0, 10.0, 0.002, 100.0, 1e-3])

@@ -10,9 +10,9 @@ import pytest
 import pendubot_gym  # noqa: F401
 from agents.balance import LQRBalancer, balance_error
 from agents.model import NominalModel
-from agents.paper import PAPER_START, limit_cycle_amplitude
 from agents.reference import ReferencePolicy
-from agents.rollout import run_lockstep
+from pendubot_gym.benchmarks.paper import PAPER_START, limit_cycle_amplitude
+from pendubot_gym.rollout.loop import run_lockstep
 
 
 def test_lqr_gain_equals_python_control_for_35():

@@ -10,8 +10,8 @@ import pytest
 
 import pendubot_gym  # noqa: F401
 from agents.dfki_friction import HARDWARE, hardware_friction, hardware_randomization
-from pendubot_gym.evaluation.protocol import C1_FRICTION
-from pendubot_gym.friction import atan_law_coefficients, atan_law_torque, friction_torque
+from pendubot_gym.benchmarks.comparison import C1_FRICTION
+from pendubot_gym.dynamics.friction import atan_law_coefficients, atan_law_torque, friction_torque
 
 
 def test_hardware_values_are_the_one_mapping_of_the_identified_law():

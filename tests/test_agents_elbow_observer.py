@@ -9,7 +9,7 @@ import pytest
 import pendubot_gym  # noqa: F401
 from agents.elbow_observer import CoulombEstimator, JointObserver
 from agents.model import NominalModel
-from pendubot_gym import kernel
+from pendubot_gym.dynamics import kernel
 
 
 @pytest.mark.parametrize("preset", ["eom2015", "dfki_c1", "dfki_c1_hw"])

@@ -10,7 +10,9 @@ import pytest
 
 import pendubot_gym  # noqa: F401
 from agents.extended import MODES, N_STATE, ExtendedReferencePolicy
-from agents.friction_study import (
+from agents.model import NominalModel
+from agents.reference import ReferencePolicy
+from pendubot_gym.benchmarks.elbow_study import (
     PLANT_KWARGS,
     elbow_kwargs,
     make_policy,
@@ -19,9 +21,7 @@ from agents.friction_study import (
     score,
     static_feedback_obstruction,
 )
-from agents.loader import load_policy
-from agents.model import NominalModel
-from agents.reference import ReferencePolicy
+from pendubot_gym.policies.spec import load_policy
 
 SWING = "pendubot_gym/PendubotSwingUp-v0"
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from agents.balance import LQRBalancer
-from agents.friction_study import damping_margin, score, sweep
 from agents.model import NominalModel
-from agents.rollout import Rollout
-from pendubot_gym import cli
+from pendubot_gym.benchmarks.elbow_study import damping_margin, score, sweep
+from pendubot_gym.cli import common as cli
+from pendubot_gym.rollout.loop import Rollout
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "elbow_friction.py"
 

@@ -10,9 +10,10 @@ import pytest
 from scipy.signal import cont2discrete
 
 import pendubot_gym  # noqa: F401
-from agents.model import NominalModel, wrap
-from pendubot_gym import kernel
-from pendubot_gym.params import PRESETS
+from agents.model import NominalModel
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.dynamics.params import PRESETS
 
 
 @pytest.fixture(params=["eom2015", "dfki_c1"])

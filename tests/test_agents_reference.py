@@ -12,7 +12,7 @@ import pendubot_gym  # noqa: F401
 from agents import ReferencePolicy, as_policy
 from agents.policy import SB3Policy
 from agents.reference import N_STATE, load_reference_config
-from agents.rollout import run_lockstep, success_and_time
+from pendubot_gym.rollout.loop import run_lockstep, success_and_time
 
 SWING = "pendubot_gym/PendubotSwingUp-v0"
 KW = {"control_dt": 0.001, "max_episode_steps": 6000}

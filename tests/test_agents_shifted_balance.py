@@ -9,10 +9,10 @@ import pytest
 
 from agents.balance import LQRBalancer, balance_error
 from agents.extended import MODES, ExtendedReferencePolicy
-from agents.friction_study import PLANT_KWARGS, make_policy, run_episodes
 from agents.model import NominalModel
 from agents.shifted_balance import ShiftedBalancer
-from pendubot_gym import kernel
+from pendubot_gym.benchmarks.elbow_study import PLANT_KWARGS, make_policy, run_episodes
+from pendubot_gym.dynamics import kernel
 
 
 @pytest.fixture(scope="module")

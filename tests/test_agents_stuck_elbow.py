@@ -14,7 +14,7 @@ from agents.dfki_friction import HARDWARE
 from agents.elbow_observer import JointObserver
 from agents.model import NominalModel
 from agents.stuck_elbow import StuckElbow
-from pendubot_gym import kernel
+from pendubot_gym.dynamics import kernel
 
 MODEL = NominalModel.from_params("dfki_c1", 6.0, 0.002)
 LAW = StuckElbow(MODEL)

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
-from agents.model import NominalModel, wrap
+from agents.model import NominalModel
 from agents.reference import ReferencePolicy
-from agents.rollout import run_lockstep
 from agents.swing_up import EnergySwingUp
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.rollout.loop import run_lockstep
 
 MODEL = NominalModel.from_params(control_dt=0.001)
 

@@ -1,6 +1,6 @@
 """The command lines: one line and exit code 2 for a user's mistake, before any work; readable help.
 
-Most cases call ``pendubot_gym.cli.run(script.main, argv)`` in this process (what each script's
+Most cases call ``pendubot_gym.cli.common.run(script.main, argv)`` in this process (what each script's
 ``__main__`` does); a few run the real commands in a subprocess, with a package made unimportable
 where the case is a missing extra.
 """
@@ -19,8 +19,8 @@ from pathlib import Path
 
 import pytest
 
-from pendubot_gym import cli
-from pendubot_gym.evaluation import compare
+from pendubot_gym.cli import common as cli
+from pendubot_gym.cli import compare
 
 ROOT = Path(__file__).resolve().parents[1]
 SWING_UP = "pendubot_gym/PendubotSwingUp-v0"

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from pendubot_gym import cli
-from pendubot_gym.evaluation import compare
-from pendubot_gym.realaigym import leaderboard as lb
-from pendubot_gym.realaigym import protocol as rp
-from pendubot_gym.realaigym import report as rr
+from pendubot_gym.benchmarks.realaigym import leaderboard as lb
+from pendubot_gym.benchmarks.realaigym import protocol as rp
+from pendubot_gym.cli import common as cli
+from pendubot_gym.cli import compare
+from pendubot_gym.reporting import realaigym as rr
 
 SHIPPED = "models/realaigym_trajopt_tvlqr"
 
@@ -85,7 +85,7 @@ def test_quick_report_puts_ours_beside_the_published_rows(tmp_path, capsys):
 def test_loop_check_detects_a_different_success():
     from pathlib import Path
 
-    from pendubot_gym.realaigym.controllers import TrajectoryPolicy
+    from pendubot_gym.policies.controller_folder import TrajectoryPolicy
 
     tracker = TrajectoryPolicy.load(Path(__file__).resolve().parents[1] / SHIPPED)
     res = rp.robustness_benchmark(tracker, categories=["u_responsiveness"], sample=2)

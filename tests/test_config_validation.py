@@ -108,7 +108,7 @@ def test_settings_needing_too_many_substeps_or_too_long_a_delay_are_refused_at_o
 
 
 def test_the_limits_themselves_are_accepted():
-    from pendubot_gym import kernel
+    from pendubot_gym.dynamics import kernel
 
     env = PendubotEnv(sim_dt=0.01 / kernel.MAX_SUBSTEPS, delay=1000)
     env.reset(seed=0)
@@ -118,8 +118,8 @@ def test_the_limits_themselves_are_accepted():
 
 
 def test_substeps_for_raises_above_its_limit_and_keeps_every_count_below():
-    from pendubot_gym import kernel
-    from pendubot_gym.params import resolve_params
+    from pendubot_gym.dynamics import kernel
+    from pendubot_gym.dynamics.params import resolve_params
 
     theta = resolve_params("eom2015").theta
     p = kernel.model_vector(theta, np.array([STIFF, [0.0] * 6]))
@@ -267,7 +267,7 @@ def test_randomisation_ranges_are_checked_whole_at_construction(randomize, needl
         gym.make(S, randomize=randomize)
     with _raises(needle):
         gym.make_vec(S, num_envs=4, randomize=randomize)
-    from pendubot_gym.sb3 import make_sb3_vec_env
+    from pendubot_gym.envs.sb3 import make_sb3_vec_env
 
     with _raises(needle):
         make_sb3_vec_env(S, n_envs=4, seed=0, randomize=randomize)
@@ -285,8 +285,8 @@ def test_a_range_whose_end_touches_a_limit_never_fails():
 
 
 def test_draws_stay_within_their_ranges_and_keep_their_numbers():
-    from pendubot_gym.params import resolve_params
-    from pendubot_gym.randomize import Randomization
+    from pendubot_gym.dynamics.params import resolve_params
+    from pendubot_gym.envs.randomize import Randomization
 
     r = Randomization.from_spec({"friction": {"actuated": (0.5, 2.0)}, "params": {"m2": (0.9, 1.1)}})
     p0, f0 = resolve_params("eom2015"), np.array([(0.02, 200, 20, 0.05, 200, 0.005), [0.0] * 6])
@@ -360,8 +360,8 @@ def test_start_angles_beyond_the_wrap_threshold_are_refused():
 def _wrapping_pair(**kwargs):
     """An env started just below the threshold, moving past it, and one started at the same angle
     reduced by a multiple of 2 pi."""
-    from pendubot_gym.config import ANGLE_WRAP
-    from pendubot_gym.env import wrap_angle
+    from pendubot_gym.envs.env import wrap_angle
+    from pendubot_gym.envs.settings import ANGLE_WRAP
 
     qa = ANGLE_WRAP - 0.05
     state = np.array([qa, 0.3, 20.0, -1.0])
@@ -376,7 +376,7 @@ def _wrapping_pair(**kwargs):
 
 @pytest.mark.parametrize("kwargs", [{}, {"velocity_filter": True}])
 def test_angles_past_the_threshold_are_reduced_by_a_multiple_of_two_pi(kwargs):
-    from pendubot_gym.config import ANGLE_WRAP
+    from pendubot_gym.envs.settings import ANGLE_WRAP
 
     a, b = _wrapping_pair(**kwargs)
     wrapped = False
@@ -395,7 +395,7 @@ def test_angles_past_the_threshold_are_reduced_by_a_multiple_of_two_pi(kwargs):
 
 
 def test_the_batched_env_wraps_exactly_as_the_single_env():
-    from pendubot_gym.config import ANGLE_WRAP
+    from pendubot_gym.envs.settings import ANGLE_WRAP
 
     state = np.array([ANGLE_WRAP - 0.05, 0.3, 20.0, -1.0])
     for kwargs in ({}, {"velocity_filter": True, "measurement_noise": (0.01, 0.0)}):
@@ -442,8 +442,8 @@ def test_deepcopy_and_pickle_after_render_and_the_copies_render_the_same():
 def test_a_renderer_pickles_after_drawing():
     import pickle
 
-    from pendubot_gym.params import resolve_params
-    from pendubot_gym.render import PendubotRenderer
+    from pendubot_gym.dynamics.params import resolve_params
+    from pendubot_gym.envs.render import PendubotRenderer
 
     renderer = PendubotRenderer(resolve_params("eom2015"), "rgb_array", 100)
     frame = renderer.render(np.array([0.3, 0.2, 0.0, 0.0]), 1.0, 5.0, 0.5)

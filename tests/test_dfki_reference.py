@@ -23,8 +23,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
-from pendubot_gym import kernel
-from pendubot_gym.params import PRESETS
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.params import PRESETS
 
 PI = math.pi
 H = 1e-3

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
-from pendubot_gym.env import PendubotEnv
-from pendubot_gym.friction import friction_torque
-from pendubot_gym.realism import DEFAULT_COMPENSATION_BOUND, compensation_torque
+from pendubot_gym.dynamics.friction import friction_torque
+from pendubot_gym.envs.env import PendubotEnv
+from pendubot_gym.envs.realism import DEFAULT_COMPENSATION_BOUND, compensation_torque
 
 ID = "pendubot_gym/PendubotSwingUp-v0"
 ELBOW = (0.0, 0.0, 0.0, 0.19, 64.0, 1e-3)

@@ -12,9 +12,10 @@ import pytest
 import pendubot_gym  # noqa: F401
 from agents.dfki_friction import HARDWARE
 from agents.extended import ExtendedReferencePolicy
-from pendubot_gym import cli
-from pendubot_gym.evaluation import compare, report
-from pendubot_gym.evaluation import protocol as proto
+from pendubot_gym.benchmarks import comparison as proto
+from pendubot_gym.cli import common as cli
+from pendubot_gym.cli import compare
+from pendubot_gym.reporting import comparison as report
 
 
 @pytest.mark.parametrize("plant", ["eom2015", "dfki_c1"])

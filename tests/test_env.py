@@ -11,8 +11,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import pendubot_gym
-from pendubot_gym import PendubotEnv, kernel
-from pendubot_gym.friction import PAPER_LIKE
+from pendubot_gym import PendubotEnv
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.friction import PAPER_LIKE
 
 IDS = list(pendubot_gym.ENV_IDS)
 
@@ -181,8 +182,8 @@ def test_randomisation_draws_one_uniform_per_range_in_order():
     """The episode draw consumes the generator as one uniform per randomised quantity in order
     (actuated g1..g6, unactuated g1..g6, then parameters), log-uniform as exp of a uniform in
     log space: the contract that keeps seeded episodes (and the shipped results) reproducible."""
-    from pendubot_gym.params import resolve_params
-    from pendubot_gym.randomize import Randomization
+    from pendubot_gym.dynamics.params import resolve_params
+    from pendubot_gym.envs.randomize import Randomization
 
     spec = {"friction": {"actuated": {"scale": (0.5, 2.0), "g4": (0.01, 0.1)}, "unactuated": {"g6": (1e-5, 1e-3)}},
             "params": {"m2": (0.9, 1.1), "I1": (0.8, 1.2)}}

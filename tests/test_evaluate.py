@@ -44,7 +44,7 @@ def test_zero_torque_never_swings_up():
 
 
 def test_success_needs_the_last_two_seconds_upright():
-    from agents.rollout import Rollout, success_and_time
+    from pendubot_gym.rollout.loop import Rollout, success_and_time
 
     up = np.zeros((3, 1000), dtype=bool)
     up[0, 300:] = True  # upright from 3 s on: success, swing-up time 3.0 s
@@ -79,7 +79,7 @@ def test_reference_design_by_spec_on_a_model_file_plant():
     import gymnasium as gym
     import pytest
 
-    from agents.loader import load_policy
+    from pendubot_gym.policies.spec import load_policy
 
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", **C1_RIG)
     with pytest.raises(ValueError, match=r"does not suit this plant.*reference@<design>.*dfki_c1"):

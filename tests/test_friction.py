@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pendubot_gym import kernel
-from pendubot_gym.friction import (
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.friction import (
     COEFFICIENT_NAMES,
     JOINTS,
     PAPER_LIKE,
@@ -19,7 +19,7 @@ from pendubot_gym.friction import (
     resolve_friction,
     validate_coefficients,
 )
-from pendubot_gym.params import PRESETS
+from pendubot_gym.dynamics.params import PRESETS
 
 
 @st.composite

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from pendubot_gym import kernel
-from pendubot_gym.friction import PAPER_LIKE, friction_slope_at_zero, friction_torque
-from pendubot_gym.params import PRESETS, PendubotParams
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.friction import PAPER_LIKE, friction_slope_at_zero, friction_torque
+from pendubot_gym.dynamics.params import PRESETS, PendubotParams
 
 PI = math.pi
 HANGING = (-PI / 2, 0.0, 0.0, 0.0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pendubot_gym.evaluation import metrics as m
+from pendubot_gym.rollout import metrics as m
 
 T = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
 

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pendubot_gym.params import PRESETS, PendubotParams, resolve_params
+from pendubot_gym.dynamics.params import PRESETS, PendubotParams, resolve_params
 
 FIELDS = ("m1", "m2", "l1", "lc1", "lc2", "I1", "I2", "g", "l2")
 

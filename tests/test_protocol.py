@@ -1,4 +1,4 @@
-"""The comparison protocol (pendubot_gym.evaluation.protocol) and the compare command end to end."""
+"""The comparison protocol (pendubot_gym.benchmarks.comparison) and the compare command end to end."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
-from pendubot_gym.evaluation import protocol as proto
+from pendubot_gym.benchmarks import comparison as proto
 
 PLANT = proto.PLANTS["eom2015"]
 STEPS = 150
@@ -246,7 +246,7 @@ def test_noise_category_score_counts_passing_levels():
 
 
 def test_paper_vs_learner_sentences_follow_the_numbers():
-    from pendubot_gym.evaluation.report import _paper_vs_learner
+    from pendubot_gym.reporting.comparison import _paper_vs_learner
 
     def row(success, ttb, lc):
         return {"nominal_success": success, "randomized_success": success, "time_to_balance": ttb,

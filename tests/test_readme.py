@@ -76,7 +76,7 @@ def test_the_readmes_first_command_installs_what_the_report_needs():
     and render (matplotlib, the plots). .ci/run fails when rl is dropped (compare stops with
     "stable_baselines3 is needed ..."), but stable-baselines3 itself depends on matplotlib, so a
     dropped render would go unnoticed by the run alone: this test is what fails then."""
-    from pendubot_gym import cli
+    from pendubot_gym.cli import common as cli
 
     first, _ = readme_commands()
     extras = set(re.search(r'"\.\[([^\]]*)\]"', first)[1].split(","))

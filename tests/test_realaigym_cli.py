@@ -31,7 +31,7 @@ def test_score_writes_the_published_scores(cli, tmp_path, capsys):
 
 def _run(main, argv, capsys) -> tuple[int, str]:
     """Exit code and stderr of ``main`` run as its script's ``__main__`` runs it."""
-    from pendubot_gym import cli as pcli
+    from pendubot_gym.cli import common as pcli
 
     try:
         code = pcli.run(main, argv, prog="realaigym.py")

@@ -1,4 +1,4 @@
-"""Trajectory optimisation (pendubot_gym.realaigym.trajopt), the controllers built on it and the
+"""Trajectory optimisation (pendubot_gym.training.trajopt), the controllers built on it and the
 shipped RealAIGym controller (models/realaigym_trajopt_tvlqr)."""
 
 from __future__ import annotations
@@ -11,11 +11,12 @@ import pytest
 
 from agents.balance import LQRBalancer
 from agents.policy import Policy
-from pendubot_gym.realaigym import controllers as ct
-from pendubot_gym.realaigym import plant as pl
-from pendubot_gym.realaigym import protocol as rp
-from pendubot_gym.realaigym import scoring as sc
-from pendubot_gym.realaigym import trajopt as to
+from agents.trajectory import TrajectoryPolicy, nominal_model
+from pendubot_gym.benchmarks.realaigym import protocol as rp
+from pendubot_gym.benchmarks.realaigym import scoring as sc
+from pendubot_gym.dynamics import realaigym_params as pl
+from pendubot_gym.policies import controller_folder as ct
+from pendubot_gym.training import trajopt as to
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "models" / "realaigym_trajopt_tvlqr"
@@ -23,7 +24,7 @@ SHIPPED = ROOT / "models" / "realaigym_trajopt_tvlqr"
 
 @pytest.fixture(scope="module")
 def shipped():
-    return ct.load_controller(SHIPPED)
+    return ct.load_controller(SHIPPED, rp.make_policy)
 
 
 def test_rollout_is_the_benchmarks_plant():
@@ -65,7 +66,7 @@ def test_optimize_lowers_the_cost():
     n = 900
     t = to.DT * np.arange(n)
     u0 = 1.5 * np.sin(2 * np.pi * 0.6 * t) * np.clip((1.8 - t) / 0.3, 0, 1)
-    p_term = LQRBalancer(ct.nominal_model(), discrete=True).P
+    p_term = LQRBalancer(nominal_model(), discrete=True).P
     before = to._true_cost(to.rollout(u0[None])[0], u0, 10.0, p_term, 5.9, branch=(0, 0))
     sol = to.optimize(u0, w_term=10.0, iterations=15, branch=(0, 0))
     assert sol.cost < 0.2 * before
@@ -75,16 +76,16 @@ def test_optimize_lowers_the_cost():
 def test_tvlqr_tracks_from_a_perturbed_start():
     traj = np.load(SHIPPED / "trajectory.npz")
     u, x, k = traj["u"], traj["x"], traj["K"]
-    model = ct.nominal_model()
+    model = nominal_model()
     q = (3.0, 10.0, 0.3, 1.0)
     gains = to.tvlqr(x, u, np.diag(q), 10.0, LQRBalancer(model, Q=q, R=10.0, discrete=True).P)
     assert np.allclose(gains, k, rtol=1e-6, atol=1e-9)  # the shipped gains are this design's
     # with feedback, a start 0.1 rad off still ends on the trajectory; open loop it does not
-    pol = ct.TrajectoryPolicy(u, x, gains, Q=q, R=10.0)
+    pol = TrajectoryPolicy(u, x, gains, Q=q, R=10.0)
     x0 = x[0] + np.array([0.1, -0.1, 0.0, 0.0])
     xs = x0[None].copy()
     p = pl.LEADERBOARD.model_vector()[None]
-    from pendubot_gym import kernel
+    from pendubot_gym.dynamics import kernel
 
     pol.reset()
     st = np.zeros(1, dtype=np.int64)
@@ -107,7 +108,7 @@ def test_fallback_takes_over_far_from_the_trajectory():
             return np.full((np.shape(obs)[0], 1), self.a, dtype=np.float32), None
 
     traj = np.load(SHIPPED / "trajectory.npz")
-    prim = ct.TrajectoryPolicy(traj["u"], traj["x"], traj["K"])
+    prim = TrajectoryPolicy(traj["u"], traj["x"], traj["K"])
     pol = ct.FallbackPolicy(prim, Const(0.5), after=10**9, max_deviation=0.5)
     hanging = rp._observation(np.array([[-np.pi / 2, 0, 0, 0], [-np.pi / 2 + 1.0, 0, 0, 0]]))
     a, _ = pol.predict(hanging, episode_start=np.ones(2, dtype=bool))
@@ -118,11 +119,11 @@ def test_fallback_takes_over_far_from_the_trajectory():
 
 def test_trajectory_policy_refuses_bad_shapes(tmp_path):
     with pytest.raises(ValueError, match="shapes"):
-        ct.TrajectoryPolicy(np.zeros(5), np.zeros((5, 4)), np.zeros((5, 4)))
+        TrajectoryPolicy(np.zeros(5), np.zeros((5, 4)), np.zeros((5, 4)))
     with pytest.raises(ValueError, match="non-finite"):
-        ct.TrajectoryPolicy(np.array([np.nan]), np.zeros((2, 4)), np.zeros((1, 4)))
+        TrajectoryPolicy(np.array([np.nan]), np.zeros((2, 4)), np.zeros((1, 4)))
     with pytest.raises(FileNotFoundError):
-        ct.load_controller(tmp_path)
+        ct.load_controller(tmp_path, rp.make_policy)
 
 
 def test_shipped_controller_beats_the_simulation_leaderboard(shipped):

@@ -1,4 +1,4 @@
-"""RealAIGym's benchmarks (pendubot_gym.realaigym.protocol): their simulator's semantics, the
+"""RealAIGym's benchmarks (pendubot_gym.benchmarks.realaigym.protocol): their simulator's semantics, the
 batched loop against the one-run-at-a-time reference loop, the plant against their equations."""
 
 from __future__ import annotations
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from agents.policy import Policy
-from pendubot_gym import friction, kernel
-from pendubot_gym.realaigym import plant as pl
-from pendubot_gym.realaigym import protocol as rp
-from pendubot_gym.realaigym import scoring as sc
+from pendubot_gym.benchmarks.realaigym import protocol as rp
+from pendubot_gym.benchmarks.realaigym import scoring as sc
+from pendubot_gym.dynamics import friction, kernel
+from pendubot_gym.dynamics import realaigym_params as pl
 
 N_STEPS = 5000
 
@@ -287,7 +287,7 @@ def tracker():
     """The shipped RealAIGym controller's trajectory tracker (stateful, cheap per step)."""
     from pathlib import Path
 
-    from pendubot_gym.realaigym.controllers import TrajectoryPolicy
+    from pendubot_gym.policies.controller_folder import TrajectoryPolicy
 
     return TrajectoryPolicy.load(Path(__file__).resolve().parents[1] / "models" / "realaigym_trajopt_tvlqr")
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from pendubot_gym.realaigym import leaderboard as lb
-from pendubot_gym.realaigym import report as rr
+from pendubot_gym.benchmarks.realaigym import leaderboard as lb
+from pendubot_gym.reporting import realaigym as rr
 
 
 def test_report_puts_ours_beside_the_published_rows(tmp_path):

@@ -9,9 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pendubot_gym.realaigym import controllers as ct
-from pendubot_gym.realaigym import protocol as rp
-from pendubot_gym.realaigym import residual as rs
+from agents.trajectory import TrajectoryPolicy
+from pendubot_gym.benchmarks.realaigym import protocol as rp
+from pendubot_gym.policies import controller_folder as ct
+from pendubot_gym.policies import residual as rs
+from pendubot_gym.training import residual as rt
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "models" / "realaigym_trajopt_tvlqr"
@@ -56,7 +58,7 @@ def one_torch_thread():
 
 @pytest.fixture(scope="module")
 def tracker():
-    return ct.TrajectoryPolicy.load(SHIPPED)
+    return TrajectoryPolicy.load(SHIPPED)
 
 
 def test_training_env_is_the_benchmark_with_the_policy_s_residual(tracker):
@@ -65,7 +67,7 @@ def test_training_env_is_the_benchmark_with_the_policy_s_residual(tracker):
     runs = rp.robustness_runs(0)
     pick = [runs[i] for i in rp.sample_rows(runs, 1)]  # one run of each category
     steps = 600  # the benchmark's first 600 steps (the swing-up), hold 5
-    env = rs.ResidualVecEnv.make(tracker, tracker.x, n_envs=len(pick), hold=5, scale=2.0, episode_steps=steps,
+    env = rt.ResidualVecEnv.make(tracker, tracker.x, n_envs=len(pick), hold=5, scale=2.0, episode_steps=steps,
                                  sampler=FixedRuns(pick), desync=False, smooth=0.01)
     net = PhaseResidual()
     obs = env.reset()
@@ -103,8 +105,8 @@ def test_residual_is_held_for_hold_steps(tracker):
     for _ in range(10):
         policy.predict(obs)
     assert net.calls == 3  # steps 0, 4, 8
-    zero = rs.ResidualPolicy(ct.TrajectoryPolicy.load(SHIPPED), None, scale=1.0, hold=4, n_traj=tracker.u.size)
-    tracker2 = ct.TrajectoryPolicy.load(SHIPPED)
+    zero = rs.ResidualPolicy(TrajectoryPolicy.load(SHIPPED), None, scale=1.0, hold=4, n_traj=tracker.u.size)
+    tracker2 = TrajectoryPolicy.load(SHIPPED)
     for _ in range(5):
         a, _ = zero.predict(obs)
         b, _ = tracker2.predict(obs)
@@ -117,8 +119,8 @@ def test_residual_is_held_for_hold_steps(tracker):
 
 
 def test_sampler_draws_within_the_benchmark_ranges_reproducibly():
-    a = [rs.RunSampler(np.random.default_rng(5)).draw() for _ in range(1)]
-    s1, s2 = rs.RunSampler(np.random.default_rng(5)), rs.RunSampler(np.random.default_rng(5))
+    a = [rt.RunSampler(np.random.default_rng(5)).draw() for _ in range(1)]
+    s1, s2 = rt.RunSampler(np.random.default_rng(5)), rt.RunSampler(np.random.default_rng(5))
     d1, d2 = [s1.draw() for _ in range(300)], [s2.draw() for _ in range(300)]
     assert [(r.category, r.sub, r.level, r.seed) for r in d1] == [(r.category, r.sub, r.level, r.seed) for r in d2]
     assert a[0].level == d1[0].level
@@ -131,7 +133,7 @@ def test_sampler_draws_within_the_benchmark_ranges_reproducibly():
         assert 0 <= r.meas_sigma <= 0.5 and 0 <= r.u_sigma <= 1.1 and 0.1 <= r.u_response <= 2.0
         assert 0 <= r.delay <= 0.04 and (r.perturbation is not None) == (r.category == "perturbation")
     with pytest.raises(ValueError, match="unknown kinds"):
-        rs.RunSampler(np.random.default_rng(0), weights={"bogus": 1.0})
+        rt.RunSampler(np.random.default_rng(0), weights={"bogus": 1.0})
 
 
 def _load_script():
@@ -166,7 +168,7 @@ def test_training_command_saves_a_controller_the_protocol_loads(tmp_path):
     (["--scale", "0"], "--scale: must be > 0"),
 ])
 def test_training_command_refuses_bad_input(argv, needle, tmp_path, capsys):
-    from pendubot_gym import cli
+    from pendubot_gym.cli import common as cli
 
     script = _load_script()
     try:

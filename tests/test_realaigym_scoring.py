@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pendubot_gym.realaigym import scoring as sc
+from pendubot_gym.benchmarks.realaigym import scoring as sc
 
 DATA = Path(__file__).parent / "data" / "realaigym"
 RUNS = {
@@ -168,7 +168,7 @@ def test_csv_errors(tmp_path):
 # -- the published leaderboard tables (rounded criteria) -------------------------------------------
 
 def test_published_simulation_rows_follow_our_formulas():
-    from pendubot_gym.realaigym import leaderboard as lb
+    from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 
     for name, row in lb.SIMULATION_V2.items():
         crit = dict(row, success=1.0)
@@ -179,7 +179,7 @@ def test_published_simulation_rows_follow_our_formulas():
 
 
 def test_published_robustness_overall_is_the_mean_of_six():
-    from pendubot_gym.realaigym import leaderboard as lb
+    from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 
     for name, row in lb.ROBUSTNESS_V2.items():
         six = [row[k] for k in ("model", "measurement_noise", "u_noise", "u_responsiveness", "delay", "perturbation")]
@@ -189,7 +189,7 @@ def test_published_robustness_overall_is_the_mean_of_six():
 
 
 def test_published_real_hardware_best_rows_follow_our_formula(scored):
-    from pendubot_gym.realaigym import leaderboard as lb
+    from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 
     for name, row in lb.REAL_HARDWARE_V2.items():
         assert sc.score_v2(dict(row, success=1.0), "real_hardware") == pytest.approx(row["best"], abs=1e-3), name
@@ -199,7 +199,7 @@ def test_published_real_hardware_best_rows_follow_our_formula(scored):
 
 
 def test_markdown_table_marks_published_rows():
-    from pendubot_gym.realaigym import leaderboard as lb
+    from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 
     ours = {"ours-x": {"simulation": {"score_v2": 0.7, "swingup_time": 1.3, "energy": 7.7, "tau_cost": 2.6,
                                       "tau_smoothness": 0.005, "velocity_cost": 49.0}, "robustness": {"overall": 0.93}}}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pendubot_gym import PendubotEnv
-from pendubot_gym.realism import DelayLine, DerivativeFilter, pulse_torques, validate_pulses
+from pendubot_gym.envs.realism import DelayLine, DerivativeFilter, pulse_torques, validate_pulses
 
 
 @pytest.mark.parametrize("dt", [0.001, 0.01])

@@ -1,4 +1,4 @@
-"""Tests of pendubot_gym.render (headless: rgb_array needs no display, human mode uses SDL's dummy driver)."""
+"""Tests of pendubot_gym.envs.render (headless: rgb_array needs no display, human mode uses SDL's dummy driver)."""
 
 import os
 
@@ -13,8 +13,8 @@ import numpy as np  # noqa: E402
 import pygame  # noqa: E402,F401  (the render extra; CI installs it)
 import pytest  # noqa: E402
 
-from pendubot_gym.params import PRESETS  # noqa: E402
-from pendubot_gym.render import PendubotRenderer  # noqa: E402
+from pendubot_gym.dynamics.params import PRESETS  # noqa: E402
+from pendubot_gym.envs.render import PendubotRenderer  # noqa: E402
 
 HANGING = np.array([-math.pi / 2, 0.0, 0.0, 0.0])
 UPRIGHT = np.array([math.pi / 2, 0.0, 0.0, 0.0])
@@ -51,7 +51,7 @@ def is_white(pixels: np.ndarray) -> bool:
 
 def test_import_does_not_need_pygame():
     code = (
-        "import sys; sys.modules['pygame'] = None; import pendubot_gym.render; "
+        "import sys; sys.modules['pygame'] = None; import pendubot_gym.envs.render; "
         "print(sorted(m for m in sys.modules if m.startswith('pygame') and sys.modules[m] is not None))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -184,7 +184,7 @@ def test_close_twice_and_close_unused(renderer, params):
 def test_missing_pygame_raises_dependency_not_installed(monkeypatch, params):
     from gymnasium.error import DependencyNotInstalled
 
-    import pendubot_gym.render as render_module
+    import pendubot_gym.envs.render as render_module
 
     monkeypatch.setitem(sys.modules, "pygame", None)  # makes `import pygame` raise ImportError
     r = render_module.PendubotRenderer(params, render_mode="rgb_array", fps=30)

@@ -17,8 +17,8 @@ import pytest
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from pendubot_gym.evaluation import report as rp  # noqa: E402
-from pendubot_gym.evaluation.protocol import ROBUSTNESS  # noqa: E402
+from pendubot_gym.benchmarks.comparison import ROBUSTNESS  # noqa: E402
+from pendubot_gym.reporting import comparison as rp  # noqa: E402
 
 BALANCE_MODEL = "models/ppo_PendubotBalanceRandomized-v0"
 SWING_MODEL = "models/ppo_PendubotSwingUp-v0"
@@ -26,7 +26,7 @@ SWING_MODEL = "models/ppo_PendubotSwingUp-v0"
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    from pendubot_gym.evaluation.compare import main
+    from pendubot_gym.cli.compare import main
 
     out = tmp_path_factory.mktemp("cmp")
     data = main(["--quick", "--out", str(out), "--no-progress", "--loop-runs", "2", "--duration", "3",

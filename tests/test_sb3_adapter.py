@@ -14,7 +14,7 @@ from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.vec_env import VecCheckNan, VecMonitor, VecNormalize  # noqa: E402
 
 import pendubot_gym  # noqa: E402, F401
-from pendubot_gym.sb3 import PendubotSB3VecEnv, make_sb3_vec_env  # noqa: E402
+from pendubot_gym.envs.sb3 import PendubotSB3VecEnv, make_sb3_vec_env  # noqa: E402
 
 BALANCE = "pendubot_gym/PendubotBalanceRandomized-v0"
 SWING_UP = "pendubot_gym/PendubotSwingUpRandomized-v0"

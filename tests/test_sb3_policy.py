@@ -13,9 +13,16 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
-from agents.loader import load_policy
 from agents.policy import Policy
-from agents.sb3_policy import ModelLoadError, SB3ModelPolicy, load_sb3_model, model_algo, model_globals, pickled_globals
+from pendubot_gym.policies.sb3 import (
+    ModelLoadError,
+    SB3ModelPolicy,
+    load_sb3_model,
+    model_algo,
+    model_globals,
+    pickled_globals,
+)
+from pendubot_gym.policies.spec import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(p for p in (ROOT / "models").glob("*") if (p / "model.zip").exists())
@@ -39,7 +46,7 @@ class Blocker(importlib.abc.MetaPathFinder):
 
 sys.meta_path.insert(0, Blocker())
 import stable_baselines3
-from agents.sb3_policy import SB3ModelPolicy, model_algo
+from pendubot_gym.policies.sb3 import SB3ModelPolicy, model_algo
 for arg in sys.argv[2:]:
     path = Path(arg)
     if path.suffix == ".zip":  # SB3's own load of the zip's algorithm (PPO, SAC, TD3), no custom_objects
@@ -141,7 +148,7 @@ def test_loader_gives_one_interface(tiny_model):
 
 
 def test_hybrid_swings_with_the_learner_and_balances_with_the_reference(tiny_model):
-    from agents.hybrid import HybridPolicy
+    from pendubot_gym.policies.hybrid import HybridPolicy
 
     env = gym.make("pendubot_gym/PendubotSwingUp-v0")
     learner = SB3ModelPolicy.load(tiny_model)
@@ -180,7 +187,7 @@ def test_shipped_models_load_and_act(folder):
 
 
 def test_hybrid_asks_the_learner_only_while_swinging_up(tiny_model):
-    from agents.hybrid import HybridPolicy
+    from pendubot_gym.policies.hybrid import HybridPolicy
 
     class Counting:
         def __init__(self, policy):
@@ -326,8 +333,8 @@ C1_FOLDER = ROOT / "models" / "sac_dfki_c1_PendubotSwingUp-v0"
 
 
 def test_the_dfki_c1_model_records_its_plant_and_at_least_80_percent():
-    from pendubot_gym.evaluation.compare import C1_MODELS, default_policies
-    from pendubot_gym.evaluation.protocol import PLANTS
+    from pendubot_gym.benchmarks.comparison import PLANTS
+    from pendubot_gym.cli.compare import C1_MODELS, default_policies
 
     plant = PLANTS["dfki_c1"]
     record = json.loads((C1_FOLDER / "record.json").read_text())

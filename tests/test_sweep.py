@@ -1,4 +1,4 @@
-"""pendubot_gym.sweep in one process: the grid file, refusals before any work, the statistics, the
+"""pendubot_gym.training.sweep in one process: the grid file, refusals before any work, the statistics, the
 enqueue / skip rules, the journal storage, the report; RL Zoo's own -optimize on our env ids."""
 
 from __future__ import annotations
@@ -15,14 +15,14 @@ import optuna
 import pytest
 import yaml
 
-from pendubot_gym import cli
-from pendubot_gym.sweep import stats
-from pendubot_gym.sweep import worker as wk
-from pendubot_gym.sweep.cli import main
-from pendubot_gym.sweep.evaluation import LADDER, EvalSet
-from pendubot_gym.sweep.grid import Cell, grid_from_mapping, load_grid
-from pendubot_gym.sweep.report import write_report
-from pendubot_gym.sweep.storage import make_storage, supports_heartbeat
+from pendubot_gym.cli import common as cli
+from pendubot_gym.cli.sweep import main
+from pendubot_gym.reporting import stats
+from pendubot_gym.reporting.sweep import write_report
+from pendubot_gym.training.sweep import worker as wk
+from pendubot_gym.training.sweep.evaluation import LADDER, EvalSet
+from pendubot_gym.training.sweep.grid import Cell, grid_from_mapping, load_grid
+from pendubot_gym.training.sweep.storage import make_storage, supports_heartbeat
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "sweep" / "tiny.yml"

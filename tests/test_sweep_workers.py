@@ -80,15 +80,15 @@ def _wait(procs: list[subprocess.Popen], logs: list[Path], timeout: float = 900)
 def _trials(url: str, grid: Path):
     import optuna
 
-    from pendubot_gym.sweep.grid import load_grid
-    from pendubot_gym.sweep.storage import make_storage
+    from pendubot_gym.training.sweep.grid import load_grid
+    from pendubot_gym.training.sweep.storage import make_storage
 
     study = optuna.load_study(study_name=load_grid(grid).study, storage=make_storage(url))
     return study.get_trials(deepcopy=False)
 
 
 def _check_every_cell_once(url: str, grid: Path, out: Path) -> dict[str, object]:
-    from pendubot_gym.sweep.grid import load_grid
+    from pendubot_gym.training.sweep.grid import load_grid
 
     cells = [c.key() for c in load_grid(grid).cells()]
     assert len(cells) == 8
@@ -178,7 +178,7 @@ def test_a_worker_killed_mid_cell_loses_only_that_cell_on_postgresql(tmp_path, p
 _POP = """
 import json, sys, warnings
 import optuna
-from pendubot_gym.sweep.storage import make_storage
+from pendubot_gym.training.sweep.storage import make_storage
 optuna.logging.set_verbosity(optuna.logging.ERROR)
 warnings.simplefilter("ignore")
 study = optuna.load_study(study_name="race", storage=make_storage(sys.argv[1], heartbeat=1, grace=60))
@@ -196,7 +196,7 @@ def test_two_processes_never_pop_the_same_waiting_trial(tmp_path, backend, reque
     ``BEGIN IMMEDIATE`` about 5 of 300 trials went to both)."""
     import optuna
 
-    from pendubot_gym.sweep.storage import make_storage
+    from pendubot_gym.training.sweep.storage import make_storage
 
     url = f"sqlite:///{tmp_path / 'race.db'}" if backend == "sqlite" else request.getfixturevalue("postgres_url")
     name = f"race_{uuid.uuid4().hex[:10]}"  # the PostgreSQL server is shared between tests

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
-from pendubot_gym import kernel
-from pendubot_gym.params import PRESETS
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.model_file import ModelFile
+from pendubot_gym.dynamics.params import PRESETS
 from pendubot_gym.sysid import load_recording, record_episode
 from pendubot_gym.sysid.derivatives import smooth
 from pendubot_gym.sysid.evaluate import rollout_errors
@@ -23,7 +24,6 @@ from pendubot_gym.sysid.identify import (
     identify,
     params_to_base,
 )
-from pendubot_gym.sysid.model_file import ModelFile
 from pendubot_gym.sysid.synthetic import multisine, synthetic_recording
 
 HW = PRESETS["dfki_c1_hw"]

@@ -10,14 +10,14 @@ import pytest
 
 import pendubot_gym  # noqa: F401
 from agents import ReferencePolicy
-from pendubot_gym.friction import (
+from pendubot_gym.dynamics.friction import (
     atan_law_coefficients,
     atan_law_torque,
     friction_torque,
     validate_coefficients,
 )
-from pendubot_gym.params import PRESETS
-from pendubot_gym.sysid.model_file import ModelFile, load_model, model_from_dfki_yaml, save_model
+from pendubot_gym.dynamics.model_file import ModelFile, load_model, model_from_dfki_yaml, save_model
+from pendubot_gym.dynamics.params import PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
 DFKI_FILE = ROOT / "configs" / "models" / "dfki_c1_model_1.0.yaml"
@@ -126,7 +126,7 @@ def test_env_from_a_model_file_runs_the_reference_and_a_learner(path):
         action, _ = policy.predict(obs)
         obs, reward, terminated, truncated, info = env.step(action)
         assert np.isfinite(obs).all() and not info["diverged"]
-    from agents.loader import load_policy
+    from pendubot_gym.policies.spec import load_policy
 
     learner = load_policy(str(ROOT / "models" / "ppo_PendubotSwingUp-v0"), env)
     obs, _ = env.reset(seed=1)

@@ -10,8 +10,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import pendubot_gym  # noqa: F401
-from pendubot_gym import kernel
-from pendubot_gym.params import PRESETS
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.params import PRESETS
 from pendubot_gym.sysid import record_episode
 from pendubot_gym.sysid.replay import replay_windows, simulate, window_starts
 

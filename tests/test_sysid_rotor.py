@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
-from pendubot_gym import kernel
-from pendubot_gym.params import PRESETS, PendubotParams, resolve_params
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.params import PRESETS, PendubotParams, resolve_params
 
 EOM = PRESETS["eom2015"]
 
@@ -157,7 +157,7 @@ def test_actuation_delay_batched_env_equals_single_env_bit_for_bit():
 
 
 def test_model_kwarg_sets_the_plant_and_refuses_a_second_one():
-    from pendubot_gym.sysid.model_file import load_model
+    from pendubot_gym.dynamics.model_file import load_model
 
     m = load_model(MODEL)
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", model=str(MODEL))

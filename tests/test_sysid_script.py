@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
+from pendubot_gym.dynamics.model_file import load_model
 from pendubot_gym.sysid import load_recording, write_recording
-from pendubot_gym.sysid.model_file import load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 EXCERPT = ROOT / "tests" / "data" / "dfki_c1_excerpt" / "20230629-143601_rows1500-2099.csv"

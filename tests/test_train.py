@@ -126,7 +126,7 @@ def test_env_kwargs_merge_and_reach_the_env(tmp_path):
 
 
 def test_missing_entry_is_an_error(tmp_path):
-    from pendubot_gym.cli import UsageError
+    from pendubot_gym.cli.common import UsageError
 
     cfg = tmp_path / "c.yml"
     cfg.write_text("other/Env-v0: {n_timesteps: 10}\n")

@@ -15,7 +15,7 @@ from gymnasium.vector.utils import batch_space
 
 import pendubot_gym
 from pendubot_gym import PendubotVectorEnv
-from pendubot_gym.vector_env import _NormalStreams
+from pendubot_gym.envs.vector_env import _NormalStreams
 
 IDS = list(pendubot_gym.ENV_IDS)
 N = 8

@@ -1,7 +1,7 @@
 # RealAIGym's real pendubot design C.1 as DFKI identified it (model 1.0), in this package's terms:
 # their inertias about the joints converted to the centres of mass (the preset dfki_c1_hw), one motor
 # type at both joints (Ir, gear ratio 6), and their friction b v + cf atan(100 v) mapped to eq. (7)
-# by pendubot_gym.friction.atan_law_coefficients (g6 = b; max error 3.2 % of cf over |v| <= 20 rad/s).
+# by pendubot_gym.dynamics.friction.atan_law_coefficients (g6 = b; max error 3.2 % of cf over |v| <= 20 rad/s).
 # Source: DFKI RIC Underactuated Lab, double_pendulum, BSD-3-Clause.
 # Load: gym.make(env_id, model='configs/models/dfki_c1_model_1.0.yaml')
 format: pendubot_gym.model/1

@@ -7,7 +7,7 @@
 * :mod:`~pendubot_gym.sysid.identify` -- filtered derivatives, inverse-dynamics least squares,
   outer search of the nonlinear friction shapes and the actuation delay, simulation-error
   refinement, uncertainty;
-* :mod:`~pendubot_gym.sysid.model_file` -- the YAML model file (``params`` + ``friction``) that
+* :mod:`~pendubot_gym.dynamics.model_file` -- the YAML model file (``params`` + ``friction``) that
   ``gym.make`` loads.
 """
 

@@ -6,7 +6,7 @@
   the sample nearest ``t0 + h``, and its RMS is over all windows and both joints. A window that
   diverges counts ``pi`` (the largest wrapped error) from then on.
 * :func:`torque_residuals`: the recorded (filtered, delayed) torque minus the model's inverse
-  dynamics (:func:`pendubot_gym.kernel.inverse_dynamics_batch`) at the filtered states, RMS per
+  dynamics (:func:`pendubot_gym.dynamics.kernel.inverse_dynamics_batch`) at the filtered states, RMS per
   joint (N m).
 """
 
@@ -17,20 +17,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pendubot_gym import kernel
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.dynamics.model_file import ModelFile
 from pendubot_gym.sysid.derivatives import Smoothed
-from pendubot_gym.sysid.model_file import ModelFile
 from pendubot_gym.sysid.replay import Windows, replay_windows, window_starts
 
-__all__ = ["HORIZONS", "RolloutErrors", "rollout_errors", "torque_residuals", "wrap"]
+__all__ = ["HORIZONS", "RolloutErrors", "rollout_errors", "torque_residuals"]
 
 #: Horizons (s) of the rollout error reported.
 HORIZONS: tuple[float, ...] = (0.1, 0.25, 0.5, 1.0)
-
-
-def wrap(a: np.ndarray) -> np.ndarray:
-    """Angles to ``[-pi, pi)``."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 @dataclass(frozen=True)

@@ -58,12 +58,12 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares, lsq_linear
 
-from pendubot_gym import kernel
-from pendubot_gym.friction import validate_coefficients
-from pendubot_gym.params import PendubotParams, resolve_params
+from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.dynamics.friction import validate_coefficients
+from pendubot_gym.dynamics.model_file import ModelFile
+from pendubot_gym.dynamics.params import PendubotParams, resolve_params
 from pendubot_gym.sysid.derivatives import Smoothed, smooth
-from pendubot_gym.sysid.evaluate import wrap
-from pendubot_gym.sysid.model_file import ModelFile
 from pendubot_gym.sysid.recordings import Recording
 from pendubot_gym.sysid.replay import Plan, plan_windows, run, window_starts
 

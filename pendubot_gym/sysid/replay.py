@@ -4,11 +4,11 @@ Each window starts from a state ``x0`` (paper coordinates, ``(qa, qu, dqa, dqu)`
 sample time and is driven by a piecewise-constant (zero-order hold) torque on both joints: the
 command ``torques[w, j]`` (N m, ``(tau_a, tau_u)``) holds from ``torque_times[w, j]`` to the next
 one, and reaches the joints ``delay`` seconds late (the actuation delay). The sample times may be
-jittered. The windows are integrated side by side with :func:`pendubot_gym.kernel.integrate_batch`
+jittered. The windows are integrated side by side with :func:`pendubot_gym.dynamics.kernel.integrate_batch`
 (the env's kernel, classical RK4): one call per integration segment, a segment being the time
 between two consecutive events of a window (a sample time, or a delayed torque switch), split
 into equal RK4 substeps of at most ``sim_dt`` and short enough for the friction's stiffness
-(``h * kernel.stiffness_bound(p) <= 2``, the rule of :func:`pendubot_gym.kernel.substeps_for`).
+(``h * kernel.stiffness_bound(p) <= 2``, the rule of :func:`pendubot_gym.dynamics.kernel.substeps_for`).
 
     from pendubot_gym.sysid.replay import simulate, window_starts, replay_windows
     sim = simulate(p, x0, times, torque_times, torques, delay=0.004)   # states (W, K, 4)
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pendubot_gym import kernel
+from pendubot_gym.dynamics import kernel
 from pendubot_gym.sysid.recordings import Recording
 
 __all__ = ["Simulation", "Plan", "plan", "run", "simulate", "Windows", "window_starts", "plan_windows",
@@ -29,7 +29,7 @@ __all__ = ["Simulation", "Plan", "plan", "run", "simulate", "Windows", "window_s
 
 #: Events closer than this (s) are one event: a delayed switch that lands on a sample time.
 _MERGE = 1e-9
-#: ``h * lambda`` bound of the substeps (as :func:`pendubot_gym.kernel.substeps_for`'s default).
+#: ``h * lambda`` bound of the substeps (as :func:`pendubot_gym.dynamics.kernel.substeps_for`'s default).
 _MAX_H_LAMBDA = 2.0
 
 

@@ -1,6 +1,6 @@
 """Synthetic recordings from a known model: a method's ground truth.
 
-:func:`synthetic_recording` drives a :class:`~pendubot_gym.sysid.model_file.ModelFile` (rigid body,
+:func:`synthetic_recording` drives a :class:`~pendubot_gym.dynamics.model_file.ModelFile` (rigid body,
 rotors, friction on both joints, actuation delay) with random multi-sine torques on both joints
 (or the shoulder only), integrates it through the kernel (:func:`pendubot_gym.sysid.replay.simulate`,
 the env's dynamics) at jittered sample times, and reports what a rig's sensors would: angles with
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pendubot_gym.sysid.model_file import ModelFile
+from pendubot_gym.dynamics.model_file import ModelFile
 from pendubot_gym.sysid.recordings import Recording
 from pendubot_gym.sysid.replay import simulate
 

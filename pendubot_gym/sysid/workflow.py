@@ -1,5 +1,6 @@
 """The identification workflow behind ``scripts/identify.py``: fit, cross-validate by recording,
-compare with given models, write the model files, ``results.json`` and the report.
+compare with given models, write the model files and ``results.json`` (the report:
+:func:`pendubot_gym.reporting.sysid.write_study_report`).
 
 * **final fit**: :func:`pendubot_gym.sysid.identify.identify` on every training recording, per
   torque input, written as ``identified.yaml`` (commanded torque, the env's action) and
@@ -28,15 +29,14 @@ from typing import Any
 import numpy as np
 import yaml
 
-from pendubot_gym.friction import atan_law_torque
-from pendubot_gym.params import PRESETS, PendubotParams, resolve_params
+from pendubot_gym.dynamics.model_file import ModelFile, load_model, model_from_dfki_yaml, save_model
+from pendubot_gym.dynamics.params import PRESETS, PendubotParams, resolve_params
 from pendubot_gym.sysid.derivatives import smooth
 from pendubot_gym.sysid.evaluate import HORIZONS, rollout_errors, torque_residuals
 from pendubot_gym.sysid.identify import Identified, Options, identify
-from pendubot_gym.sysid.model_file import ModelFile, load_model, model_from_dfki_yaml, save_model
 from pendubot_gym.sysid.recordings import Recording, load_recording
 
-__all__ = ["Study", "find_recordings", "load_compare_model", "load_prior", "run_study"]
+__all__ = ["Study", "StudyOutcome", "find_recordings", "load_compare_model", "load_prior", "run_study"]
 
 
 def find_recordings(paths: Sequence[str | Path]) -> list[Path]:
@@ -135,8 +135,22 @@ def _score(models: Mapping[str, ModelFile], test: Sequence[Recording], study: St
     return {"rollout": rollout, "residuals": residuals}
 
 
-def run_study(study: Study, out: Path, log=print) -> dict[str, Any]:
-    """Run the workflow, write everything into ``out``; returns the results (also ``results.json``)."""
+@dataclass
+class StudyOutcome:
+    """What :func:`run_study` found: ``results`` (as in ``results.json``), the final models per
+    torque input, the training recordings, the compared models, the baseline's name (or None)
+    and the low-pass cutoff (Hz) of the evaluation's derivatives; what the report is made of."""
+
+    results: dict[str, Any]
+    final_models: dict[str, ModelFile]
+    train: list[Recording]
+    compared: dict[str, ModelFile]
+    baseline: str | None
+    eval_cutoff: float
+
+
+def run_study(study: Study, out: Path, log=print) -> StudyOutcome:
+    """Run the workflow; write the model files and ``results.json`` into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     train = [load_recording(p, study.layout, name=_recording_name(p)) for p in study.train]
     test = [load_recording(p, study.layout, name=_recording_name(p)) for p in study.test]
@@ -197,20 +211,6 @@ def run_study(study: Study, out: Path, log=print) -> dict[str, Any]:
                             for n, v in score["rollout"][torque].items())
             log(f"held out {split['test']} ({torque}): RMS at {'/'.join(f'{h:g}' for h in study.horizons)} s  {row}")
 
-    # report
-    from pendubot_gym.sysid.report import binned_friction, write_report
-
-    sm_all = [smooth(r, study.eval_cutoff) for r in train]
-    binned = {t: binned_friction(final_models[t], sm_all, t) for t in study.torques}
-    curve_models = {t: {"identified": final_models[t], **{n: m for n, m in compared.items() if np.any(m.friction)}}
-                    for t in study.torques}
-    extra = {}
-    for n, m in compared.items():
-        if "cf" in m.identification:
-            b, cf = np.asarray(m.identification["b"], float), np.asarray(m.identification["cf"], float)
-            extra[f"{n}: b v + cf atan(100 v)"] = (lambda v, j, b=b, cf=cf: atan_law_torque(v, b[j], cf[j]))
-    reference = next((n for n in compared if n != (base.name if study.baseline else None)), None)
-    report = write_report(out, results, results["final"], results["splits"], binned, curve_models, extra, reference)
     (out / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
-    log(f"wrote {report}, results.json and the figures in {out}")
-    return results
+    baseline = base.name if study.baseline else None
+    return StudyOutcome(results, final_models, train, compared, baseline, study.eval_cutoff)

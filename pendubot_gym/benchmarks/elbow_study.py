@@ -1,0 +1,491 @@
+"""The elbow-friction experiments behind ``scripts/elbow_friction.py`` (issue 12).
+
+Every experiment runs one batched env (:class:`pendubot_gym.envs.vector_env.PendubotVectorEnv`, the
+same kernel and per-episode draws as ``gym.make``) with one batched ``predict`` per step, and
+scores it with :func:`pendubot_gym.rollout.loop.success_and_time` and the project's metrics:
+
+* **success**: the full episode without divergence and the true state in the upright box
+  ``(0.35, 0.35 rad, 1, 1 rad/s)`` (RealAIGym's) at every step of the last ``hold`` s (2 s; the
+  comparison protocol's ``dfki_c1`` plant looks at the final state only, which this implies);
+* **limit cycle**: :func:`pendubot_gym.rollout.metrics.limit_cycle_amplitude` over the last
+  2 s (half the peak-to-peak of ``qa - pi/2`` and ``qu``); the issue's bar is 5 mrad.
+
+The scenario of the issue's done-when is :func:`scenario_kwargs`: RealAIGym's pendubot C.1
+(``params="dfki_c1"``, 6 N m, 2 ms control and RK4 step, start hanging at rest, 10 s) with DFKI's
+identified friction law on both joints (:mod:`agents.dfki_friction`) and every coefficient scaled
+by its own log-uniform factor in ``[0.5, 2]`` per episode.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from agents.dfki_friction import HARDWARE_B, HARDWARE_CF, hardware_friction, hardware_randomization
+from agents.extended import MODES, ExtendedReferencePolicy
+from agents.model import NominalModel
+from agents.policy import as_policy
+from agents.reference import ReferencePolicy
+from pendubot_gym.dynamics.angles import wrap
+from pendubot_gym.dynamics.friction import friction_torque
+from pendubot_gym.policies.sb3 import SB3ModelPolicy
+from pendubot_gym.rollout.loop import Rollout, success_and_time
+from pendubot_gym.rollout.metrics import limit_cycle_amplitude
+
+__all__ = [
+    "ENV_ID",
+    "PLANT_KWARGS",
+    "scenario_kwargs",
+    "elbow_kwargs",
+    "run_episodes",
+    "score",
+    "make_policy",
+    "static_feedback_obstruction",
+    "damping_margin",
+    "sweep",
+    "balance_limit_cycles",
+    "run_study",
+    "make_figures",
+    "COULOMB_LEVELS",
+    "VISCOUS_LEVELS",
+]
+
+ENV_ID = "pendubot_gym/PendubotSwingUp-v0"
+#: RealAIGym's pendubot C.1 at its leaderboard settings (the protocol's ``dfki_c1`` plant).
+PLANT_KWARGS: dict[str, Any] = {
+    "params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "sim_dt": 0.002,
+    "upright_region": (0.35, 0.35, 1.0, 1.0), "init_noise": 0.0,
+}
+DURATION = 10.0
+HOLD = 2.0
+LIMIT_CYCLE_BAR = 5e-3
+
+
+#: The unit-level reading of the mapping (the brief's wording: ``g4 = cf``, one ``tanh`` fitted to
+#: ``atan(100 v)`` by least squares on 0-10 rad/s, ``g5 = 114.7``): 36 % weaker at speed than the
+#: project's mapping. Only a second scenario for the study, not a mapping to use.
+_UNIT_LEVEL_G5 = 114.66
+
+
+def _unit_level(b: float, cf: float) -> tuple[float, ...]:
+    return (0.0, 0.0, 0.0, cf, _UNIT_LEVEL_G5, b)
+
+
+def scenario_kwargs(reading: str = "mapped", low: float = 0.5, high: float = 2.0) -> dict[str, Any]:
+    """The done-when scenario's env kwargs: the C.1 plant, DFKI's friction on both joints (``"mapped"``:
+    :func:`pendubot_gym.dynamics.friction.atan_law_coefficients`; ``"unit-level"``: the brief's literal
+    reading, see :data:`_UNIT_LEVEL_G5`), each coefficient x log-U[low, high]."""
+    if reading == "mapped":
+        friction = hardware_friction()
+    elif reading == "unit-level":
+        friction = {j: _unit_level(HARDWARE_B[i], HARDWARE_CF[i]) for i, j in enumerate(("actuated", "unactuated"))}
+    else:
+        raise ValueError(f"scenario reading must be 'mapped' or 'unit-level', got {reading!r}")
+    return {**PLANT_KWARGS, "friction": friction, "randomize": hardware_randomization(low, high)}
+
+
+def elbow_kwargs(coulomb: float = 0.0, viscous: float = 0.0, init_noise: float = 0.05) -> dict[str, Any]:
+    """A sweep point: the C.1 plant with the shoulder's identified friction, the elbow's Coulomb
+    level ``coulomb`` (N m, eq. (7)'s ``g4``, with DFKI's sharpness ``g5 = 200 / pi``) and viscous
+    coefficient ``viscous`` (N m s/rad), and start noise ``init_noise`` (rad, rad/s; uniform per
+    component) so that seeded episodes differ."""
+    shoulder = hardware_friction()["actuated"]
+    elbow = (0.0, 0.0, 0.0, float(coulomb), 200.0 / math.pi if coulomb > 0 else 0.0, float(viscous))
+    return {**PLANT_KWARGS, "friction": {"actuated": shoulder, "unactuated": elbow}, "init_noise": init_noise}
+
+
+#: The shipped learner trained on the issue's scenario (the extended hybrid's swing-up).
+C1_MODEL = Path(__file__).resolve().parents[1] / "models" / "ppo_PendubotC1SwingUpFriction-v0"
+
+
+def make_policy(name: str, env: Any) -> Any:
+    """``"paper"``: the paper's controller with the reference's ``dfki_c1`` design;
+    ``"extended"``: :class:`agents.extended.ExtendedReferencePolicy`; ``"extended-hybrid"``: the
+    extended reference with the shipped C.1 learner (:data:`C1_MODEL`) in its energy mode."""
+    if name == "extended-hybrid":
+
+        return ExtendedReferencePolicy.from_env(env, swing_up_policy=SB3ModelPolicy.load(C1_MODEL))
+    if name == "paper":
+
+        return ReferencePolicy.from_env(env, design="dfki_c1")
+    if name == "extended":
+
+        return ExtendedReferencePolicy.from_env(env)
+    raise ValueError(f"unknown policy {name!r}; known: 'paper', 'extended', 'extended-hybrid'")
+
+
+def run_episodes(policy: Any | Callable[[Any], Any], env_kwargs: Mapping[str, Any], seeds: Sequence[int],
+                 duration: float = DURATION, options: Sequence[Mapping[str, Any] | None] | None = None,
+                 keep_policy_state: bool = False) -> Rollout:
+    """One episode per seed on one batched env, one ``predict`` per step on the whole batch.
+
+    ``policy`` is a policy or a factory ``env -> policy`` (called with the batched env, whose
+    ``config`` is the nominal one). ``options`` (one reset-options mapping per seed) override the
+    episode's draw, e.g. a start state. Returns a :class:`pendubot_gym.rollout.loop.Rollout` with the true
+    states ``(B, T, 4)`` after each step, the torques and (``keep_policy_state``) the policy's state.
+    """
+    seeds = [int(s) for s in seeds]
+    b = len(seeds)
+    kw = dict(env_kwargs)
+    dt = float(kw.get("control_dt", 0.01))
+    n_steps = int(round(duration / dt))
+    env = gym.make_vec(ENV_ID, num_envs=b, vectorization_mode="vector_entry_point", max_episode_steps=n_steps + 1,
+                       parallel=False, **kw)
+    try:
+        if callable(policy) and not hasattr(policy, "predict"):
+            policy = policy(env)
+        policy = as_policy(policy)
+        if options is not None:
+            if len(options) != b:
+                raise ValueError(f"options: got {len(options)} mappings for {b} seeds")
+            env.reset_subenvs(np.arange(b), seeds, list(options))
+        else:
+            env.reset(seed=seeds)
+        obs = env.observations[:, :6].astype(np.float64)
+        friction = np.array(env.friction, dtype=np.float64)
+        theta = np.stack([p.theta for p in env.params])
+        states = np.zeros((b, n_steps, 4))
+        torque = np.zeros((b, n_steps))
+        upright = np.zeros((b, n_steps), dtype=bool)
+        diverged = np.zeros(b, dtype=bool)
+        pstates = None
+        policy.reset()
+        state, start = None, np.ones(b, dtype=bool)
+        for k in range(n_steps):
+            action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+            start = np.zeros(b, dtype=bool)
+            if keep_policy_state and isinstance(state, np.ndarray):
+                if pstates is None:
+                    pstates = np.zeros((b, n_steps, state.shape[1]))
+                pstates[:, k] = state
+            o, _, _, _, info = env.step(np.asarray(action, dtype=np.float32).reshape(b, 1))
+            obs = o[:, :6].astype(np.float64)
+            diverged |= info["diverged"]
+            # a diverged row restarts on the next step (autoreset): keep its last state
+            states[:, k] = np.where(diverged[:, None], states[:, k - 1] if k else info["state"], info["state"])
+            torque[:, k] = info["torque"]
+            upright[:, k] = info["upright"] & ~diverged
+    finally:
+        env.close()
+    return Rollout(dt, seeds, upright, np.full(b, n_steps), diverged, friction, states, torque, None, pstates,
+                   theta, None if pstates is None else pstates[:, -1])
+
+
+def score(rollout: Rollout, hold: float = HOLD, bar: float = LIMIT_CYCLE_BAR) -> dict[str, np.ndarray]:
+    """Per episode: ``success`` (upright box for the last ``hold`` s), ``limit_cycle`` ``(B, 2)``
+    (rad, last 2 s), ``good`` (success and both amplitudes <= ``bar``), ``time_to_balance`` (s)."""
+    success, t_bal = success_and_time(rollout, hold=hold)
+    lc = limit_cycle_amplitude(rollout.times, rollout.states, window=2.0)
+    good = success & np.all(lc <= bar, axis=1)
+    return {"success": success, "limit_cycle": lc, "good": good, "time_to_balance": t_bal}
+
+
+# -- evidence: what no static linear balance can do against a Coulomb elbow -------------------------
+
+
+def static_feedback_obstruction(model: NominalModel) -> dict[str, Any]:
+    """Why a linear balance limit-cycles against a sticking elbow (agents/README.md derives it).
+
+    With ``tau = -K e`` on the linearisation (35), ``e = (qa - pi/2, qu, dqa, dqu)``, the
+    characteristic polynomial ``s^4 + c3 s^3 + c2 s^2 + c1 s + c0`` of the free pendubot has
+    ``c3 = b2 k2 + b3 k3`` and ``c1 = phi_a k2 + phi_u k3`` (``b2, b3`` the input column, ``phi``
+    below). Hurwitz needs ``c3 > 0`` and ``c1 > 0``. With the elbow locked (``dqu = 0``: a rigid
+    arm), balancing needs ``k2 > 0`` (damping of the rigid arm) and ``k0 > th4 + th5``. The
+    returned ``conflict`` is true when ``c3 > 0, c1 > 0`` force ``k2 < 0``, i.e. no ``K`` balances
+    both the free and the locked pendubot."""
+    a, bm = model.linearization()
+    a20, a21, a30, a31 = a[2, 0], a[2, 1], a[3, 0], a[3, 1]
+    b2, b3 = bm[2, 0], bm[3, 0]
+    phi_a = a21 * b3 - a31 * b2
+    phi_u = a30 * b2 - a20 * b3
+    # Both conditions are homogeneous in (k2, k3): with k2 = 1 they ask b2 + b3 k3 > 0 and
+    # phi_a + phi_u k3 > 0, an interval of k3 that is empty when the two bounds cross.
+    lo, hi = -np.inf, np.inf
+    for coef, const in ((b3, b2), (phi_u, phi_a)):
+        if coef > 0:
+            lo = max(lo, -const / coef)
+        elif coef < 0:
+            hi = min(hi, -const / coef)
+        elif const <= 0:
+            lo, hi = np.inf, -np.inf
+    return {"b2": float(b2), "b3": float(b3), "phi_a": float(phi_a), "phi_u": float(phi_u),
+            "k3_interval_for_k2_1": [float(lo), float(hi)],
+            "rigid_gravity": float(model.theta[3] + model.theta[4]), "conflict": bool(lo >= hi)}
+
+
+def damping_margin(model: NominalModel, K: np.ndarray, b_max: float = 10.0) -> float:
+    """The smallest viscous elbow coefficient ``b`` (N m s/rad) that destabilises ``tau = -K e`` on
+    the linearisation (35) with ``-b dqu`` on the elbow (``inf`` if none up to ``b_max``).
+
+    A Coulomb elbow acts like ``b = 4 c / (pi A)`` on an oscillation of speed amplitude ``A``
+    (describing function), so a balance with margin ``b*`` limit-cycles at ``A`` of about
+    ``4 c / (pi b*)``: the amplitude grows in proportion to the Coulomb level ``c``."""
+    a, bm = model.linearization()
+    top = np.array([[math.pi / 2, 0.0, 0.0, 0.0]])
+    m11, m12, _, _ = model.inertia_and_bias(model.terms(top))
+    m_inv = np.linalg.inv(np.array([[m11[0], m12[0]], [m12[0], model.m22]]))
+    k = np.asarray(K, dtype=np.float64).reshape(1, 4)
+    for b in np.geomspace(1e-5, b_max, 600):
+        af = a.copy()
+        af[2:, 3] -= m_inv[:, 1] * b
+        if np.linalg.eigvals(af - bm @ k).real.max() > 0:
+            return float(b)
+    return math.inf
+
+
+def sweep(policy: str, coulomb: Sequence[float] = (), viscous: Sequence[float] = (), episodes: int = 20,
+          seed: int = 0, init_noise: float = 0.05) -> dict[str, Any]:
+    """Success against the elbow's friction: every level of ``coulomb`` (N m, viscous 0) and of
+    ``viscous`` (N m s/rad, Coulomb 0) with ``episodes`` seeded episodes each (seeds ``seed`` ..),
+    all in one batch (the level enters as each episode's ``options["friction"]``; the shoulder
+    keeps its identified friction). Returns per kind the levels and the success and ``good``
+    (success with no limit cycle above 5 mrad) fractions."""
+    points = [("coulomb", float(c)) for c in coulomb] + [("viscous", float(v)) for v in viscous]
+    seeds, options = [], []
+    for kind, level in points:
+        kw = elbow_kwargs(**{kind: level}, init_noise=init_noise)
+        for i in range(episodes):
+            seeds.append(seed + i)
+            options.append({"friction": kw["friction"]})
+    base = elbow_kwargs(init_noise=init_noise)
+    r = run_episodes(lambda env: make_policy(policy, env), base, seeds, options=options)
+    sc = score(r)
+    out: dict[str, Any] = {}
+    for j, (kind, level) in enumerate(points):
+        rows = slice(j * episodes, (j + 1) * episodes)
+        entry = out.setdefault(kind, {"levels": [], "success": [], "good": [], "limit_cycle_median": []})
+        entry["levels"].append(level)
+        entry["success"].append(float(sc["success"][rows].mean()))
+        entry["good"].append(float(sc["good"][rows].mean()))
+        lc = sc["limit_cycle"][rows].max(axis=1)
+        ok = sc["success"][rows]
+        entry["limit_cycle_median"].append(float(np.median(lc[ok])) if ok.any() else math.nan)
+    return out
+
+
+# -- the whole study ----------------------------------------------------------------------------------
+
+COULOMB_LEVELS = (0.0, 0.002, 0.005, 0.01, 0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.25, 0.3)
+VISCOUS_LEVELS = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2)
+BALANCE_COULOMB = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05)
+
+
+def _energy_budget(r: Rollout, model: NominalModel) -> dict[str, np.ndarray]:
+    """Per episode: the final energy deficit ``E_top - E`` (J, nominal parameters, which the
+    scenario does not vary) and the work friction took at each joint, ``sum f(dq) dq dt`` (J)."""
+
+    x = r.states
+    deficit = model.e_top - model.energy(x[:, -1])
+    work = [np.array([np.sum(friction_torque(x[i, :, 2 + j], r.friction[i, j]) * x[i, :, 2 + j]) * r.dt
+                      for i in range(x.shape[0])]) for j in range(2)]
+    return {"deficit": deficit, "shoulder_loss": work[0], "elbow_loss": work[1]}
+
+
+def _summary(sc: dict[str, np.ndarray]) -> dict[str, Any]:
+    ok = sc["success"]
+    lc = sc["limit_cycle"].max(axis=1)
+    return {
+        "n": int(ok.size), "successes": int(ok.sum()), "success_rate": float(ok.mean()),
+        "good": int(sc["good"].sum()), "good_rate": float(sc["good"].mean()),
+        "limit_cycle_max_rad": float(lc[ok].max()) if ok.any() else None,
+        "limit_cycle_median_rad": float(np.median(lc[ok])) if ok.any() else None,
+        "median_time_to_balance": float(np.nanmedian(sc["time_to_balance"])) if ok.any() else None,
+    }
+
+
+def balance_limit_cycles(policy: str, levels: Sequence[float], episodes: int = 10, seed: int = 0,
+                         duration: float = 6.0) -> dict[str, Any]:
+    """Balancing from near the top against a Coulomb elbow alone (shoulder frictionless): the
+    limit-cycle amplitude of the last 2 s per level (median over the episodes that stay up)."""
+    rng = np.random.default_rng(seed)
+    seeds, options = [], []
+    for c in levels:
+        fr = elbow_kwargs(coulomb=c)["friction"]
+        fr = {"actuated": np.zeros(6), "unactuated": fr["unactuated"]}
+        for i in range(episodes):
+            start = [math.pi / 2 + rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.0, rng.uniform(-0.1, 0.1)]
+            seeds.append(seed + i)
+            options.append({"friction": fr, "state": start})
+    r = run_episodes(lambda env: make_policy(policy, env), {**PLANT_KWARGS, "friction": "none"}, seeds,
+                     duration=duration, options=options)
+    sc = score(r)
+    amp, up = [], []
+    for j in range(len(levels)):
+        rows = slice(j * episodes, (j + 1) * episodes)
+        ok = sc["success"][rows]
+        lc = sc["limit_cycle"][rows].max(axis=1)
+        amp.append(float(np.median(lc[ok])) if ok.any() else math.nan)
+        up.append(float(ok.mean()))
+    return {"levels": list(map(float, levels)), "limit_cycle_median_rad": amp, "upright_rate": up}
+
+
+def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, sweep_episodes: int = 20,
+              coulomb: Sequence[float] = COULOMB_LEVELS, viscous: Sequence[float] = VISCOUS_LEVELS,
+              balance_episodes: int = 10, progress: Callable[[str], None] | None = None
+              ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Everything ``scripts/elbow_friction.py`` reports: ``(report, traces)``; ``traces`` holds the
+    rollouts the figures need."""
+    say = progress or (lambda _msg: None)
+    model = NominalModel.from_params("dfki_c1", 6.0, 0.002)
+    report: dict[str, Any] = {"done_when": {}, "sweep": {}}
+    traces: dict[str, Any] = {}
+    seeds = list(range(seed, seed + episodes))
+    for match in ("mapped", "unit-level"):
+        block = report["done_when"][match] = {}
+        for name in ("paper", "extended"):
+            say(f"done-when scenario ({match} mapping): {name}, {episodes} episodes")
+            r = run_episodes(lambda env, n=name: make_policy(n, env), scenario_kwargs(match), seeds,
+                             keep_policy_state=name == "extended")
+            sc = score(r)
+            block[name] = _summary(sc)
+            budget = _energy_budget(r, model)
+            block[name]["energy_budget_median_J"] = {k: float(np.median(v)) for k, v in budget.items()}
+            if name == "extended":
+
+                ratio = r.final_policy_state[:, ExtendedReferencePolicy.column("c_hat")] / r.friction[:, 1, 3]
+                block[name]["c_hat_over_true"] = {"min": float(ratio.min()), "median": float(np.median(ratio)),
+                                                  "max": float(ratio.max())}
+            if match == "mapped":
+                traces[name] = (r, sc)
+    if (C1_MODEL / "model.zip").exists() and importlib.util.find_spec("stable_baselines3") is not None:
+        say(f"done-when scenario: extended-hybrid (learner {C1_MODEL.name}), {episodes} episodes")
+        r = run_episodes(lambda env: make_policy("extended-hybrid", env), scenario_kwargs(), seeds)
+        report["done_when"]["mapped"]["extended-hybrid"] = _summary(score(r))
+    say(f"held-out seeds {held_out_seed}..: extended")
+    r = run_episodes(lambda env: make_policy("extended", env), scenario_kwargs(),
+                     range(held_out_seed, held_out_seed + episodes))
+    report["done_when"]["mapped_held_out"] = {"extended": _summary(score(r)), "seeds": [held_out_seed,
+                                                                                       held_out_seed + episodes - 1]}
+    # RealAIGym's rig: the elbow's own motor cancels its friction (env option elbow_compensation,
+    # 0.5 N m, held per control step): with the identified law as its model, and with each
+    # episode's true friction (a perfectly identified motor)
+    comp = report["compensated_rig"] = {}
+    for label, spec in (("identified_model", True), ("exact_model", {"friction": "episode"})):
+        comp[label] = {}
+        for name in ("paper", "extended"):
+            say(f"compensated rig ({label}): {name}, {episodes} episodes")
+            r = run_episodes(lambda env, n=name: make_policy(n, env), {**scenario_kwargs(), "elbow_compensation": spec},
+                             seeds)
+            comp[label][name] = _summary(score(r))
+    for name in ("paper", "extended"):
+        say(f"elbow sweep: {name}, {len(coulomb) + len(viscous)} levels x {sweep_episodes} episodes")
+        report["sweep"][name] = sweep(name, coulomb, viscous, sweep_episodes)
+    say("balancing against a Coulomb elbow: limit cycles")
+
+    lqr = ReferencePolicy(model, design="dfki_c1").balancer
+    margin = damping_margin(model, lqr.K)
+    report["evidence"] = {
+        "static_feedback_obstruction": {p: static_feedback_obstruction(NominalModel.from_params(p))
+                                        for p in ("eom2015", "dfki_c1")},
+        "lqr_damping_margin_Nms": margin,
+        "balance_limit_cycles": {name: balance_limit_cycles(name, BALANCE_COULOMB, balance_episodes)
+                                 for name in ("paper", "extended")},
+        # what a sticking elbow lets the shoulder do (N m -> rad/s^2 and rad), per Coulomb level
+        "stuck_authority": {
+            "levels": list(map(float, coulomb)),
+            "pump_per_rad": [float(c / (model.theta[1] + model.theta[2])) for c in coulomb],
+            "capture_band_rad": [float(0.8 * c / model.theta[4]) for c in coulomb],
+        },
+    }
+    return report, traces
+
+
+def make_figures(report: dict[str, Any], traces: dict[str, Any], out: Any) -> list[str]:
+    """The study's PNGs in ``out``; returns their file names."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+
+    names = []
+    colors = {"paper": "tab:red", "extended": "tab:blue"}
+    for kind, unit, fname in (("coulomb", "elbow Coulomb level g4 (N m)", "success_vs_elbow_coulomb.png"),
+                              ("viscous", "elbow viscous coefficient g6 (N m s/rad)", "success_vs_elbow_viscous.png")):
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for name, res in report["sweep"].items():
+            lv = np.array(res[kind]["levels"])
+            ax.plot(lv, res[kind]["success"], "o--", color=colors[name], alpha=0.5, label=f"{name}: success")
+            ax.plot(lv, res[kind]["good"], "s-", color=colors[name], label=f"{name}: success, limit cycle <= 5 mrad")
+        if kind == "coulomb":
+            c = 0.12 * math.pi / 2
+            ax.axvline(c, color="k", lw=0.8, ls=":")
+            ax.text(c, 0.08, " C.1 elbow (x0.5-2 in the scenario)", fontsize=8)
+        else:
+            ax.set_xscale("log")
+        ax.set_xlabel(unit)
+        ax.set_ylabel("fraction of episodes")
+        ax.set_ylim(-0.05, 1.05)
+        n = report["meta"]["sweep_episodes"] if "meta" in report else None
+        ax.set_title(f"dfki_c1, 6 N m, 2 ms, shoulder friction as identified; {n} episodes per level", fontsize=9)
+        ax.legend(fontsize=8, loc="center right")
+        fig.tight_layout()
+        fig.savefig(Path(out) / fname, dpi=110)
+        plt.close(fig)
+        names.append(fname)
+
+    # trajectories of the done-when scenario
+    r, sc = traces["extended"]
+    rp, _ = traces["paper"]
+    t = r.times
+    col = ExtendedReferencePolicy.column
+    fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    for i in range(3):
+        x = r.states[i]
+        ax[0].plot(t, wrap(x[:, 0] - math.pi / 2), color=f"C{i}", label=f"extended, seed {r.seeds[i]}")
+        ax[0].plot(t, wrap(x[:, 1]), color=f"C{i}", ls=":")
+        ax[1].plot(t, r.policy_state[i, :, col("mode")] + 0.04 * i, color=f"C{i}")
+        ax[2].plot(t, r.torque[i], color=f"C{i}", lw=0.8)
+        ax[3].plot(t, r.policy_state[i, :, col("c_hat")], color=f"C{i}")
+        ax[3].axhline(r.friction[i, 1, 3], color=f"C{i}", ls="--", lw=0.8)
+    ax[0].plot(t, wrap(rp.states[0, :, 0] - math.pi / 2), color="tab:red", lw=0.8, label="paper, seed 0")
+    ax[0].plot(t, wrap(rp.states[0, :, 1]), color="tab:red", lw=0.8, ls=":")
+    ax[0].set_ylabel("qa - pi/2 (solid), qu (dotted) [rad]")
+    ax[0].legend(fontsize=7, loc="lower right")
+    ax[1].set_yticks(list(MODES.values()), list(MODES))
+    ax[1].set_ylabel("mode")
+    ax[2].set_ylabel("shoulder torque [N m]")
+    ax[3].set_ylabel("c_hat (solid), true g4 (dashed) [N m]")
+    ax[3].set_xlabel("time [s]")
+    fig.suptitle("Issue 12 scenario: dfki_c1, DFKI friction on both joints x log-U[0.5, 2]", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(Path(out) / "scenario_trajectories.png", dpi=110)
+    plt.close(fig)
+    names.append("scenario_trajectories.png")
+
+    # evidence: limit cycles of linear balancing grow with the Coulomb level; energy budget
+    ev = report["evidence"]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for name, res in ev["balance_limit_cycles"].items():
+        ax[0].loglog(res["levels"], np.array(res["limit_cycle_median_rad"]) * 1e3, "o-", color=colors[name],
+                     label=f"{name} (balance started near the top)")
+    lv = np.array(BALANCE_COULOMB)
+    ref = ev["balance_limit_cycles"]["paper"]["limit_cycle_median_rad"][0] * 1e3 / lv[0]
+    ax[0].loglog(lv, ref * lv, "k:", label="proportional to c")
+    ax[0].axhline(5.0, color="k", lw=0.8)
+    ax[0].text(lv[0], 5.4, "5 mrad", fontsize=8)
+    ax[0].set_xlabel("elbow Coulomb level (N m), shoulder frictionless")
+    ax[0].set_ylabel("limit-cycle amplitude, last 2 s (mrad)")
+    ax[0].legend(fontsize=7)
+    blocks = report["done_when"]["mapped"]
+    labels = ["final deficit E_top - E", "work lost at the shoulder", "work lost at the elbow"]
+    keys = ["deficit", "shoulder_loss", "elbow_loss"]
+    xpos = np.arange(3)
+    for k, name in enumerate(("paper", "extended")):
+        vals = [blocks[name]["energy_budget_median_J"][key] for key in keys]
+        ax[1].bar(xpos + 0.38 * k, vals, width=0.36, color=colors[name], label=name)
+    ax[1].set_xticks(xpos + 0.19, labels, fontsize=8)
+    ax[1].set_ylabel("J (median over the 100 episodes)")
+    ax[1].set_title("energy budget, issue 12 scenario", fontsize=9)
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(Path(out) / "evidence.png", dpi=110)
+    plt.close(fig)
+    names.append("evidence.png")
+    return names

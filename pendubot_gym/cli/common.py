@@ -1,0 +1,274 @@
+"""What every command line of the project shares (scripts/*.py and pendubot-compare).
+
+* :class:`ArgumentParser`: argparse with each option's default in its help, descriptions printed
+  as written, a ``--debug`` switch, and parse errors as one line (``prog: error: ...``), exit 2.
+* argparse types that refuse a bad value while parsing: :func:`int_at_least` (``positive_int``,
+  ``nonnegative_int``), :func:`float_above` (``positive_float``), :func:`finite_float`,
+  :func:`yaml_mapping`, :func:`env_id`.
+* Checks to run before any long work: :func:`require` (an optional dependency, naming the extra
+  that installs it), :func:`output_dir` / :func:`output_file` (can be written), :func:`check_env`
+  (the env builds with these kwargs), :func:`user_errors` (turns given exception types raised by a
+  step into a :class:`UsageError`).
+* :func:`run`: calls a script's ``main(argv)``; a :class:`UsageError` becomes one line on stderr
+  and exit code 2; ``--debug`` or ``PENDUBOT_DEBUG=1`` shows the traceback instead.
+
+A user's mistake raises :class:`UsageError`; any other exception is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import importlib
+import importlib.util
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+__all__ = [
+    "DEBUG_ENV", "EXTRAS", "ArgumentParser", "HelpFormatter", "UsageError", "check_env", "env_id", "finite_float",
+    "float_above", "install_hint", "int_at_least", "json_default", "nonnegative_int", "one_line", "output_dir",
+    "output_file", "positive_float", "positive_int", "require", "run", "user_errors", "yaml_mapping",
+]
+
+#: Environment variable that shows tracebacks of usage errors (like ``--debug``).
+DEBUG_ENV = "PENDUBOT_DEBUG"
+#: The pyproject extra that installs each optional top-level module (kept equal to pyproject.toml by a test).
+EXTRAS = {
+    "stable_baselines3": "rl", "torch": "rl", "tensorboard": "rl", "tqdm": "rl", "rich": "rl",
+    "pygame": "render", "moviepy": "render", "matplotlib": "render",
+    "rl_zoo3": "zoo", "sb3_contrib": "zoo",  # sb3_contrib comes with rl_zoo3
+    # optuna also comes with rl_zoo3; pandas: rl_zoo3 -optimize writes its trials table with it
+    "optuna": "sweep", "sqlalchemy": "sweep", "psycopg": "sweep", "pandas": "sweep",
+    "pytest": "dev", "hypothesis": "dev",
+}
+
+
+class UsageError(Exception):
+    """A user's mistake (bad option, missing file, missing extra): one line on stderr, exit code 2."""
+
+
+def one_line(text: Any) -> str:
+    """``text`` (or an exception's message) on one line."""
+    return " ".join(str(text).split())
+
+
+def install_hint(extra: str) -> str:
+    return f"pip install -e '.[{extra}]' -c constraints.txt"
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Descriptions as written; ``(default: x)`` after every option's help, except for flags (off
+    unless given) and ``None`` defaults (the help then says in words what happens by default)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or (action.nargs == 0 and action.default is False):
+            return action.help
+        return super()._get_help_string(action)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """The project's parser: :class:`HelpFormatter`, ``--debug``, one-line errors with exit code 2."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+        self.add_argument("--debug", action="store_true",
+                          help=f"show the full traceback of an error (also {DEBUG_ENV}=1)")
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see --help)\n")
+
+
+# -- argparse types ---------------------------------------------------------------------------------
+
+
+def int_at_least(minimum: int) -> Callable[[str], int]:
+    """An argparse type: an integer ``>= minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {minimum}"
+    return parse
+
+
+positive_int = int_at_least(1)
+nonnegative_int = int_at_least(0)
+
+
+def finite_float(text: str) -> float:
+    """An argparse type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def float_above(minimum: float, inclusive: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number ``> minimum`` (``>=`` with ``inclusive``)."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if value < minimum or (value == minimum and not inclusive):
+            raise argparse.ArgumentTypeError(f"must be {'>=' if inclusive else '>'} {minimum:g}, got {text}")
+        return value
+
+    parse.__name__ = f"number {'>=' if inclusive else '>'} {minimum:g}"
+    return parse
+
+
+positive_float = float_above(0.0)
+
+
+def yaml_mapping(text: str) -> dict[str, Any]:
+    """An argparse type: a YAML (or JSON) mapping such as ``'{reward_weights: {upright: 5}}'``."""
+    import yaml
+
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or one_line(exc)
+        raise argparse.ArgumentTypeError(f"not valid YAML ({problem}): {text!r}") from None
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"must be a mapping such as '{{key: value}}', got {text!r}")
+    return value
+
+
+def env_id(text: str) -> str:
+    """An argparse type: a registered Gymnasium id (the pendubot ids are registered first)."""
+    import gymnasium as gym
+
+
+    if text in gym.registry:
+        return text
+    ids = sorted(gym.registry)
+    close = difflib.get_close_matches(text, ids, n=3, cutoff=0.6)
+    ours = [i for i in ids if i.startswith("pendubot_gym/")]
+    hint = f"did you mean {', '.join(close)}?" if close else f"the pendubot ids are {', '.join(ours)}"
+    raise argparse.ArgumentTypeError(f"unknown env id {text!r}; {hint}")
+
+
+# -- checks before the work -------------------------------------------------------------------------
+
+
+def require(module: str, purpose: str = "") -> ModuleType:
+    """Import ``module``, or raise :class:`UsageError` naming the extra that installs it."""
+    top = module.split(".")[0]
+    try:
+        found = importlib.util.find_spec(top) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        extra = EXTRAS.get(top)
+        hint = f": {install_hint(extra)}" if extra else ""
+        raise UsageError(f"{top} is needed{' ' + purpose if purpose else ''}{hint}")
+    return importlib.import_module(module)
+
+
+def output_dir(path: str | Path, flag: str = "--out") -> Path:
+    """``path`` as a folder that exists (created) and can be written, else :class:`UsageError`."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{flag} {path} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise UsageError(f"{flag} {path}: cannot create or write this folder ({exc.strerror or one_line(exc)})"
+                         ) from exc
+    return path
+
+
+def output_file(path: str | Path, flag: str) -> Path:
+    """``path`` as a file that can be written (its folder is created), else :class:`UsageError`."""
+    path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"{flag} {path} is a folder, not a file")
+    output_dir(path.parent if str(path.parent) else ".", flag=f"{flag}'s folder")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UsageError(f"{flag} {path} cannot be written: permission denied")
+    return path
+
+
+def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str = "--env-kwargs") -> None:
+    """Build and reset ``env_id`` once with ``env_kwargs``: a bad argument (the env's ``ValueError``
+    or ``TypeError`` naming it) becomes a :class:`UsageError` before any long work."""
+    import gymnasium as gym
+
+
+    try:
+        env = gym.make(env_id, **(env_kwargs or {}))
+        try:
+            env.reset(seed=0)
+        finally:
+            env.close()
+    except (ValueError, TypeError) as exc:
+        raise UsageError(f"{flag}: {one_line(exc)}") from exc
+
+
+@contextmanager
+def user_errors(*types: type[BaseException], prefix: str = "") -> Iterator[None]:
+    """Inside the block, an exception of one of ``types`` becomes a :class:`UsageError` (``prefix``
+    + its message); use it around a step whose failures are the user's input (a model file, a
+    config), not around the work itself."""
+    try:
+        yield
+    except types as exc:
+        raise UsageError(f"{prefix}{one_line(exc)}") from exc
+
+
+# -- running ----------------------------------------------------------------------------------------
+
+
+def debug_requested(argv: list[str]) -> bool:
+    return "--debug" in argv or os.environ.get(DEBUG_ENV, "") not in ("", "0")
+
+
+def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: str | None = None) -> int:
+    """``main(argv)`` as a command: 0 when it returns, 2 and one line on stderr for a
+    :class:`UsageError` (the traceback with ``--debug`` or ``PENDUBOT_DEBUG=1``), 130 on Ctrl-C."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    prog = prog or Path(sys.argv[0]).name
+    try:
+        main(argv)
+    except UsageError as exc:
+        if debug_requested(argv):
+            raise
+        print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        if debug_requested(argv):
+            raise
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def json_default(obj: Any) -> Any:
+    """``json.dump(..., default=json_default)``: numpy scalars as Python numbers, arrays as lists."""
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

@@ -1,0 +1,427 @@
+"""The comparison command (``scripts/compare.py``, console script ``pendubot-compare``).
+
+    python scripts/compare.py --out results/compare            # defaults: all policies, eom2015
+    python scripts/compare.py --plant dfki_c1 --out results/compare_dfki
+    python scripts/compare.py --quick --out /tmp/cmp          # a tiny budget (tests)
+    python scripts/compare.py --protocol realaigym-v2 --out results/realaigym   # RealAIGym's leaderboards
+
+Writes ``report.md``, ``results.json``, ``summary.csv``, ``robustness.csv``,
+``robustness_success.csv``, ``levels.csv`` and PNG plots into ``--out``. The protocol is
+``pendubot_gym.benchmarks.comparison`` (every run of a category batched, one ``predict`` per step on
+the whole batch: the swing-up categories in one batch, the seven robustness categories in
+another); the report is ``pendubot_gym.reporting.comparison``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pendubot_gym.benchmarks import comparison as proto
+from pendubot_gym.cli import common as pcli
+from pendubot_gym.reporting import realaigym as rr
+from pendubot_gym.reporting.comparison import write_report
+
+#: The repository (model folders are looked up here when not found from the working directory).
+ROOT = Path(__file__).resolve().parents[2]
+
+REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
+#: ``--protocol`` choices, the default first.
+PROTOCOLS = ("project", "realaigym-v2")
+#: Options fixed by ``--protocol realaigym-v2`` (their levels, repeats, plant and run length).
+_REALAIGYM_FIXED = ("plant", "episodes", "levels", "repeats", "pulse_runs", "duration")
+#: The extended reference (issue 12) and the models trained on the C.1 rig: dfki_c1 only.
+C1_MODELS = ("ppo_PendubotC1SwingUpFriction-v0", "sac_dfki_c1_PendubotSwingUp-v0")
+#: Spec prefixes that wrap a model folder.
+_PREFIXES = ("extended-hybrid:", "hybrid:")
+
+
+def default_policies(plant: str) -> list[str]:
+    """The reference, its ablations, each shipped model folder and the hybrid (eom2015 only for
+    the learners trained there at 10 ms); on dfki_c1 also the extended reference, the models
+    trained on the C.1 rig and their extended hybrid."""
+    specs = list(REFERENCE_SPECS)
+    models = sorted(p for p in (ROOT / "models").glob("*") if (p / "model.zip").exists())
+    if plant == "eom2015":
+        specs += [str(p.relative_to(ROOT)) for p in models if p.name not in C1_MODELS]
+        if (ROOT / "models" / "ppo_PendubotSwingUp-v0" / "model.zip").exists():
+            specs.append("hybrid:models/ppo_PendubotSwingUp-v0")
+    if plant == "dfki_c1":
+        specs.append("reference:extended")
+        for p in models:
+            if p.name in C1_MODELS:
+                specs += [str(p.relative_to(ROOT)), f"extended-hybrid:{p.relative_to(ROOT)}"]
+    return specs
+
+
+def _split(spec: str) -> tuple[str, str]:
+    """``(prefix, model folder)`` of a spec (prefix ``""`` for a bare folder)."""
+    for prefix in _PREFIXES:
+        if spec.startswith(prefix):
+            return prefix, spec[len(prefix):]
+    return "", spec
+
+
+def _resolve(spec: str) -> str:
+    """Model folders relative to the repository when not found from the working directory."""
+    prefix, body = _split(spec)
+    if spec in REFERENCE_SPECS or spec.startswith("reference") or Path(body.split(":")[0]).exists():
+        return spec
+    alt = ROOT / body
+    if alt.exists():
+        return prefix + str(alt)
+    return spec
+
+
+def warm_up(spec: str, plant: proto.Plant, categories: list[proto.Category]) -> None:
+    """Compile (or load from numba's on-disk cache) everything the protocol and the speed-up's loop
+    run, untimed: the first and last run of every category for a few steps, batched serially and
+    threaded, and one run one env at a time. On a fresh machine this takes the compile time out of
+    the timed batches and the timed loop."""
+    import gymnasium as gym
+
+    mini = [proto.Category(c.name, c.label, c.runs[:1] + c.runs[-1:], c.randomize) for c in categories]
+    for parallel in (False, True):
+        proto.evaluate_policy(_resolve(spec), plant, mini, n_steps=3, parallel=parallel)
+    env = gym.make(plant.env_id, **plant.env_kwargs)
+    policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
+    env.close()
+    proto.run_loop(policy, mini[0], plant, [0], 3)
+
+
+def _load() -> float | None:
+    """The 1-minute load average (None where the OS has none)."""
+    try:
+        return float(os.getloadavg()[0])
+    except (AttributeError, OSError):
+        return None
+
+
+def machine() -> dict[str, Any]:
+    """What the timings ran on: logical cores, numba's thread count, the torch threads."""
+    import numba
+    import torch
+
+    return {"cores": os.cpu_count(), "numba_threads": int(numba.get_num_threads()),
+            "torch_threads": int(torch.get_num_threads())}
+
+
+def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Category], results: dict[str, Any],
+                    loop_runs: int, n_steps: int | None, threads: str = "auto") -> dict[str, Any]:
+    """Batched time of the whole robustness benchmark (measured in the run) against the same runs
+    stepped one env at a time: ``loop_runs`` of them, spread over the categories and over each
+    category's levels, timed in a loop. The loop's time for all runs is estimated per category
+    (its mean loop time per run x its number of runs), since the categories differ in size and in
+    cost per run."""
+    import gymnasium as gym
+
+    rob = [c for c in categories if c.name in proto.ROBUSTNESS]
+    total_runs = sum(len(c.runs) for c in rob)
+    batched = sum(results[c.name].wall_time for c in rob)
+    env_steps = sum(results[c.name].env_steps for c in rob)
+    threaded = sum(results[c.name].threaded_runs for c in rob)
+    env = gym.make(plant.env_id, **plant.env_kwargs)
+    policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
+    env.close()
+    per_cat = max(1, loop_runs // max(1, len(rob)))
+    load_start = _load()
+    loop_s, n_loop, same, estimate = 0.0, 0, True, 0.0
+    per_category = {}
+    for c in rob:
+        rows = list(np.linspace(0, len(c.runs) - 1, min(per_cat, len(c.runs))).round().astype(int))
+        success, wall = proto.run_loop(policy, c, plant, rows, n_steps)
+        loop_s += wall
+        n_loop += len(rows)
+        estimate += wall / len(rows) * len(c.runs)
+        per_category[c.name] = {"loop_runs": len(rows), "loop_per_run_ms": 1e3 * wall / len(rows), "runs": len(c.runs)}
+        same &= bool(np.array_equal(success, results[c.name].success[rows]))
+    return {
+        "policy": spec, "plant": plant.name, "runs": total_runs, "env_steps": env_steps,
+        "control_steps": total_runs * (plant.n_steps if n_steps is None else int(n_steps)), "batched_s": batched,
+        "batched_per_run_ms": 1e3 * batched / total_runs, "loop_runs": n_loop, "loop_s": loop_s,
+        "loop_per_run_ms": 1e3 * loop_s / n_loop, "same_success": same, "ratio": estimate / batched,
+        "loop_estimate_full_s": estimate, "per_category": per_category,
+        "substeps": int(round(plant.control_dt / plant.sim_dt)),
+        "threads": threads, "threaded_runs": threaded,
+        "load_loop_start": load_start, "load_loop_end": _load(),
+    }
+
+
+DESCRIPTION = """Compare the project's policies under one seeded protocol and write the report.
+
+  python scripts/compare.py --out results/compare           # all policies on eom2015
+  python scripts/compare.py --plant dfki_c1 --out results/compare_dfki
+  python scripts/compare.py --quick --out /tmp/cmp          # a tiny budget (smoke test)
+  python scripts/compare.py --policies reference models/ppo_PendubotSwingUp-v0 --out results/two
+  python scripts/compare.py --protocol realaigym-v2 --out results/realaigym
+
+Policies: reference (the paper's controller), reference:lqr (no observer), reference:plain (the
+plain energy swing-up and LQR), a model folder with model.zip (models/<name>, or <folder>:best for
+best_model.zip), hybrid:<model folder> (the learner's swing-up, the reference's balancing);
+on --plant dfki_c1 also reference:extended (the extended reference for friction on the elbow) and
+extended-hybrid:<model folder> (the learner in its energy mode).
+Writes report.md, results.json, CSV tables and PNG plots into --out. The protocol (nominal and
+randomised-friction swing-ups, then the robustness benchmark) is
+pendubot_gym/evaluation/protocol.py; the report pendubot_gym/evaluation/report.py.
+
+--protocol realaigym-v2 runs RealAIGym's simulation and robustness leaderboards v2 exactly
+(pendubot_gym/realaigym; their plant, levels, repeats and success rules, so --plant, --episodes,
+--levels, --repeats, --pulse-runs and --duration do not apply) and puts the policies in one table
+with the published leaderboard rows; its default policies are reference,
+models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo; with --quick the robustness
+benchmark runs a sample of each category (marked: not the leaderboard's scores)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``pendubot-compare`` / ``scripts/compare.py``."""
+    p = pcli.ArgumentParser(prog="compare.py", description=DESCRIPTION)
+    p.add_argument("--out", default="results/compare", help="output folder (created)")
+    p.add_argument("--protocol", choices=PROTOCOLS, default=PROTOCOLS[0],
+                   help="project: this project's protocol on --plant; realaigym-v2: RealAIGym's simulation and "
+                        "robustness leaderboards v2 as published (their C.1 plant), beside their published rows")
+    p.add_argument("--plant", choices=sorted(proto.PLANTS), default="eom2015",
+                   help="the plant and success rule of the protocol")
+    p.add_argument("--policies", nargs="+", default=None, metavar="SPEC",
+                   help="policy specs (default: reference, reference:lqr, reference:plain, every models/* folder "
+                        "and hybrid:models/ppo_PendubotSwingUp-v0; the learners on eom2015 only; realaigym-v2: "
+                        "reference, models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo)")
+    p.add_argument("--episodes", type=pcli.positive_int, default=100,
+                   help="episodes of the nominal and of the randomised-friction swing-up")
+    p.add_argument("--levels", type=pcli.int_at_least(2), default=21, help="levels per robustness sweep")
+    p.add_argument("--repeats", type=pcli.positive_int, default=10, help="runs per noise level")
+    p.add_argument("--pulse-runs", type=pcli.positive_int, default=50, help="runs with random torque pulses")
+    p.add_argument("--seed", type=pcli.nonnegative_int, default=0, help="seed of the first run of each category")
+    p.add_argument("--duration", type=pcli.positive_float, default=None,
+                   help="episode length in s (default: the plant's, 10 s)")
+    p.add_argument("--loop-runs", type=pcli.positive_int, default=14,
+                   help="runs stepped one env at a time to time the batched speed-up (and, realaigym-v2, to check "
+                        "its successes)")
+    p.add_argument("--quick", action="store_true",
+                   help="tiny budget: 3 episodes, 3 levels, 2 repeats, 2 pulse runs, 5 s episodes (realaigym-v2: 2 "
+                        "robustness runs per category, marked as a sample)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--serial", action="store_true",
+                   help="step the batched envs serially (otherwise each env measures whether numba's threads "
+                        "are faster and uses them if so; --protocol realaigym-v2 always steps serially: its one RK4 "
+                        "step per row and control step is too short for threads)")
+    return p
+
+
+def _policy_folder(spec: str) -> Path | None:
+    """The model folder a spec names (``hybrid:``, ``:best`` and a ``.zip`` file stripped), found
+    from the working directory or the repository; ``None`` when there is none."""
+    _, body = _split(spec)
+    if body.endswith(":best"):
+        body = body[: -len(":best")]
+    path = Path(body)
+    for candidate in (path, ROOT / path):
+        folder = candidate.parent if candidate.suffix == ".zip" else candidate
+        if candidate.exists() and folder.is_dir():
+            return folder
+    return None
+
+
+def validate(args: argparse.Namespace) -> list[str]:
+    """Every check that needs no policy run, before any: the policy specs (each model loaded once),
+    the duration, the optional packages, the output folder. Returns the policy specs to run;
+    raises :class:`pendubot_gym.cli.common.UsageError` with one line naming the problem."""
+    if args.protocol == "realaigym-v2":
+        return _validate_realaigym(args)
+    plant = proto.PLANTS[args.plant]
+    specs = list(args.policies) if args.policies else default_policies(args.plant)
+    found = sorted({s for pl in ("eom2015", "dfki_c1") for s in default_policies(pl)
+                    if s not in REFERENCE_SPECS and s != "reference:extended"})
+    learned = []
+    for spec in specs:
+        if spec in REFERENCE_SPECS or spec == "reference:observer":
+            continue
+        if spec == "reference:extended":
+            if args.plant != "dfki_c1":
+                raise pcli.UsageError(f"policy {spec!r} has gains for --plant dfki_c1 only (got {args.plant})")
+            continue
+        if _policy_folder(spec) is None:
+            raise pcli.UsageError(
+                f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, reference:extended, a model "
+                f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
+                f"{', '.join(found) or 'none'}")
+        learned.append(spec)
+    if args.duration is not None and args.duration <= max(plant.hold, 0.3):
+        raise pcli.UsageError(f"--duration must be longer than {max(plant.hold, 0.3):g} s (the success rule holds "
+                             f"the last {plant.hold:g} s), got {args.duration:g}")
+    pcli.require("matplotlib", "for the report's plots")
+    if learned:
+        pcli.require("stable_baselines3", f"to run {learned[0]}")
+        import gymnasium as gym
+
+        env = gym.make(plant.env_id, **plant.env_kwargs)
+        try:
+            for spec in learned:
+                with pcli.user_errors(FileNotFoundError, ValueError, prefix=f"policy {spec!r}: "):
+                    proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
+        finally:
+            env.close()
+    pcli.output_dir(args.out)
+    return specs
+
+
+def _validate_realaigym(args: argparse.Namespace) -> list[str]:
+    """``validate`` for ``--protocol realaigym-v2``: no fixed option changed, every policy builds."""
+
+    parser = build_parser()
+    for name in _REALAIGYM_FIXED:
+        if getattr(args, name) != parser.get_default(name) and not (name == "plant" and args.plant == "dfki_c1"):
+            raise pcli.UsageError(f"--{name.replace('_', '-')} does not apply to --protocol realaigym-v2 (its plant, "
+                                  "levels, repeats and run length are RealAIGym's)")
+    specs = list(args.policies) if args.policies else list(rr.DEFAULT_POLICIES)
+    pcli.require("matplotlib", "for the report's plots")
+    with pcli.user_errors(FileNotFoundError, ValueError):
+        args.built_policies = rr.build_policies(specs)
+    pcli.output_dir(args.out)
+    return specs
+
+
+def _main_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str] | None) -> dict[str, Any]:
+    """``--protocol realaigym-v2``: both leaderboards v2 on every policy, one report beside the
+    published rows (``pendubot_gym.reporting.realaigym``)."""
+
+    t0 = time.perf_counter()
+    data = rr.evaluate(args.built_policies, seed=args.seed, parallel=False, progress=not args.no_progress,
+                       sample=2 if args.quick else None,
+                       loop_runs=min(args.loop_runs, 6) if args.quick else args.loop_runs)
+    data["timing"] = {"total_s": time.perf_counter() - t0, **machine()}
+    for spec, e in data["policies"].items():
+        overall = e.get("robustness", {}).get("overall", float("nan"))
+        print(f"{spec}: simulation v2 {e['simulation']['score_v2']:.3f}, robustness v2 {overall:.3f}"
+              f"{' (sample)' if e.get('sampled') else ''} ({e['wall_s']:.1f} s)", flush=True)
+    command = "python scripts/compare.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    path = rr.write_report(data, args.out, command=command)
+    print(f"wrote {path} ({data['timing']['total_s']:.1f} s)")
+    return data
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    args = build_parser().parse_args(argv)
+    if args.protocol == "realaigym-v2":
+        specs = validate(args)
+        if importlib.util.find_spec("torch") is not None:
+            import torch
+
+            torch.set_num_threads(1)  # as below: a small network per step is fastest on one thread
+        return _main_realaigym(args, specs, argv)
+    if args.quick:
+        args.episodes, args.levels, args.repeats, args.pulse_runs = 3, 3, 2, 2
+        args.duration = args.duration or 5.0
+        args.loop_runs = min(args.loop_runs, 7)
+    specs = validate(args)
+
+    if importlib.util.find_spec("torch") is not None:
+        import torch
+
+        torch.set_num_threads(1)  # two cores here: torch's threads fight the env's for them
+    plant = proto.PLANTS[args.plant]
+    n_steps = None if args.duration is None else int(round(args.duration / plant.control_dt))
+    duration = plant.duration if args.duration is None else args.duration
+    cats = proto.build_categories(plant, args.episodes, args.levels, args.repeats, args.pulse_runs, args.seed,
+                                  duration=duration)
+    load_start = _load()
+    t_start = time.perf_counter()
+    tasks = {spec: proto.policy_tasks(_resolve(spec)) for spec in specs}
+    if specs:
+        try:
+            warm_up(specs[0], plant, [c for c in cats if c.task in tasks[specs[0]]])
+        except (ValueError, FileNotFoundError):
+            pass  # reported when the policy itself is run below
+    summaries, trajectories, balance_trajectories, per_policy, raw = {}, {}, {}, {}, {}
+    skipped = []
+    for spec in list(specs):
+        t0 = time.perf_counter()
+        own = [c for c in cats if c.task in tasks[spec]]  # a balance-only model: the balance task only
+        try:
+            res = proto.evaluate_policy(_resolve(spec), plant, own, n_steps, progress=not args.no_progress,
+                                        parallel=False if args.serial else None)
+        except (ValueError, FileNotFoundError) as exc:  # a policy that cannot be built for this plant
+            print(f"{spec}: skipped ({exc})", flush=True)
+            skipped.append(f"`{spec}` was not run: {exc}")
+            specs.remove(spec)
+            continue
+        per_policy[spec] = time.perf_counter() - t0
+        raw[spec] = res
+        summaries[spec] = proto.summarize(res)
+        summaries[spec]["tasks"] = list(tasks[spec])
+        for name, into in (("nominal", trajectories), ("balance", balance_trajectories)):
+            if name in res:
+                r = res[name]
+                into[spec] = {"t": r.t, "states": r.states[0], "torque": r.torque[0], "seed": r.runs[0].seed,
+                              "success": bool(r.success[0])}
+        cs = summaries[spec]["categories"]
+        parts = [f"{c} {cs[c]['successes']}/{cs[c]['runs']}" for c in ("nominal", "balance") if c in cs]
+        if summaries[spec]["robustness_score"] is not None:
+            parts.append(f"robustness {summaries[spec]['robustness_score']:.3f}")
+        print(f"{spec}: {', '.join(parts)} ({per_policy[spec]:.1f} s)", flush=True)
+    total = time.perf_counter() - t_start
+    load_end = _load()
+    timed = next((s for s in specs if all(c.name in raw[s] for c in cats if c.name in proto.ROBUSTNESS)), None)
+    speedup = [measure_speedup(timed, plant, cats, raw[timed], args.loop_runs, n_steps,
+                               "off (--serial)" if args.serial else "when measured faster")] if timed else []
+    notes = [
+        "Two batches per policy: the swing-up and balance episodes, and the whole robustness benchmark (its seven "
+        "categories, every run); a batch is one batched env per distinct constructor argument, stepped in "
+        "lockstep, with one predict per step on all its rows. Sensor noise, torque noise, torque response and "
+        "delay are applied per run around the env (the same formulas as the env's).",
+        "An untimed warm-up (two runs of every category and one loop run, three steps each) first compiles, or "
+        "loads from numba's cache, what the protocol and the loop run; the total wall time includes it, the "
+        "per-policy, batch and loop times do not.",
+    ]
+    left_out = [s for s in specs if "swing_up" not in tasks[s]]
+    for s in left_out:
+        notes.append(f"`{s}` was trained on a Balance id (it starts upright; its record.json): it is evaluated on "
+                     "the balance task only and is not ranked in the swing-up or robustness tables.")
+    notes += skipped
+    if args.plant == "dfki_c1":
+        notes.append("dfki_c1: the learners trained on this rig (" + ", ".join(f"`models/{m}`" for m in C1_MODELS)
+                     + ", their records say how) run here with their extended hybrids; those trained on eom2015 "
+                     "(5 N m, 10 ms) are left out by default (name them in --policies to run them anyway). "
+                     "The reference runs its own design "
+                     "`dfki_c1` of configs/reference.yaml (swing-up KE 0.6, KD 0.34, KP 2.6 satisfying "
+                     "KD/KE > 2 th1 (th4 + th5) on this plant, dlqr at 2 ms, a supervisor for the heavier arm).")
+    data = {
+        "plant": plant.name,
+        "config": {
+            "command": "python scripts/compare.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:])),
+            "protocol": plant.describe(duration),
+            "env_id": plant.env_id, "env_kwargs": plant.env_kwargs, "duration": duration,
+            "control_dt": plant.control_dt, "sim_dt": plant.sim_dt,
+            "success_rule": (f"true state in upright_region for the last {plant.hold} s, full length, no divergence"
+                             if plant.hold > 0 else "final true state in upright_region, no divergence"),
+            "seed": args.seed, "episodes": args.episodes, "levels": args.levels, "repeats": args.repeats,
+            "pulse_runs": args.pulse_runs, "policies": specs, "notes": notes,
+        },
+        "categories": [proto.describe_category(c) for c in cats],
+        "labels": {c.name: c.label for c in cats},
+        "policies": summaries,
+        "trajectories": trajectories,
+        "balance_trajectories": balance_trajectories,
+        "timing": {"total_s": total, "per_policy_s": per_policy, "load_start": load_start, "load_end": load_end,
+                   **machine()},
+        "speedup": speedup,
+    }
+    path = write_report(data, args.out)
+    print(f"wrote {path} ({total:.1f} s)")
+    return data
+
+
+def cli() -> None:
+    """The console script ``pendubot-compare``: one line and exit code 2 for a user's mistake."""
+    sys.exit(pcli.run(main, prog="pendubot-compare"))
+
+
+if __name__ == "__main__":
+    cli()

@@ -1,0 +1,1 @@
+"""The physics: parameters, friction laws, the compiled kernel, model files and the one angle wrap."""

@@ -1,0 +1,54 @@
+"""The registered env ids and what they pass to :class:`pendubot_gym.envs.env.PendubotEnv`.
+
+Registration names the entry points as strings, so registering imports neither the kernel nor
+the env: ``import pendubot_gym`` stays as cheap as ``import gymnasium``.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from pendubot_gym.dynamics.friction import atan_law_coefficients
+
+__all__ = ["ENV_IDS", "register"]
+
+#: DFKI's identified friction of RealAIGym's pendubot C.1 rig, ``b v + cf atan(100 v)`` with
+#: ``cf = (0.16, 0.12) N m``, ``b = 1e-3 N m s`` (shoulder, elbow), on eq. (7) by
+#: :func:`pendubot_gym.dynamics.friction.atan_law_coefficients`.
+_C1_FRICTION = {
+    joint: tuple(float(v) for v in atan_law_coefficients(1e-3, cf))
+    for joint, cf in (("actuated", 0.16), ("unactuated", 0.12))
+}
+
+#: Registered ids and the keyword arguments they pass to :class:`PendubotEnv`.
+ENV_IDS: dict[str, dict] = {
+    "pendubot_gym/PendubotSwingUp-v0": {"task": "swing_up"},
+    "pendubot_gym/PendubotBalance-v0": {"task": "balance"},
+    "pendubot_gym/PendubotSwingUpRandomized-v0": {"task": "swing_up", "randomize": True},
+    "pendubot_gym/PendubotBalanceRandomized-v0": {"task": "balance", "randomize": True},
+    # Issue 12's scenario: RealAIGym's C.1 rig at their settings (6 N m, 2 ms, RK4 at 2 ms, start
+    # at rest, their final-state box), its identified friction on both joints, every coefficient
+    # x log-U[0.5, 2] per episode; 10 s = 5000 steps.
+    "pendubot_gym/PendubotC1SwingUpFriction-v0": {
+        "task": "swing_up", "params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "sim_dt": 0.002,
+        "init_noise": 0.0, "upright_region": (0.35, 0.35, 1.0, 1.0), "friction": _C1_FRICTION,
+        "randomize": {"friction": {"actuated": (0.5, 2.0), "unactuated": (0.5, 2.0)}, "distribution": "log-uniform"},
+    },
+}
+#: Episode lengths (steps) other than the 1000 of 10 ms.
+_MAX_EPISODE_STEPS = {"pendubot_gym/PendubotC1SwingUpFriction-v0": 5000}
+
+
+def register() -> None:
+    """Register every id of :data:`ENV_IDS` with Gymnasium (ids already registered are kept)."""
+    for env_id, kwargs in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point="pendubot_gym.envs.env:PendubotEnv",
+                vector_entry_point="pendubot_gym.envs.vector_env:PendubotVectorEnv",
+                max_episode_steps=_MAX_EPISODE_STEPS.get(env_id, 1000),
+                kwargs=dict(kwargs),
+            )
+
+

@@ -1,1 +1,0 @@
-"""Evaluation of pendubot policies: trajectory metrics (and, later, protocols and reports)."""

@@ -1,0 +1,905 @@
+"""Write the comparison report: ``report.md``, ``results.json``, one CSV per table, PNG plots.
+
+:func:`write_report` takes the dict :mod:`pendubot_gym.cli.compare` builds (``plant``,
+``config`` — with ``protocol``, the plant in words —, ``categories`` —
+``protocol.describe_category`` of each —, ``policies`` — ``{spec: protocol.summarize(...)}``
+with the tasks each policy was run on —, ``trajectories``, ``balance_trajectories``,
+``timing``, ``speedup``, ``labels``) and writes everything into one folder.
+
+What a reader needs is in ``report.md`` itself: the protocol in words, every table's columns
+defined (:data:`DEFINITIONS`; a test checks every header has one), the sample size of every
+number (successes as ``k/N``; plots say how many runs a point stands for), and a policy appears
+only in the tables of the tasks it was built for (a balance-only model: the balance table). The
+discussion sentences are generated from the numbers only.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pendubot_gym.benchmarks.comparison import ELBOW_SWEEPS, NOISE_CATEGORIES, ROBUSTNESS
+from pendubot_gym.rollout.metrics import V2_NORMALISATION, break_at_wraps
+
+__all__ = ["write_report", "summary_rows", "robustness_rows", "balance_rows", "DEFINITIONS", "category_figure",
+           "elbow_coulomb_figure", "trajectory_figure", "discussion"]
+
+SUMMARY_COLUMNS = [
+    ("policy", "policy"),
+    ("nominal_count", "nominal swing-up"),
+    ("randomized_count", "rand. friction swing-up"),
+    ("hardware_count", "hardware friction swing-up"),
+    ("time_to_balance", "time to balance (s, median)"),
+    ("swing_up_time", "swing-up time v2 (s, median)"),
+    ("energy", "energy (J)"),
+    ("max_torque", "max torque (N m)"),
+    ("integrated_torque", "integrated torque (N m s)"),
+    ("torque_cost", "torque cost (N² m² s)"),
+    ("torque_smoothness", "smoothness (N m)"),
+    ("velocity_cost", "velocity cost (rad²/s)"),
+    ("limit_cycle_qa_mrad", "limit cycle qa (mrad)"),
+    ("limit_cycle_qu_mrad", "limit cycle qu (mrad)"),
+    ("v2_score", "v2 score (nominal)"),
+    ("robustness_score", "robustness (7)"),
+    ("robustness_score_v2_six", "robustness (v2 six)"),
+]
+
+BALANCE_COLUMNS = [
+    ("policy", "policy"),
+    ("balance_count", "balance"),
+    ("balance_randomized_count", "rand. friction balance"),
+    ("falls", "falls (nominal / rand.)"),
+    ("limit_cycle_qa_mrad", "limit cycle qa (mrad)"),
+    ("limit_cycle_qu_mrad", "limit cycle qu (mrad)"),
+    ("integrated_torque", "integrated torque (N m s)"),
+    ("torque_smoothness", "smoothness (N m)"),
+]
+
+CATEGORY_COLUMNS = [
+    ("name", "category"),
+    ("task", "task"),
+    ("description", "what is varied"),
+    ("levels", "levels"),
+    ("runs_per_level", "runs per level"),
+    ("runs", "runs"),
+    ("score", "score"),
+    ("realaigym", "vs RealAIGym v2"),
+]
+
+_V2 = ", ".join(f"{k.replace('_', ' ')} {v:g}" for k, v in V2_NORMALISATION.items())
+
+#: What every column of every table means (keyed by the header as printed).
+DEFINITIONS: dict[str, str] = {
+    "policy": "the policy spec as `--policies` takes it: `reference` (the paper's controller: robust energy "
+              "swing-up, disturbance observer, observer-based LQR balancing), `reference:lqr` (the same without the "
+              "observer), `reference:plain` (the plain energy swing-up of [11] with LQR), a model folder (a trained "
+              "SB3 policy), `hybrid:<folder>` (that model's swing-up handing over to the reference's balancing).",
+    "category": "a set of runs with one thing varied (rows of the categories table).",
+    "task": "swing-up: from hanging, swing up and balance; balance: start upright and stay there.",
+    "what is varied": "the perturbation and its range.",
+    "levels": "the number of distinct values of the varied quantity; `5 × 21`: 21 values for each of 5 "
+              "sub-parameters varied one at a time; `random draws`: every run draws its own perturbation.",
+    "runs per level": "seeded episodes at each level; 1 means every plotted point and every table entry per level is "
+                      "a single episode (pass or fail).",
+    "runs": "episodes in the category (per policy).",
+    "score": "how the category's robustness score is computed from its runs.",
+    "vs RealAIGym v2": "how the category differs from the same category of RealAIGym's robustness benchmark v2.",
+    "nominal swing-up": "successful episodes / episodes of the `nominal` category (swing-up on the nominal plant).",
+    "rand. friction swing-up": "successful episodes / episodes of `friction_randomized` (swing-up, every shoulder "
+                               "friction coefficient scaled by a log-uniform draw in [0.5, 2] per episode).",
+    "hardware friction swing-up": "successful episodes / episodes of `hardware_friction` (swing-up with DFKI's "
+                                  "identified friction of the C.1 rig on both joints, every coefficient scaled by a "
+                                  "log-uniform draw in [0.5, 2] per episode; issue 12).",
+    "time to balance (s, median)": "when the arm arrives for good: the start of the final uninterrupted stretch of "
+                                   "control steps with the true state inside the success box (to the end of the "
+                                   "episode); median over the successful nominal episodes.",
+    "swing-up time v2 (s, median)": "RealAIGym's swing-up time: the start of the final uninterrupted stretch with "
+                                    "the tip of link 2 above 90 % of l1 + l2; median over the successful nominal "
+                                    "episodes. It is earlier than the time to balance because the tip is high "
+                                    "before the speeds have settled inside the box.",
+    "energy (J)": "RealAIGym's energy, the sum over control steps of |Δqa τ| (the motor's mechanical work); mean "
+                  "over the successful episodes (here and in every metric column below).",
+    "max torque (N m)": "largest |τ| of the shoulder torque in the episode.",
+    "integrated torque (N m s)": "the sum of |τ| dt over the episode.",
+    "torque cost (N² m² s)": "RealAIGym's torque cost, the sum of τ² dt.",
+    "smoothness (N m)": "RealAIGym's torque smoothness, the standard deviation of the torque's changes between "
+                        "control steps; lower is smoother.",
+    "velocity cost (rad²/s)": "RealAIGym's velocity cost, the sum of (dqa² + dqu²) dt.",
+    "limit cycle qa (mrad)": "half the peak-to-peak of qa − π/2 over the last 2 s of each successful episode (the "
+                             "amplitude of the residual oscillation at the top, which friction drives under plain "
+                             "LQR), mean over the successes.",
+    "limit cycle qu (mrad)": "the same for the elbow angle qu.",
+    "v2 score (nominal)": f"RealAIGym's v2 performance score of each nominal episode, success × (1 − 1/5 Σ "
+                          f"tanh(π c_i / n_i)) over the five criteria c_i with normalisers n_i ({_V2}), 0 for a "
+                          "failed episode; mean over all nominal episodes, so failures count as 0. 1 is the best.",
+    "robustness (7)": "the mean of the seven robustness category scores of the next table (`mean (7)` there).",
+    "robustness (v2 six)": "the mean over the six categories RealAIGym's robustness benchmark v2 has, leaving out our "
+                           "`friction` category (`mean (v2 six)` there). Its levels are those of the categories "
+                           "table, so it is not the number of RealAIGym's leaderboard (another arm, another "
+                           "control period, two categories with other levels).",
+    "mean (7)": "the mean of the seven category scores of the row.",
+    "mean (v2 six)": "the mean of the six RealAIGym v2 categories (all but `friction`).",
+    "all": "successful runs (or runs that kept the arm up) / runs over the seven robustness categories.",
+    "balance": "successful episodes / episodes of the `balance` category (start upright, each coordinate perturbed "
+               "by up to 0.05, nominal plant); an episode that leaves 0.8 rad of upright in either angle at any step "
+               "fails, as the Balance ids end it.",
+    "rand. friction balance": "the same with the randomised shoulder friction (`balance_friction_randomized`).",
+    "falls (nominal / rand.)": "episodes of the two balance categories in which the arm fell (left the 0.8 rad fall "
+                               "limits); the other failures stayed up but outside the success box.",
+}
+for _c in ROBUSTNESS:
+    DEFINITIONS.setdefault(_c, f"the score of category `{_c}` (categories table: what it varies, its levels, runs "
+                               "and scoring); in the count tables, its successful runs (or runs that kept the arm up) "
+                               "/ runs.")
+
+
+def _fmt(v: Any, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    a = abs(v)
+    if a != 0 and (a < 1e-3 or a >= 1e4):
+        return f"{v:.2e}"
+    return f"{v:.{digits}g}" if a < 1 else f"{v:.{digits + 1}g}"
+
+
+def _count(cat: dict[str, Any] | None) -> str | None:
+    return None if not cat else f"{cat['successes']}/{cat['runs']}"
+
+
+def _tasks(s: dict[str, Any]) -> list[str]:
+    return list(s.get("tasks", ["swing_up", "balance"]))
+
+
+def _swing_up_policies(data: dict[str, Any]) -> list[str]:
+    return [p for p, s in data["policies"].items() if "swing_up" in _tasks(s) and "nominal" in s["categories"]]
+
+
+def summary_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per policy built for the swing-up: nominal metrics (over the nominal successes)."""
+    rows = []
+    for spec in _swing_up_policies(data):
+        s = data["policies"][spec]
+        cats = s["categories"]
+        nom = cats.get("nominal", {})
+        m = nom.get("metrics_over_successes", {})
+        rows.append({
+            "policy": spec,
+            "nominal_success": nom.get("success"),
+            "nominal_count": _count(nom),
+            "randomized_success": cats.get("friction_randomized", {}).get("success"),
+            "randomized_count": _count(cats.get("friction_randomized")),
+            "hardware_success": cats.get("hardware_friction", {}).get("success"),
+            "hardware_count": _count(cats.get("hardware_friction")),
+            "time_to_balance": m.get("time_to_balance"),
+            "swing_up_time": m.get("swing_up_time"),
+            "energy": m.get("energy"),
+            "max_torque": m.get("max_torque"),
+            "integrated_torque": m.get("integrated_torque"),
+            "torque_cost": m.get("torque_cost"),
+            "torque_smoothness": m.get("torque_smoothness"),
+            "velocity_cost": m.get("velocity_cost"),
+            "limit_cycle_qa_mrad": _mrad(m.get("limit_cycle_qa")),
+            "limit_cycle_qu_mrad": _mrad(m.get("limit_cycle_qu")),
+            "v2_score": nom.get("v2_score_mean"),
+            "robustness_score": s.get("robustness_score"),
+            "robustness_score_v2_six": s.get("robustness_score_v2_six"),
+        })
+    return rows
+
+
+def _mrad(v: float | None) -> float | None:
+    return None if v is None else 1e3 * v
+
+
+def robustness_rows(data: dict[str, Any], key: str = "score") -> list[dict[str, Any]]:
+    """One row per policy run on the robustness benchmark: category scores (``key="score"``),
+    successes ``k/N`` (``key="count"``), runs that kept the arm up ``k/N`` (``key="held"``) or
+    success fractions (``key="success"``, for the CSV)."""
+    rows = []
+    for spec in _swing_up_policies(data):
+        s = data["policies"][spec]
+        cats = s["categories"]
+        if not any(c in cats for c in ROBUSTNESS):
+            continue
+        row: dict[str, Any] = {"policy": spec}
+        for c in ROBUSTNESS:
+            if c in cats:
+                if key == "count":
+                    row[c] = _count(cats[c])
+                elif key == "held":
+                    row[c] = f"{cats[c].get('held', 0)}/{cats[c]['runs']}"
+                else:
+                    row[c] = cats[c][key]
+        if key == "score":
+            row["mean (7)"] = s.get("robustness_score")
+            row["mean (v2 six)"] = s.get("robustness_score_v2_six")
+        elif key in ("count", "held"):
+            ok = sum(cats[c]["successes" if key == "count" else "held"] for c in ROBUSTNESS if c in cats)
+            n = sum(cats[c]["runs"] for c in ROBUSTNESS if c in cats)
+            row["all"] = f"{ok}/{n}"
+        else:
+            vals = [row[c] for c in ROBUSTNESS if c in row]
+            row["mean"] = float(np.mean(vals)) if vals else None
+        rows.append(row)
+    return rows
+
+
+def balance_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per policy run on the balance task (metrics over the nominal balance successes)."""
+    rows = []
+    for spec, s in data["policies"].items():
+        cats = s["categories"]
+        bal = cats.get("balance")
+        if not bal:
+            continue
+        rnd = cats.get("balance_friction_randomized", {})
+        m = bal.get("metrics_over_successes", {})
+        rows.append({
+            "policy": spec,
+            "balance_success": bal.get("success"),
+            "balance_count": _count(bal),
+            "balance_randomized_success": rnd.get("success"),
+            "balance_randomized_count": _count(rnd),
+            "falls": f"{bal.get('falls', 0)} / {rnd.get('falls', 0) if rnd else '—'}",
+            "limit_cycle_qa_mrad": _mrad(m.get("limit_cycle_qa")),
+            "limit_cycle_qu_mrad": _mrad(m.get("limit_cycle_qu")),
+            "integrated_torque": m.get("integrated_torque"),
+            "torque_smoothness": m.get("torque_smoothness"),
+        })
+    return rows
+
+
+def _markdown(rows: list[dict[str, Any]], headers: list[tuple[str, str]] | None = None) -> str:
+    if not rows:
+        return "(no rows)\n"
+    headers = headers or [(k, k) for k in rows[0]]
+    out = ["| " + " | ".join(h for _, h in headers) + " |", "|" + "---|" * len(headers)]
+    for r in rows:
+        out.append("| " + " | ".join(_fmt(r.get(k)).replace("|", "/") for k, _ in headers) + " |")
+    return "\n".join(out) + "\n"
+
+
+def _csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    if not rows:
+        return
+    keys = list(rows[0])
+    for r in rows[1:]:
+        keys += [k for k in r if k not in keys]
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _level_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+    rows = []
+    for spec, s in data["policies"].items():
+        for c, v in s["categories"].items():
+            for lv in v["levels"]:
+                rows.append({"policy": spec, "category": c, **lv})
+    return rows
+
+
+# -- plots ------------------------------------------------------------------------------------------
+
+_OK, _FAIL, _UP = "#1b7837", "#c51b7d", "#e08214"  # green / magenta / orange (apart for red-green blindness too)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _category_levels(data: dict[str, Any], c: str, specs: list[str]) -> tuple[list[str], dict[str, dict]]:
+    subs: list[str] = []
+    per_policy = {p: data["policies"][p]["categories"].get(c) for p in specs}
+    for v in per_policy.values():
+        for lv in (v or {}).get("levels", []):
+            if lv["sub"] not in subs:
+                subs.append(lv["sub"])
+    return subs, per_policy
+
+
+#: categories plotted in other units than their levels' SI ones: (factor, axis label)
+_PLOT_UNITS = {"delay": (1e3, "delay (ms)")}
+
+
+def category_figure(data: dict[str, Any], c: str) -> tuple[Any, str] | None:
+    """The figure of robustness category ``c`` and its caption, or None when no policy ran it.
+
+    Categories with one run per level: pass/fail marks, one row per policy and one panel per
+    sub-parameter (no fraction is drawn from a single run). Categories with repeats: the success
+    fraction of each level, one panel per policy (small multiples, no offsets), with the number
+    of runs per point in the title."""
+    plt = _pyplot()
+    specs = [p for p in _swing_up_policies(data) if c in data["policies"][p]["categories"]]
+    if not specs:
+        return None
+    subs, per_policy = _category_levels(data, c, specs)
+    scale, label = _PLOT_UNITS.get(c, (1.0, data.get("labels", {}).get(c, "level")))
+    if scale != 1.0:
+        per_policy = {p: {**v, "levels": [{**lv, "level": lv["level"] * scale} for lv in v["levels"]]}
+                      for p, v in per_policy.items()}
+    runs = sorted({lv["runs"] for v in per_policy.values() for lv in v["levels"]})
+    if runs == [1]:
+        return _pass_fail_figure(plt, data, c, specs, subs, per_policy, label)
+    if len(subs) > 1:
+        return _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label)
+    return _fraction_figure(plt, data, c, specs, per_policy, label, runs)
+
+
+def _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label):
+    """One panel per sub-parameter, the success fraction of each policy against the level; the
+    panel's title names its runs per level (the friction category: one run per level on the
+    shoulder, repeats on the elbow, whose levels are in their own units)."""
+
+    elbow_subs = {name for name, _, _ in ELBOW_SWEEPS}
+    ncol = min(3, len(subs))
+    nrow = -(-len(subs) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.9 * ncol + 0.4, 2.6 * nrow + 1.2), squeeze=False, sharey=True,
+                             layout="constrained")
+    flat = list(axes.flat)
+    for ax in flat[len(subs):]:
+        ax.set_visible(False)
+    for ax, sub in zip(flat, subs, strict=False):
+        n = set()
+        for k, p in enumerate(specs):
+            lv = sorted((r for r in per_policy[p]["levels"] if r["sub"] == sub), key=lambda r: r["level"])
+            if not lv:
+                continue
+            n.update(r["runs"] for r in lv)
+            ax.plot([r["level"] for r in lv], [r["success"] for r in lv], "o-", color=f"C{k % 10}", ms=3.5, lw=1.0,
+                    label=p if sub == subs[0] else None)
+        ax.set_ylim(-0.05, 1.05)
+        runs = "-".join(str(v) for v in sorted(n))
+        ax.set_title(f"{sub} ({runs} run{'s' if runs != '1' else ''} per level)", fontsize=8)
+        ax.set_xlabel(sub if sub in elbow_subs else label, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=7)
+    for row in axes:
+        row[0].set_ylabel("fraction of the runs", fontsize=8)
+    fig.legend(loc="outside lower center", ncol=min(4, len(specs)), fontsize=7, frameon=False)
+    fig.suptitle(f"{c} ({data['plant']}): success against each sub-parameter, every policy", fontsize=10)
+    caption = (f"Category `{c}`: the fraction of successful runs at each level of each sub-parameter (panels; runs "
+               f"per level in each title), one line per policy")
+    return fig, caption
+
+
+def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
+    """Success against the elbow's Coulomb friction (the friction category's elbow sweep), every
+    swing-up policy on one axes; None when no policy ran it."""
+
+    sub = ELBOW_SWEEPS[0][0]
+    specs = [p for p in _swing_up_policies(data) if "friction" in data["policies"][p]["categories"]]
+    lines = {}
+    for p in specs:
+        lv = sorted((r for r in data["policies"][p]["categories"]["friction"]["levels"] if r["sub"] == sub),
+                    key=lambda r: r["level"])
+        if lv:
+            lines[p] = lv
+    if not lines:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    # policies often coincide (all succeed at 0, all fail beyond): open markers shrinking in the
+    # drawing order and distinct line styles keep every one of them visible where they overlap
+    markers, styles = "osD^vPX*", ("-", "--", "-.", ":")
+    n = len(lines)
+    for k, (p, lv) in enumerate(lines.items()):
+        ax.plot([r["level"] for r in lv], [r["success"] for r in lv], color=f"C{k % 10}",
+                marker=markers[k % len(markers)], ls=styles[k % len(styles)], mfc="none",
+                ms=4.0 + 6.0 * (n - 1 - k) / max(n - 1, 1), lw=1.2, label=p)
+    runs = "-".join(str(v) for v in sorted({r["runs"] for lv in lines.values() for r in lv}))
+    ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m; g5 = 200/pi; the plant's own friction kept)",
+                  fontsize=8)
+    ax.set_ylabel("fraction of the runs")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"Success against friction on the passive joint ({data['plant']}, {runs} runs per level)", fontsize=10)
+    caption = (f"Success against the elbow's Coulomb friction 0-0.3 N m for every swing-up policy ({runs} runs per "
+               "level; the friction category's elbow sweep; coinciding policies overlap, each with its own marker "
+               "and line style; `levels.csv` has every value)")
+    return fig, caption
+
+
+def _pass_fail_figure(plt, data, c, specs, subs, per_policy, label):
+    ncol = min(3, len(subs))
+    nrow = -(-len(subs) // ncol)
+    width = max(3.6 * ncol, 6.0) + 3.2
+    fig, axes = plt.subplots(nrow, ncol, figsize=(width, 0.32 * len(specs) * nrow + 1.2 * nrow + 0.9),
+                             squeeze=False, sharey=True, layout="constrained")
+    flat = list(axes.flat)
+    for ax in flat[len(subs):]:
+        ax.set_visible(False)
+    for ax, sub in zip(flat, subs, strict=False):
+        for ip, p in enumerate(specs):
+            lv = sorted((r for r in per_policy[p]["levels"] if r["sub"] == sub), key=lambda r: r["level"])
+            x = np.array([r["level"] for r in lv])
+            ok = np.array([r["success"] >= 1.0 for r in lv], dtype=bool)
+            up = np.array([r.get("held", 0.0) >= 1.0 for r in lv], dtype=bool) & ~ok
+            y = np.full(x.size, float(ip))
+            ax.plot(x[ok], y[ok], "o", color=_OK, ms=5, ls="none")
+            ax.plot(x[up], y[up], "o", mfc="white", mec=_UP, mew=1.3, ms=5, ls="none")
+            ax.plot(x[~ok & ~up], y[~ok & ~up], "x", color=_FAIL, ms=5, mew=1.3, ls="none")
+        ax.set_yticks(range(len(specs)), specs, fontsize=7)
+        ax.set_ylim(len(specs) - 0.5, -0.5)
+        if len(subs) > 1:
+            ax.set_title(sub, fontsize=9)
+        ax.set_xlabel(label, fontsize=8)
+        ax.tick_params(axis="x", labelsize=7)
+        ax.grid(alpha=0.3, axis="x")
+    handles = [plt.Line2D([], [], marker="o", color=_OK, ls="none", label="success"),
+               plt.Line2D([], [], marker="o", mfc="white", mec=_UP, mew=1.3, ls="none",
+                          label="failure, arm kept up (a speed left the box)"),
+               plt.Line2D([], [], marker="x", color=_FAIL, ls="none", mew=1.3, label="failure")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    fig.suptitle(f"{c} ({data['plant']}): one episode per level and policy, each mark one run", fontsize=10)
+    caption = (f"Category `{c}`: every mark is one episode (one run per level and policy): a dot where it "
+               "succeeded, an open circle where it failed with both angles in the success box for the final window "
+               f"(a speed left the box), a cross where it failed otherwise, against the {label}")
+    return fig, caption
+
+
+def _fraction_figure(plt, data, c, specs, per_policy, label, runs):
+    ncol = min(3, len(specs))
+    nrow = -(-len(specs) // ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.7 * ncol + 0.4, 2.5 * nrow + 0.9), squeeze=False, sharey=True,
+                             sharex=True, layout="constrained")
+    flat = list(axes.flat)
+    for ax in flat[len(specs):]:
+        ax.set_visible(False)
+    noise = c in NOISE_CATEGORIES
+    for ax, p in zip(flat, specs, strict=False):
+        lv = sorted(per_policy[p]["levels"], key=lambda r: r["level"])
+        x = np.array([r["level"] for r in lv])
+        y = np.array([r["success"] for r in lv])
+        ax.plot(x, y, "-", color="0.55", lw=0.9)
+        if "held" in lv[0]:
+            h = np.array([r["held"] for r in lv])
+            ax.plot(x, h, "--", color="C0", lw=1.0, label="arm kept up" if p == specs[0] else None)
+        if noise:
+            passed = np.array([bool(r.get("passed")) for r in lv])
+            ax.plot(x[passed], y[passed], "o", color=_OK, ms=4.5, ls="none")
+            ax.plot(x[~passed], y[~passed], "o", mfc="white", mec=_FAIL, ms=4.5, ls="none")
+            ax.axhline(0.5, color="k", lw=0.6, ls=":")
+        else:
+            ax.plot(x, y, "o", color="0.3", ms=4, ls="none")
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_title(p, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.tick_params(labelsize=7)
+    for row in axes:
+        row[0].set_ylabel("fraction of the runs", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel(label, fontsize=8)
+    n = "-".join(str(r) for r in (runs[:1] + runs[-1:] if len(runs) > 1 else runs))
+    if noise:
+        handles = [plt.Line2D([], [], marker="o", color=_OK, ls="none", label="success, level passes (> 50 %)"),
+                   plt.Line2D([], [], marker="o", mfc="white", mec=_FAIL, ls="none", label="level fails"),
+                   plt.Line2D([], [], color="k", lw=0.6, ls=":", label="50 %"),
+                   plt.Line2D([], [], color="C0", lw=1.0, ls="--", label="fraction that kept the arm up")]
+        fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle(f"{c} ({data['plant']}): fractions of the {n} runs at each level, one panel per policy",
+                 fontsize=10)
+    caption = (f"Category `{c}`: the fraction of the {n} episodes at each level that succeeded, against the "
+               f"{label}, one panel per policy")
+    if noise:
+        caption += ("; filled: the level passes (more than 50 %, the v2 rule), open: it fails; dotted: 50 %; "
+                    "dashed: the fraction of runs that kept both angles in the success box for the final window "
+                    "(failures above it left the box by a speed only)")
+    return fig, caption
+
+
+def trajectory_figure(traj: dict[str, dict[str, Any]], title: str, mrad: bool = False) -> Any:
+    """Angles from upright (wrapped to [−π, π), the line broken at each wrap) and the shoulder
+    torque of one episode per policy; the legend sits above the panels. ``mrad``: angles in mrad
+    on an automatic scale (balancing), else in rad on [−π, π]."""
+    plt = _pyplot()
+    n = len(traj)
+    fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.9), squeeze=False, sharex=True, layout="constrained")
+    for row, (spec, tr) in enumerate(traj.items()):
+        t = np.asarray(tr["t"])
+        x = np.asarray(tr["states"])
+        u = np.asarray(tr["torque"])
+        ax = axes[row][0]
+        for k, (angle, name) in enumerate(((x[:, 0] - np.pi / 2, "qa − π/2"), (x[:, 1], "qu"))):
+            tt, yy = break_at_wraps(t, angle)
+            ax.plot(tt, 1e3 * yy if mrad else yy, color=f"C{k}", lw=1.0, label=name if row == 0 else None)
+        if mrad:
+            ax.set_ylabel("mrad")
+        else:
+            ax.set_ylim(-3.4, 3.4)
+            ax.set_yticks([-np.pi, 0, np.pi], ["−π", "0", "π"])
+            ax.set_ylabel("rad")
+        ax.set_title(f"{spec}: angles (seed {tr['seed']}, {'success' if tr['success'] else 'failure'})", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax = axes[row][1]
+        ax.plot(t, u, color="C2", lw=0.8)
+        ax.set_ylabel("N m")
+        ax.set_title(f"{spec}: shoulder torque", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[-1][0].set_xlabel("time (s)")
+    axes[-1][1].set_xlabel("time (s)")
+    fig.legend(loc="outside upper left", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
+    plt = _pyplot()
+    files = []
+    for c in ROBUSTNESS:
+        made = category_figure(data, c)
+        if made is None:
+            continue
+        fig, caption = made
+        name = f"success_{c}.png"
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        files.append((name, caption))
+    made = elbow_coulomb_figure(data)
+    if made is not None:
+        fig, caption = made
+        fig.savefig(out / "success_elbow_coulomb.png", dpi=110)
+        plt.close(fig)
+        files.append(("success_elbow_coulomb.png", caption))
+    for key, name, title, caption, mrad in (
+        ("trajectories", "trajectories.png", "Swing-up: the first nominal episode of each policy",
+         "Swing-up: the first nominal episode (seed shown) of each swing-up policy: angles from upright wrapped to "
+         "[−π, π) (left; the line breaks where an angle wraps) and the applied shoulder torque (right)", False),
+        ("balance_trajectories", "balance.png", "Balance: the first balance episode of each policy",
+         "Balance task: the first balance episode (seed shown) of each policy: angles from upright in mrad (left, "
+         "each panel on its own scale) and the applied shoulder torque (right)", True),
+    ):
+        traj = data.get(key) or {}
+        if traj:
+            fig = trajectory_figure(traj, title, mrad)
+            fig.savefig(out / name, dpi=100)
+            plt.close(fig)
+            files.append((name, caption))
+    return files
+
+
+# -- sentences --------------------------------------------------------------------------------------
+
+
+def discussion(data: dict[str, Any]) -> list[str]:
+    rows = {r["policy"]: r for r in summary_rows(data)}
+    pols = data["policies"]
+    out = []
+
+    def pct(v: float | None) -> str:
+        return "—" if v is None else f"{100 * v:.0f} %"
+
+    ok = [p for p, r in rows.items() if r["nominal_success"] is not None]
+    if ok:
+        top = max(rows[p]["nominal_success"] for p in ok)
+        best = [p for p in ok if rows[p]["nominal_success"] == top]
+        out.append(f"On the nominal plant the highest swing-up success ({pct(top)}) is reached by " +
+                   ", ".join(f"`{p}` (mean v2 score {_fmt(rows[p]['v2_score'])})" for p in best) + ".")
+        timed = [p for p in ok if rows[p]["time_to_balance"] is not None]
+        if timed:
+            fast = min(timed, key=lambda p: rows[p]["time_to_balance"])
+            slow = max(timed, key=lambda p: rows[p]["time_to_balance"])
+            out.append(f"The fastest to balance is `{fast}` (median {_fmt(rows[fast]['time_to_balance'])} s), "
+                       f"the slowest `{slow}` ({_fmt(rows[slow]['time_to_balance'])} s).")
+        failing = [p for p in ok if rows[p]["nominal_success"] < 0.5]
+        if failing:
+            out.append("Below 50 % nominal success: " + ", ".join(f"`{p}` ({pct(rows[p]['nominal_success'])})"
+                                                                 for p in failing) + ".")
+    rob = {p: pols[p].get("robustness_score") for p in rows if pols[p].get("robustness_score") is not None}
+    if rob:
+        order = sorted(rob, key=rob.get, reverse=True)
+        out.append("Robustness score (mean of the seven categories): " +
+                   ", ".join(f"`{p}` {rob[p]:.3f}" for p in order) + ".")
+        weakest: dict[str, list[str]] = {}
+        for p in order:
+            if not rob[p]:
+                continue
+            cats = {c: pols[p]["categories"][c]["score"] for c in ROBUSTNESS if c in pols[p]["categories"]}
+            worst = min(cats, key=cats.get)
+            weakest.setdefault(f"`{worst}` ({cats[worst]:.2f})", []).append(f"`{p}`")
+        for w, ps in weakest.items():
+            out.append(f"Weakest category of {', '.join(ps)}: {w}.")
+    groups = {
+        "reference variant": [p for p in rob if p.startswith("reference")],
+        "pure learner": [p for p in rob if not p.startswith(("reference", "hybrid"))],
+        "hybrid": [p for p in rob if p.startswith("hybrid")],
+    }
+    best = {g: max(ps, key=rob.get) for g, ps in groups.items() if ps}
+    if len(best) > 1:
+        out.append("Best robustness per kind: " + "; ".join(f"{g} `{p}` {rob[p]:.3f}" for g, p in best.items()) + ".")
+    if "reference" in rows and "reference:lqr" in rows:
+        a, b = rows["reference"]["limit_cycle_qa_mrad"], rows["reference:lqr"]["limit_cycle_qa_mrad"]
+        if a is not None and b is not None:
+            out.append(f"At the top the observer-based law leaves a limit cycle of {_fmt(a)} mrad in qa, LQR alone "
+                       f"{_fmt(b)} mrad (nominal successes).")
+    out += _paper_vs_learner(rows, pols, groups, rob)
+    for c in ROBUSTNESS:
+        fails = sum(pols[p]["categories"][c]["runs"] - pols[p]["categories"][c]["successes"] for p in rows
+                    if c in pols[p]["categories"])
+        up = sum(pols[p]["categories"][c].get("held", 0) - pols[p]["categories"][c]["successes"] for p in rows
+                 if c in pols[p]["categories"])
+        if fails and up / fails >= 0.5:
+            out.append(f"In `{c}`, {up} of the {fails} failed runs (all policies) kept both angles in the success "
+                       f"box for the final {_hold_words(data)}: they failed on a speed leaving the box, not by "
+                       "falling.")
+    none = [c for c in ROBUSTNESS if rows and all(pols[p]["categories"].get(c, {}).get("successes", 1) == 0
+                                                   for p in rows)]
+    if none:
+        out.append("No policy succeeds in any run of " + ", ".join(f"`{c}`" for c in none) +
+                   ": at these levels the category does not separate the policies.")
+    out += _balance_sentences(data)
+    return out
+
+
+def _balance_sentences(data: dict[str, Any]) -> list[str]:
+    rows = balance_rows(data)
+    if not rows:
+        return []
+    parts = [f"`{r['policy']}` {r['balance_count']}" + (f" ({r['balance_randomized_count']} with randomised friction)"
+                                                         if r["balance_randomized_count"] else "")
+             for r in rows]
+    return ["On the balance task (starting upright) the successes are: " + ", ".join(parts) + "."]
+
+
+def _paper_vs_learner(rows: dict[str, dict[str, Any]], pols: dict[str, Any], groups: dict[str, list[str]],
+                      rob: dict[str, float]) -> list[str]:
+    """The paper's controller (``reference``) against the best pure learner and the hybrid."""
+    learners = [p for p in groups.get("pure learner", []) if rows.get(p, {}).get("nominal_success") is not None]
+    if "reference" not in rows or not learners:
+        return []
+    ref = rows["reference"]
+    best = max(learners, key=lambda p: (rows[p]["nominal_success"], rob.get(p, 0.0)))
+    lrn = rows[best]
+
+    def pair(key: str, unit: str = "", pct: bool = False) -> str:
+        a, b = ref.get(key), lrn.get(key)
+        if pct:
+            return "—" if a is None or b is None else f"{100 * a:.0f} % vs {100 * b:.0f} %"
+        return f"{_fmt(a)} vs {_fmt(b)}{unit}"
+
+    out = [f"The paper's controller (`reference`) against the best pure learner (`{best}`): nominal success "
+           f"{pair('nominal_success', pct=True)}, randomised friction {pair('randomized_success', pct=True)}; "
+           f"median time to balance {pair('time_to_balance', ' s')}; torque smoothness "
+           f"{pair('torque_smoothness', ' N m')} (std of the torque steps, lower is smoother); limit cycle at the "
+           f"top {pair('limit_cycle_qa_mrad', ' mrad')} in qa; robustness {pair('robustness_score')}."]
+    better, worse, equal = [], [], []
+    for c in ROBUSTNESS:
+        sa = pols["reference"]["categories"].get(c, {}).get("score")
+        sb = pols[best]["categories"].get(c, {}).get("score")
+        if sa is None or sb is None:
+            continue
+        (equal if abs(sa - sb) < 1e-9 else better if sa > sb else worse).append(f"`{c}`")
+    parts = []
+    if better:
+        parts.append("the reference scores higher in " + ", ".join(better))
+    if worse:
+        parts.append("the learner in " + ", ".join(worse))
+    if equal:
+        parts.append("they tie in " + ", ".join(equal))
+    if parts:
+        out.append("Per robustness category " + "; ".join(parts) + ".")
+    hybrids = [p for p in groups.get("hybrid", []) if p in rows]
+    if hybrids:
+        h = rows[hybrids[0]]
+        out.append(f"The hybrid (`{hybrids[0]}`) swings up in a median {_fmt(h['time_to_balance'])} s to balance "
+                   f"(the learner {_fmt(lrn['time_to_balance'])} s, the reference {_fmt(ref['time_to_balance'])} s) "
+                   f"and balances with the observer: limit cycle {_fmt(h['limit_cycle_qa_mrad'])} mrad in qa "
+                   f"(learner {_fmt(lrn['limit_cycle_qa_mrad'])}, reference {_fmt(ref['limit_cycle_qa_mrad'])}); "
+                   f"robustness {_fmt(rob.get(hybrids[0]))}.")
+    return out
+
+
+# -- the report -------------------------------------------------------------------------------------
+
+
+def _hold_words(data: dict[str, Any]) -> str:
+    text = str(data.get("config", {}).get("success_rule", ""))
+    m = re.search(r"last ([0-9.]+) s", text)
+    return f"{float(m.group(1)):g} s" if m else "step"
+
+
+def _header(data: dict[str, Any]) -> list[str]:
+    cfg = data.get("config", {})
+    lines = [f"# Policy comparison on `{data['plant']}`", ""]
+    lines.append(f"Command: `{cfg.get('command', '')}`")
+    lines.append("")
+    if cfg.get("protocol"):
+        lines.append(str(cfg["protocol"]))
+        lines.append("")
+    pols = ", ".join(f"`{p}`" for p in cfg.get("policies", []))
+    lines.append(f"Policies: {pols}. Every run has its own seed (category number c, run i: seed {cfg.get('seed', 0)} "
+                 "+ 10000 c + i), so every number below is a function of the seed and the budget. Budget: "
+                 f"{cfg.get('episodes')} episodes per swing-up and balance category, {cfg.get('levels')} levels per "
+                 f"sweep, {cfg.get('repeats')} runs per noise level, {cfg.get('pulse_runs')} pulse runs.")
+    return lines
+
+
+def _limit_cycle_note(data: dict[str, Any]) -> str:
+    rows = {r["policy"]: r for r in summary_rows(data)}
+    lqr = rows.get("reference:lqr", {}).get("limit_cycle_qa_mrad")
+    here = f" (here {_fmt(lqr)} mrad in qa for `reference:lqr`)" if lqr is not None else ""
+    dt = data.get("config", {}).get("control_dt")
+    period = f"{1e3 * dt:g} ms" if dt else "the plant's control period"
+    return ("Why the limit cycle of LQR alone differs from the README's 15.6 / 17.9 mrad: that figure (the paper's "
+            "claim 1, agents/README.md) is at a 1 ms control period with the paper's continuous LQR design, started "
+            "near upright from the paper's initial state and measured over the last 5 s; this report runs at "
+            f"{period} with the default discrete design (dlqr on the sampled model) after a full swing-up and "
+            f"measures the last 2 s{here}.")
+
+
+def _definitions(headers: list[str], data: dict[str, Any]) -> list[str]:
+    lines = ["## What the columns mean", ""]
+    defs = dict(DEFINITIONS)
+    for c in data.get("categories", []):
+        if c["name"] in ROBUSTNESS:
+            defs[c["name"]] = (f"category `{c['name']}`: {c['description']} ({c['runs']} runs; score: {c['score']}). "
+                               "In the count tables: its successful runs / runs, or its runs that kept the arm up "
+                               "/ runs.")
+    seen = []
+    for h in headers:
+        if h in seen:
+            continue
+        seen.append(h)
+        lines.append(f"* **{h}**: {defs.get(h, '(no definition)')}")
+    lines += ["", "The success box is the set of states around upright given in the protocol paragraph at the top. "
+              "Metric columns are means (times: medians) over the successful episodes only, so they stand for "
+              "the numerator of the success column of their task; a dash means no successful episode.",
+              "", _limit_cycle_note(data), ""]
+    return lines
+
+
+def _load(v: float | None) -> str:
+    return "—" if v is None else f"{v:.2f}"
+
+
+def _appendix(data: dict[str, Any]) -> list[str]:
+    lines = ["## Appendix: timing and the batched speed-up", ""]
+    timing = data.get("timing", {})
+    if timing:
+        load = " / ".join(_load(timing.get(k)) for k in ("load_start", "load_end"))
+        lines.append(f"Machine: {timing.get('cores', '?')} logical cores; numba may use "
+                     f"{timing.get('numba_threads', '?')} threads, torch {timing.get('torch_threads', '?')}. "
+                     f"1-minute load average at the start of the command / after the last policy: {load} (other "
+                     "processes share the cores; timings are wall-clock and vary with the load).")
+        lines.append("")
+        lines.append(f"Total wall time {timing.get('total_s', 0):.1f} s (warm-up and every policy; the speed-up's "
+                     "loop below comes after it); per policy: " +
+                     ", ".join(f"`{p}` {t:.1f} s" for p, t in timing.get("per_policy_s", {}).items()) + ".")
+        lines.append("")
+    for sp in data.get("speedup", []):
+        steps = sp.get("control_steps", sp["env_steps"]) / sp["runs"]
+        thr = sp.get("threads", "?")
+        used = sp.get("threaded_runs")
+        if used is None:
+            way = f"numba threads {thr}"
+        elif used in (0, sp["runs"]):
+            way = (f"numba threads {thr}; at the end of the batch every env stepped "
+                   f"{'with threads' if used else 'serially'}")
+        else:
+            way = (f"numba threads {thr}; at the end of the batch {used} of the {sp['runs']} runs were in envs "
+                   "stepping with threads, the others serially")
+        fine = ""
+        if sp["env_steps"] != sp.get("control_steps", sp["env_steps"]):
+            fine = (f" ({sp['env_steps']:,} env steps: the delay runs step the plant {sp.get('substeps', '?')} times "
+                    "per control step)")
+        lines.append(
+            f"What was timed: the robustness benchmark of `{sp['policy']}` on `{sp['plant']}` — {sp['runs']} runs of "
+            f"{steps:.0f} control steps{fine} — as one batch inside the run above: building the "
+            f"batched envs, resetting them and stepping them with one `predict` per control step on all rows "
+            f"({way}). Wall time {sp['batched_s']:.2f} s, {sp['batched_per_run_ms']:.2f} ms per run.")
+        lines.append("")
+        lo = sp.get("load_loop_start")
+        hi = sp.get("load_loop_end")
+        lines.append(
+            f"Baseline: {sp['loop_runs']} of those runs (evenly over each category's levels, the same number per "
+            f"category), each stepped alone through `gym.make` in a Python loop with one `predict` per control step, "
+            f"serially, after the same warm-up: {sp['loop_s']:.2f} s, {sp['loop_per_run_ms']:.1f} ms per run on "
+            f"average (load average {_load(lo)} before, {_load(hi)} after). Same successes as in the batch on those "
+            f"runs: {'yes' if sp['same_success'] else 'no'}. The loop's time for all {sp['runs']} runs is estimated "
+            f"per category (its mean loop time per run × its runs): {sp['loop_estimate_full_s']:.1f} s.")
+        lines.append("")
+        lines.append(f"Speed-up (estimated loop time / batched time, the same runs): **{sp['ratio']:.0f}x**; "
+                     "both sides share the cores with whatever else runs (the load averages above), so the ratio "
+                     "moves with the load.")
+        per = sp.get("per_category")
+        if per:
+            lines.append("")
+            lines.append("Loop time per run by category: " + ", ".join(
+                f"`{c}` {v['loop_per_run_ms']:.0f} ms ({v['loop_runs']} timed of {v['runs']})" for c, v in per.items())
+                + ".")
+        if sp["plant"] == "dfki_c1":
+            ext = 1e3 * steps / 3000.0  # anchors.md: RealAIGym's pure-Python RK4 loop, about 3,000 steps/s
+            lines.append("")
+            lines.append(f"For scale (not measured in this run): RealAIGym's pure-Python simulator at about 3,000 "
+                         f"RK4 steps/s (anchors.md) would take about {ext:.0f} ms per run of {steps:.0f} steps, "
+                         f"{ext / sp['batched_per_run_ms']:.0f}x the batched time.")
+        lines.append("")
+    lines.append("CSV files: `summary.csv`, `robustness.csv` (scores), `robustness_success.csv` (success fractions), "
+                 "`balance.csv`, `categories.csv`, `levels.csv` (success per policy, category, sub-parameter and "
+                 "level); all numbers also in `results.json`.")
+    return lines
+
+
+def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
+    """Write ``report.md``, ``results.json``, CSVs and PNGs into ``out_dir``; returns ``report.md``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = summary_rows(data)
+    rob = robustness_rows(data)
+    counts = robustness_rows(data, key="count")
+    bal = balance_rows(data)
+    categories = data.get("categories", [])
+    _csv(out / "summary.csv", summary)
+    _csv(out / "robustness.csv", rob)
+    _csv(out / "robustness_success.csv", robustness_rows(data, key="success"))
+    _csv(out / "balance.csv", bal)
+    _csv(out / "categories.csv", categories)
+    _csv(out / "levels.csv", _level_rows(data))
+    figures = _plot_all(data, out)
+    json_data = {k: v for k, v in data.items() if k not in ("trajectories", "balance_trajectories")}
+    (out / "results.json").write_text(json.dumps(json_data, indent=1, default=float))
+
+    cfg = data.get("config", {})
+    lines = _header(data)
+    headers: list[str] = []
+
+    def table(rows: list[dict[str, Any]], cols: list[tuple[str, str]] | None) -> None:
+        cols = cols or ([(k, k) for k in rows[0]] if rows else [])
+        headers.extend(h for _, h in cols)
+        lines.append(_markdown(rows, cols))
+
+    if categories:
+        lines += ["", "## The categories", ""]
+        table(categories, CATEGORY_COLUMNS)
+    if cfg.get("notes"):
+        lines += ["Notes:", ""] + [f"* {n}" for n in cfg["notes"]] + [""]
+    if summary:
+        lines += ["## Swing-up on the nominal plant", "",
+                  "Successes are successful episodes / episodes; the metric columns are over the successful nominal "
+                  "episodes; the v2 score is over all of them.", ""]
+        table(summary, SUMMARY_COLUMNS)
+    if rob:
+        lines += ["## Swing-up robustness", "",
+                  "Scores per category (the noise categories: the fraction of levels with more than 50 % successes; "
+                  "the others: the fraction of successful runs):", ""]
+        table(rob, None)
+        lines += ["Successful runs / runs per category:", ""]
+        table(counts, None)
+        lines += ["Runs that kept the arm up / runs per category: both angles inside the success box for the final "
+                  f"{_hold_words(data)}, whatever the speeds (every success, and every failure caused by a speed "
+                  "leaving the box alone):", ""]
+        table(robustness_rows(data, key="held"), None)
+    if bal:
+        lines += ["## Balance", "",
+                  "Every policy that can balance, from upright (the balance task); metrics over the successful "
+                  "nominal balance episodes.", ""]
+        table(bal, BALANCE_COLUMNS)
+    lines += _definitions(headers, data)
+    lines += ["## Discussion (generated from the numbers above)", ""]
+    lines += [" ".join(discussion(data)), ""]
+    lines += ["## Figures", ""]
+    for name, caption in figures:
+        lines += [f"![{caption}]({name})", "", f"*{caption}.*", ""]
+    lines += _appendix(data)
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

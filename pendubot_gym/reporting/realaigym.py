@@ -1,0 +1,222 @@
+"""The comparison report of the ``realaigym-v2`` protocol: our policies beside RealAIGym's
+published leaderboard rows.
+
+:func:`evaluate` runs the simulation leaderboard v2 and the robustness leaderboard v2
+(:mod:`pendubot_gym.benchmarks.realaigym.protocol`) on each policy spec; :func:`write_report` writes
+``report.md`` (one table per leaderboard, ours and the published rows marked "published"),
+``results.json``, ``simulation.csv``, ``robustness.csv`` and ``swingup.png`` (each policy's
+simulation run: tip height and shoulder torque) into a folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pendubot_gym.benchmarks.realaigym import leaderboard as lb
+from pendubot_gym.benchmarks.realaigym import protocol as rp
+from pendubot_gym.benchmarks.realaigym import scoring as sc
+
+__all__ = ["DEFAULT_POLICIES", "build_policies", "evaluate", "write_report"]
+
+#: What ``--protocol realaigym-v2`` compares by default.
+DEFAULT_POLICIES = ("reference", "models/realaigym_trajopt_tvlqr", "models/realaigym_residual_ppo")
+
+_SIM_KEYS = ("success",) + sc.CRITERIA + ("score_v2", "score_v1")
+_CAT_LABELS = {"model": "model", "measurement_noise": "velocity noise", "u_noise": "torque noise",
+               "u_responsiveness": "torque response", "delay": "delay", "perturbation": "perturbations"}
+
+
+def build_policies(specs: Sequence[str]) -> dict[str, Any]:
+    """Each spec's policy (:func:`pendubot_gym.benchmarks.realaigym.protocol.make_policy`); the first bad
+    spec raises ``ValueError`` or ``FileNotFoundError`` naming it."""
+    out = {}
+    for spec in specs:
+        try:
+            out[spec] = rp.make_policy(spec)
+        except (ValueError, FileNotFoundError) as exc:
+            raise type(exc)(f"policy {spec!r}: {exc}") from exc
+    return out
+
+
+def evaluate(specs: Sequence[str] | Mapping[str, Any], seed: int = 0, parallel: bool = False,
+             progress: bool = False, robustness: bool = True, sample: int | None = None, loop_runs: int = 0,
+             include_rotor_inertia: bool = True) -> dict[str, Any]:
+    """Both leaderboards for every policy: ``{"policies": {spec: {...}}, "seed", ...}``.
+
+    ``specs``: policy specs, or a mapping of names to built policies (:func:`build_policies`).
+    ``sample``: robustness on that many runs per category only (a quick check, marked as such);
+    ``loop_runs`` > 0: that many runs of the first policy's robustness benchmark, spread over its
+    categories (at least one each), are also stepped one at a time
+    (:func:`pendubot_gym.benchmarks.realaigym.protocol.loop_check`): the same successes, and the batch's speed-up."""
+    policies = dict(specs) if isinstance(specs, Mapping) else build_policies(specs)
+    out: dict[str, Any] = {"protocol": "realaigym-v2", "seed": int(seed), "sample": sample, "policies": {},
+                           "loop_check": None}
+    for spec, policy in policies.items():
+        t0 = time.perf_counter()
+        sim = rp.simulation_benchmark(policy)
+        entry: dict[str, Any] = {
+            "simulation": {k: float(sim[k]) for k in _SIM_KEYS},
+            "trajectory": {"t": sim["t"], "x": sim["x"], "u": sim["u"]},
+        }
+        if robustness:
+            rob = rp.robustness_benchmark(policy, seed=seed, parallel=parallel, sample=sample,
+                                          include_rotor_inertia=include_rotor_inertia,
+                                          progress=f"{spec} | robustness" if progress else False)
+            entry["robustness"] = rob.scores()
+            entry["robustness_levels"] = {c: rob.level_table(c) for c in rp.CATEGORIES}
+            entry["robustness_runs"] = len(rob.runs)
+            entry["robustness_wall_s"] = rob.wall_time
+            entry["complete"] = rob.include_rotor_inertia and not rob.sampled
+            entry["include_rotor_inertia"] = rob.include_rotor_inertia
+            entry["sampled"] = rob.sampled
+            if loop_runs > 0 and out["loop_check"] is None:
+                per_category = max(1, loop_runs // len(rp.CATEGORIES))
+                out["loop_check"] = {"policy": spec, **rp.loop_check(policy, rob, per_category)}
+        entry["wall_s"] = time.perf_counter() - t0
+        out["policies"][spec] = entry
+    return out
+
+
+def _f(v: Any, digits: int) -> str:
+    return "" if v is None else f"{v:.{digits}f}"
+
+
+def _simulation_table(data: dict[str, Any]) -> str:
+    rows = []
+    for spec, e in data["policies"].items():
+        s = e["simulation"]
+        rows.append((f"`{spec}`", "ours", s["score_v2"], s["success"], s["swingup_time"], s["energy"], s["tau_cost"],
+                     s["tau_smoothness"], s["velocity_cost"], s["score_v1"]))
+    for name, r in lb.SIMULATION_V2.items():
+        rows.append((name, "published", r["score"], 1.0, r["swingup_time"], r["energy"], r["tau_cost"],
+                     r["tau_smoothness"], r["velocity_cost"], None))
+    rows.sort(key=lambda r: -r[2])
+    out = ["| policy | source | v2 score | success | swing-up (s) | energy (J) | torque cost (N² m² s) "
+           "| smoothness (N m) | velocity cost (rad²/s) | v1 score |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r[0]} | {r[1]} | **{r[2]:.3f}** | {r[3]:.0f} | {r[4]:.2f} | {r[5]:.2f} | {r[6]:.2f} "
+                   f"| {r[7]:.4f} | {r[8]:.1f} | {_f(r[9], 3)} |")
+    return "\n".join(out)
+
+
+def _robustness_table(data: dict[str, Any]) -> str:
+    rows = []
+    for spec, e in data["policies"].items():
+        if "robustness" in e:
+            note = " (sample)" if e.get("sampled") else ""
+            note += "" if e.get("include_rotor_inertia") else " (no Ir runs)"
+            rows.append((f"`{spec}`", "ours" + note, e["robustness"]))
+    for name, r in lb.ROBUSTNESS_V2.items():
+        rows.append((name, "published", r))
+    rows.sort(key=lambda r: -r[2]["overall"])
+    head = "| policy | source | " + " | ".join(_CAT_LABELS[c] for c in rp.CATEGORIES) + " | overall |"
+    out = [head, "|" + "---|" * (len(rp.CATEGORIES) + 3)]
+    for name, src, s in rows:
+        out.append(f"| {name} | {src} | " + " | ".join(f"{s[c]:.3f}" for c in rp.CATEGORIES)
+                   + f" | **{s['overall']:.3f}** |")
+    return "\n".join(out)
+
+
+def _plot(data: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for spec, e in data["policies"].items():
+        tr = e["trajectory"]
+        ax[0].plot(tr["t"], sc.end_effector_height(tr["x"]), label=spec)
+        ax[1].plot(tr["t"], tr["u"][:, 0], label=spec)
+    ax[0].axhline(0.45, color="k", lw=0.6, ls=":", label="threshold 0.45 m")
+    ax[0].set_ylabel("tip height (m)")
+    ax[1].set_ylabel("shoulder torque (N m)")
+    ax[1].set_xlabel("time (s)")
+    ax[1].set_xlim(0, 4)
+    ax[0].legend(fontsize=8, loc="lower right")
+    ax[0].set_title("Simulation leaderboard v2 run: C.1 model 1.0, 6 N m, RK4 at 2 ms, from hanging")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_report(data: dict[str, Any], out: str | Path, command: str | None = None) -> Path:
+    """``report.md``, ``results.json``, ``simulation.csv``, ``robustness.csv``, ``swingup.png``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _plot(data, out / "swingup.png")
+    with open(out / "simulation.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["policy", "source"] + list(_SIM_KEYS))
+        for spec, e in data["policies"].items():
+            w.writerow([spec, "ours"] + [e["simulation"][k] for k in _SIM_KEYS])
+        for name, r in lb.SIMULATION_V2.items():
+            w.writerow([name, "published", 1.0, r["swingup_time"], r["energy"], "", "", r["tau_cost"],
+                        r["tau_smoothness"], r["velocity_cost"], r["score"], ""])
+    with open(out / "robustness.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["policy", "source"] + list(rp.CATEGORIES) + ["overall"])
+        for spec, e in data["policies"].items():
+            if "robustness" in e:
+                w.writerow([spec, "ours"] + [e["robustness"][c] for c in rp.CATEGORIES + ("overall",)])
+        for name, r in lb.ROBUSTNESS_V2.items():
+            w.writerow([name, "published"] + [r[c] for c in rp.CATEGORIES + ("overall",)])
+    lines = [
+        "# RealAIGym pendubot leaderboards v2 (`realaigym-v2`)", "",
+        f"Command: `{command}`" if command else "", "",
+        "RealAIGym's simulation and robustness leaderboards v2 as their code runs them "
+        "(`pendubot_gym.benchmarks.realaigym`; README \"RealAIGym protocols\"): design C.1 model 1.0 with their identified "
+        "parameters, motor inertia and friction zero, 6 N m on the shoulder, one RK4 step of 2 ms per control step, "
+        "10 s from hanging at rest. Rows marked *published* are RealAIGym's numbers from their leaderboard pages "
+        f"({lb.SOURCE}), not rerun here.", "",
+        "## Simulation leaderboard v2", "",
+        "Score v2 = success × (1 − ⅕ Σ tanh(π c / n)) over swing-up time, energy, torque cost, smoothness and "
+        "velocity cost, n = 20 / 60 / 20 / 0.1 / 400; v1 beside it for our runs.", "",
+        _simulation_table(data), "",
+        "![tip height and shoulder torque of each policy's simulation run](swingup.png)", "",
+    ]
+    if any("robustness" in e for e in data["policies"].values()):
+        lines += [
+            "## Robustness leaderboard v2", "",
+            "Success: the final state within (0.35, 0.35, 1, 1) of upright. Model: ten parameters one at a time, 21 "
+            "values each (score = successes / runs); noise: 21 levels × 10 runs, a level passes above 50 %; torque "
+            "response and delay: 21 runs; perturbations: 50 profiles. Overall = mean of the six. "
+            f"Noise draws and perturbation profiles: seed {data['seed']}.", "",
+            _robustness_table(data), "",
+        ]
+        if any(e.get("sampled") for e in data["policies"].values()):
+            lines += [f"**Quick check, not the leaderboard**: our robustness rows ran {data.get('sample')} runs of "
+                      "each category (spread over its levels), so their scores are not comparable with the "
+                      "published rows; run without `--quick` for the benchmark's runs.", ""]
+        if not all(e.get("include_rotor_inertia", False) for e in data["policies"].values() if "robustness" in e):
+            lines += ["Rows marked *no Ir runs*: their model category ran 189 of its 210 runs, without the 21 "
+                      "rotor-inertia (Ir 0–1e-4) runs; the published rows include them.", ""]
+        lines += ["Wall time of the robustness benchmark per policy: " + ", ".join(
+            f"`{s}` {e['robustness_wall_s']:.1f} s ({e['robustness_runs']} runs)"
+            for s, e in data["policies"].items() if "robustness" in e) + " (RealAIGym: 1–6 h).", ""]
+        lc = data.get("loop_check")
+        if lc:
+            lines += [f"One run at a time (their `Simulator`'s loop) on {lc['loop_runs']} of the {lc['runs']} runs of "
+                      f"`{lc['policy']}` (spread over every category): "
+                      + ("the same successes as the batch" if lc["same_success"]
+                         else "**successes differ from the batch**") +
+                      f"; {lc['loop_per_run_ms']:.0f} ms per run against {lc['batched_per_run_ms']:.1f} ms batched: "
+                      f"all {lc['runs']} runs one at a time would take about {lc['loop_estimate_full_s']:.0f} s, "
+                      f"{lc['ratio']:.0f}× the batch.", ""]
+    (out / "report.md").write_text("\n".join(lines))
+    js = {"protocol": data["protocol"], "seed": data["seed"], "sample": data.get("sample"), "command": command,
+          "loop_check": data.get("loop_check"), "policies": {}}
+    for spec, e in data["policies"].items():
+        js["policies"][spec] = {k: v for k, v in e.items() if k != "trajectory"}
+    js["published"] = {"simulation_v2": lb.SIMULATION_V2, "robustness_v2": lb.ROBUSTNESS_V2,
+                       "real_hardware_v2": lb.REAL_HARDWARE_V2, "source": lb.SOURCE}
+    (out / "results.json").write_text(json.dumps(js, indent=2, default=lambda o: o.tolist()
+                                                 if isinstance(o, np.ndarray) else float(o)) + "\n")
+    return out / "report.md"

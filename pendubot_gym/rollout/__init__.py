@@ -1,0 +1,1 @@
+"""Running policies on envs: the batched rollout loop, success rules and trajectory metrics."""

@@ -1,0 +1,2 @@
+"""Training learners: RL Zoo-format configs to SB3 runs, sweeps, the residual's env and trajectory
+optimisation."""

@@ -1,0 +1,278 @@
+"""Workers of a sweep: the grid's cells as Optuna trials, pulled until every cell is complete.
+
+The protocol (every worker runs the same code on the same study, in any process or machine):
+
+1. :func:`open_study` creates or loads the study and stores the grid in it (a worker with
+   another grid is refused); :func:`enqueue_missing` enqueues (``study.enqueue_trial``) every cell
+   that has no COMPLETE, WAITING or RUNNING trial, its key in the trial's user attr ``cell``.
+   Two workers starting together may both enqueue a cell; step 3 makes the copy a no-op.
+2. :func:`run_worker` loops: fail stale trials (Optuna's heartbeat; each failed one is re-queued as a
+   WAITING copy by ``RetryHeartbeatStaleTrialCallback``), stop when every cell has a COMPLETE
+   trial, else take a WAITING trial (``study.optimize(n_trials=1)``: ``study.ask`` pops one
+   atomically, the heartbeat thread runs while the cell does), or wait while other workers run
+   the last cells.
+3. A popped trial is skipped (state PRUNED, user attr ``skipped``, printed) when its cell already
+   has a COMPLETE trial or a WAITING / RUNNING trial of a lower number: of several live copies of a
+   cell only the lowest-numbered runs, so no cell runs twice to completion.
+4. The cell trains through scripts/train.py's ``main`` (its recorded command and record.json)
+   into ``<out>/<cell key>/trial-<number>/`` (one folder per attempt: a worker declared stale
+   while still alive cannot overwrite its successor's files), then is evaluated on the grid's
+   fixed evaluation set. Its results go to the trial's user attrs (``train``, ``evaluation``,
+   ``artefacts``, ``worker``) and value (nominal success fraction), and to ``sweep_cell.json``.
+
+A cell whose training raises is FAIL (the worker goes on with other cells and reports it); a new
+``run`` re-enqueues it.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import socket
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pendubot_gym
+from pendubot_gym.training.sweep.evaluation import LADDER, evaluate_model
+from pendubot_gym.training.sweep.grid import Cell, Grid
+from pendubot_gym.training.sweep.storage import _quiet
+
+__all__ = ["open_study", "enqueue_missing", "cell_trials", "cell_status", "run_worker", "fail_running",
+           "train_module", "GRID_ATTR"]
+
+#: study user attr holding the grid's canonical JSON
+GRID_ATTR = "sweep_grid"
+
+
+def train_module() -> Any:
+    """scripts/train.py of this checkout as a module (the sweep trains through its ``main``)."""
+    path = Path(pendubot_gym.__file__).resolve().parents[1] / "scripts" / "train.py"
+    if not path.exists():
+        raise FileNotFoundError(f"{path} not found: sweeps run from a source checkout of pendubot-gym")
+    name = "pendubot_sweep_train_script"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    sys.modules[name] = module
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return module
+
+
+def open_study(storage: Any, grid: Grid) -> Any:
+    """The study of ``grid`` on ``storage`` (created when missing), holding the grid's JSON;
+    ``ValueError`` when the study holds another grid."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(study_name=grid.study, storage=storage, direction="maximize", load_if_exists=True)
+    stored = study.user_attrs.get(GRID_ATTR)
+    mine = grid.to_json()
+    if stored is None:
+        study.set_user_attr(GRID_ATTR, mine)
+    elif stored != mine:
+        old, new = json.loads(stored), json.loads(mine)
+        diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        raise ValueError(f"study {grid.study!r} on this storage holds another grid (fields differ: {', '.join(diff)}); "
+                         "give the study another name or use the grid it was created with")
+    return study
+
+
+def cell_trials(study: Any, grid: Grid) -> dict[str, list[Any]]:
+    """``{cell key: its trials (FrozenTrial), in number order}`` for every cell of the grid."""
+    out: dict[str, list[Any]] = {c.key(): [] for c in grid.cells()}
+    for t in study.get_trials(deepcopy=False):
+        key = t.user_attrs.get("cell")
+        if key in out:
+            out[key].append(t)
+    return out
+
+
+def _states(trials: list[Any]) -> set[str]:
+    return {t.state.name for t in trials}
+
+
+def enqueue_missing(study: Any, grid: Grid) -> list[str]:
+    """Enqueue every cell without a COMPLETE, WAITING or RUNNING trial; the keys enqueued."""
+    added = []
+    for cell in grid.cells():
+        trials = cell_trials(study, grid)[cell.key()]
+        if _states(trials) & {"COMPLETE", "WAITING", "RUNNING"}:
+            continue
+        study.enqueue_trial(cell.params(), user_attrs={"cell": cell.key()})
+        added.append(cell.key())
+    return added
+
+
+def cell_status(study: Any, grid: Grid) -> list[dict[str, Any]]:
+    """One row per cell: its state (``done``, ``running``, ``waiting``, ``failed``, ``not queued``),
+    the trial that completed it, its successes and the worker."""
+    rows = []
+    for key, trials in cell_trials(study, grid).items():
+        done = [t for t in trials if t.state.name == "COMPLETE"]
+        states = _states(trials)
+        state = ("done" if done else "running" if "RUNNING" in states else "waiting" if "WAITING" in states
+                 else "failed" if "FAIL" in states else "not queued")
+        row: dict[str, Any] = {"cell": key, "state": state, "trials": len(trials),
+                               "trial": done[0].number if done else None}
+        if done:
+            ev = done[0].user_attrs.get("evaluation", {})
+            for name, res in ev.items():
+                row[name] = f"{res['successes']}/{res['runs']}"
+            row["train_s"] = done[0].user_attrs.get("train", {}).get("wall_time_s")
+            row["worker"] = done[0].user_attrs.get("worker")
+        rows.append(row)
+    return rows
+
+
+def fail_running(study: Any) -> list[int]:
+    """Fail every RUNNING trial and re-queue its cell (the journal storage's stand-in for the
+    heartbeat: run it only when no worker is running). The trial numbers failed."""
+    import optuna
+    from optuna.storages import RetryHeartbeatStaleTrialCallback
+    from optuna.trial import TrialState
+
+
+    failed = []
+    for t in study.get_trials(deepcopy=True, states=(TrialState.RUNNING,)):
+        # FrozenTrial._trial_id is the storage's id of the trial (Optuna's own fail_stale_trials uses it)
+        if study._storage.set_trial_state_values(t._trial_id, state=TrialState.FAIL):
+            with _quiet(optuna):
+                RetryHeartbeatStaleTrialCallback()(study, t)
+            failed.append(t.number)
+    return failed
+
+
+def _skip_reason(study: Any, trial: Any, key: str) -> str | None:
+    """Why this popped trial must not run (a COMPLETE or lower-numbered live copy), else None."""
+    for t in study.get_trials(deepcopy=False):
+        if t.number == trial.number or t.user_attrs.get("cell") != key:
+            continue
+        if t.state.name == "COMPLETE":
+            return f"cell {key} already completed by trial {t.number}"
+        if t.state.name in ("WAITING", "RUNNING") and t.number < trial.number:
+            return f"cell {key} is also queued as trial {t.number} ({t.state.name.lower()}), which runs it"
+    return None
+
+
+def _objective(study: Any, grid: Grid, out_root: Path, log: Callable[[str], None], seen: list[int]
+               ) -> Callable[[Any], float]:
+    """The objective of one cell; appends each trial's number to ``seen``."""
+    import optuna
+
+    cells = {c.key(): c for c in grid.cells()}
+    train = train_module()
+
+    def objective(trial: Any) -> float:
+        seen.append(trial.number)
+        key = trial.user_attrs.get("cell")
+        if key not in cells:
+            # study.ask made a new trial: another worker popped the last waiting one first
+            trial.set_user_attr("skipped", "no waiting cell was left when this worker asked")
+            raise optuna.TrialPruned("no waiting cell left")
+        cell: Cell = cells[key]
+        for name, choices in grid.choices().items():  # the enqueued values (registers the distributions)
+            trial.suggest_categorical(name, choices)
+        reason = _skip_reason(study, trial, key)
+        if reason:
+            trial.set_user_attr("skipped", reason)
+            log(f"trial {trial.number}: skipped: {reason}")
+            raise optuna.TrialPruned(reason)
+        folder = (out_root / key / f"trial-{trial.number}").resolve()
+        worker = f"{socket.gethostname()}:{os.getpid()}"
+        trial.set_user_attr("worker", worker)
+        trial.set_user_attr("artefacts", str(folder))
+        trial.set_user_attr("phase", "training")
+        log(f"trial {trial.number}: cell {key}: training -> {folder}")
+        t0 = time.time()
+        try:
+            return _train_and_evaluate(trial, cell, folder, worker, t0)
+        except Exception as exc:
+            trial.set_user_attr("error", f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:2000])
+            raise
+
+    def _train_and_evaluate(trial: Any, cell: Cell, folder: Path, worker: str, t0: float) -> float:
+        key = cell.key()
+        record = train.main(grid.train_argv(cell, folder))
+        trial.set_user_attr("train", {k: record.get(k) for k in ("command", "wall_time_s", "steps_per_s",
+                                                                 "total_timesteps", "n_envs", "env_kwargs")})
+        trial.set_user_attr("phase", "evaluating")
+        evaluation = evaluate_model(str(folder), grid.evaluation)
+        trial.set_user_attr("evaluation", evaluation)
+        trial.set_user_attr("phase", "done")
+        trial.set_user_attr("cell_wall_s", round(time.time() - t0, 1))
+        summary = {"cell": cell.params() | {"key": key}, "trial": trial.number, "worker": worker,
+                   "train": trial.user_attrs.get("train"), "evaluation": evaluation, "study": grid.study}
+        (folder / "sweep_cell.json").write_text(json.dumps(summary, indent=2) + "\n")
+        value = evaluation["nominal" if "nominal" in evaluation else LADDER]["success"]
+        log(f"trial {trial.number}: cell {key}: done in {time.time() - t0:.0f} s, "
+            + ", ".join(f"{n} {r['successes']}/{r['runs']}" for n, r in evaluation.items()))
+        return value
+
+    return objective
+
+
+def run_worker(study: Any, grid: Grid, out_root: str | Path, poll: float = 5.0, max_cells: int | None = None,
+               log: Callable[[str], None] = print) -> dict[str, Any]:
+    """Pull cells until every cell of ``grid`` is complete (or nothing is left that this worker
+    can run, or ``max_cells`` cells ran here). Returns ``{"ran": [...], "skipped": n, "failed":
+    [...], "complete": bool}`` (``failed``: cells with no COMPLETE trial and nothing live left)."""
+    import optuna
+    from optuna.trial import TrialState
+
+
+    out_root = Path(out_root)
+    seen: list[int] = []
+    objective = _objective(study, grid, out_root, log, seen)
+    ran: list[int] = []
+    skipped = 0
+    waited = False
+    n_cells = len(grid.cells())
+    while True:
+        running = {t.number for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))}
+        with _quiet(optuna):
+            optuna.storages.fail_stale_trials(study)
+        for t in study.get_trials(deepcopy=False, states=(TrialState.FAIL,)) if running else ():
+            if t.number in running:
+                log(f"trial {t.number}: cell {t.user_attrs.get('cell')}: no heartbeat (its worker stopped): failed "
+                    "and re-queued")
+        by_cell = cell_trials(study, grid)
+        done = [k for k, ts in by_cell.items() if "COMPLETE" in _states(ts)]
+        if len(done) == n_cells:
+            return {"ran": ran, "skipped": skipped, "failed": [], "complete": True}
+        if max_cells is not None and len(ran) >= max_cells:
+            return {"ran": ran, "skipped": skipped, "failed": [], "complete": False}
+        if study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
+            waited = False
+            try:
+                with _quiet(optuna):
+                    study.optimize(objective, n_trials=1, catch=(Exception,))
+            except optuna.exceptions.UpdateFinishedTrialError as exc:
+                log(f"this worker's trial was declared stale and handed over to another worker; its result is "
+                    f"discarded ({exc})")
+                continue
+            if not seen:
+                continue
+            last = next(t for t in study.get_trials(deepcopy=False) if t.number == seen[-1])
+            seen.clear()
+            if last.state == TrialState.PRUNED:
+                skipped += 1
+            elif last.state == TrialState.COMPLETE:
+                ran.append(last.number)
+            elif last.state == TrialState.FAIL:
+                log(f"trial {last.number}: cell {last.user_attrs.get('cell')} FAILED: "
+                    f"{last.user_attrs.get('error', 'see the log above')}")
+            continue
+        live = [k for k, ts in by_cell.items() if k not in done and "RUNNING" in _states(ts)]
+        if live:
+            if not waited:
+                log(f"{len(done)}/{n_cells} cells done; waiting for {len(live)} running elsewhere: {', '.join(live)}")
+                waited = True
+            time.sleep(poll)
+            continue
+        failed = [k for k in by_cell if k not in done]
+        return {"ran": ran, "skipped": skipped, "failed": failed, "complete": False}

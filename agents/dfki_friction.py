@@ -1,11 +1,11 @@
-"""The C.1 rig's identified friction and the issue's randomisation, on the project's one mapping.
+"""The C.1 rig's identified friction and its per-episode randomisation, on the project's one mapping.
 
 DFKI's ``double_pendulum`` plant has, on each joint, ``F(v) = b v + cf atan(100 v)``; their pendubot
 C.1 rig was identified with ``cf = (0.16, 0.12) N m`` and ``b = (1e-3, 1e-3) N m s/rad``
 (shoulder, elbow). The mapping onto eq. (7) is :func:`pendubot_gym.dynamics.friction.atan_law_coefficients`
 (the project's one: ``g6 = b``, the ``atan`` fitted by two ``tanh`` to 3.2 % of ``cf``; its level at
-speed is ``cf pi/2``, 0.25 / 0.19 N m here, the "about 0.2 N m" of the issue). This module only
-names the rig's values and the issue's per-episode randomisation.
+speed is ``cf pi/2``, 0.25 / 0.19 N m here). This module only names the rig's values and the
+per-episode randomisation of the C.1 friction scenario (``PendubotC1SwingUpFriction-v0``).
 """
 
 from __future__ import annotations

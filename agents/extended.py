@@ -5,8 +5,8 @@ the paper's controller fails there: its energy law cannot see what the elbow dis
 observer's estimate does not enter the elbow's row, and a linear balance limit-cycles against a
 Coulomb elbow. :class:`ExtendedReferencePolicy` keeps the paper's parts (the robust energy law
 (18a)-(18b) with the hold prediction, the LQR, the switching region: a ``base_design`` of
-``configs/reference.yaml``) and adds, per row and per control step (agents/README.md has the
-equations):
+``configs/reference.yaml``) and adds, per row and per control step (``docs/extended-reference.md`` has
+the equations):
 
 1. **Both rows observed** (:class:`agents.elbow_observer.JointObserver`): ``Omega_hat`` on the
    shoulder and the elbow rows, turned into disturbance torques ``(d_a, d_u) = M Omega_hat``; and

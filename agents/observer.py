@@ -1,7 +1,7 @@
 """Nonlinear disturbance observer for the actuated channel (Chen et al., IEEE TIE 2000).
 
-The seed's observer (29)-(30) is missing from its extracted text; this is the standard observer
-that fits its description (see ``docs/paper-notes.md``). With the nominal model
+The paper's observer equations (29)-(30) are not legible in the text this implementation follows;
+this is the standard observer that fits its description (``docs/model.md``). With the nominal model
 ``ddqa = Fa + Ga tau + Omega_a`` and gain ``L > 0`` (1/s)::
 
     Omega_a_hat = z + L dqa,      z' = -L z - L (L dqa + Fa + Ga tau)

@@ -25,7 +25,7 @@ the estimate never asks for a set-point far from upright.
 
 A Coulomb elbow is not a constant torque: it flips with ``dqu`` and, in the band where
 ``|dqu| < 1/g5``, acts as a stiff damper. No static linear state feedback balances the pendubot
-both with a free and with a locked elbow (see agents/README.md), so (S2) leaves a limit cycle
+both with a free and with a locked elbow (see ``docs/extended-reference.md``), so (S2) leaves a limit cycle
 whose size grows with the Coulomb level; the extended reference balances a sticking elbow with
 :mod:`agents.stuck_elbow` instead.
 """

@@ -12,8 +12,8 @@ With friction ``fa`` on the actuated joint (``Omega_a = -Ga fa``) the law gives
 ``dV/dt = -dqa^2 - Dhat dqa sat(dqa/dw) - (KE Et + KD Ga) fa dqa``: the adaptive term adds
 ``-Dhat |dqa|`` outside the dead zone. The adaptation (18b) with dead zone ``dw`` is implemented as
 ``Dhat' = delta (|e_w| + dw) = delta |dqa|`` while ``|dqa| > dw`` (``e_w = dqa - dw sat(dqa/dw)``
-is the dead-zone error, zero inside it), and ``Dhat' = 0`` inside; the seed's definition of
-``e_w`` in (19)-(28) is missing from its text, so this reading is ours. ``Dhat`` is capped at
+is the dead-zone error, zero inside it), and ``Dhat' = 0`` inside; the paper's definition of
+``e_w`` in (19)-(28) is not legible in the text followed here, so this reading is ours. ``Dhat`` is capped at
 ``Dhat_max``.
 
 ``robust=False`` is the plain law of [11]: ``Dhat = 0``, no adaptation.

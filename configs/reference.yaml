@@ -108,12 +108,12 @@ supervisor:
 # The derivative filter (50) for measured_angles=True (the paper's rig: wc = 10 rad/s, zeta = 0.7).
 velocity_filter: {wc: 10.0, zeta: 0.7}
 
-# The extended reference (agents/extended.py, issue 12): beyond the paper, for friction on the
+# The extended reference (agents/extended.py): beyond the paper, for friction on the
 # passive joint. It builds on a paper design above (`base_design`: its (18a) gains and hold
 # prediction, its LQR and its switching region) and adds the elbow's row to the observer, an
 # online estimate of the elbow's Coulomb level, a rigid swing-up and a stuck-elbow balance
 # (agents/stuck_elbow.py) and the disturbance-shifted LQR (agents/shifted_balance.py). Tuned on
-# seeds 0-49 of the issue's scenario (dfki_c1, 6 N m, 2 ms, DFKI's friction law on both joints,
+# seeds 0-49 of the C.1 friction scenario (dfki_c1, 6 N m, 2 ms, DFKI's friction law on both joints,
 # every coefficient x log-U[0.5, 2]) and on the elbow sweep's seeds 0-19; scripts/elbow_friction.py
 # evaluates seeds 0-99 and, held out, 1000-1099 (100 % on both).
 extended:

@@ -1,13 +1,13 @@
-"""Friction on the passive joint (issue 12): the paper's controller and the extended reference.
+"""Friction on the passive joint: the paper's controller and the extended reference.
 
     python scripts/elbow_friction.py --out results/elbow          # full run, about 45 s on 2 cores
     python scripts/elbow_friction.py --out /tmp/elbow --quick     # smoke test
 
-Runs, on RealAIGym's pendubot C.1 (dfki_c1, 6 N m, 2 ms): the issue's done-when scenario (DFKI's
+Runs, on RealAIGym's pendubot C.1 (dfki_c1, 6 N m, 2 ms): the C.1 friction scenario (DFKI's
 identified friction on both joints, every coefficient x log-U[0.5, 2] per episode; both readings
 of the friction mapping; held-out seeds), the sweep of the elbow's Coulomb and viscous friction,
 and the evidence of what linear balancing cannot do against a Coulomb elbow. Writes
-results.json and four PNGs; the experiments live in agents/friction_study.py.
+results.json and four PNGs; the experiments live in pendubot_gym/benchmarks/elbow_study.py.
 """
 
 from __future__ import annotations
@@ -43,8 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = cli.ArgumentParser(prog="elbow_friction.py", description=__doc__)
     parser.add_argument("--out", type=Path, default=Path("results/elbow"), help="output folder (created)")
     parser.add_argument("--episodes", type=cli.positive_int, default=100,
-                        help="seeded episodes of the done-when scenario per policy (seeds SEED..)")
-    parser.add_argument("--seed", type=cli.nonnegative_int, default=0, help="first seed of the done-when scenario")
+                        help="seeded episodes of the C.1 friction scenario per policy (seeds SEED..)")
+    parser.add_argument("--seed", type=cli.nonnegative_int, default=0, help="first seed of the C.1 friction scenario")
     parser.add_argument("--held-out-seed", type=cli.nonnegative_int, default=1000,
                         help="first seed of the held-out repetition")
     parser.add_argument("--sweep-episodes", type=cli.positive_int, default=20, help="episodes per sweep level")
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
             if name == "seeds":
                 continue
             lc = s["limit_cycle_max_rad"]
-            print(f"done-when [{match:15s}] {name:8s}: {s['successes']}/{s['n']} swing up and balance "
+            print(f"scenario [{match:15s}] {name:8s}: {s['successes']}/{s['n']} swing up and balance "
                   f"({100 * s['success_rate']:.0f} %), {s['good']} with no limit cycle above 5 mrad; "
                   f"largest limit cycle {'-' if lc is None else f'{1e3 * lc:.3g} mrad'}")
     for label, block in report["compensated_rig"].items():

@@ -36,8 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from agents.trajectory import TrajectoryPolicy, nominal_model
-from pendubot_gym.benchmarks.realaigym import protocol as rp
+from agents.trajectory import TrajectoryPolicy, nominal_model  # noqa: E402
+from pendubot_gym.benchmarks.realaigym import protocol as rp  # noqa: E402
 from pendubot_gym.cli import common as cli  # noqa: E402
 from pendubot_gym.training import trajopt as to  # noqa: E402
 

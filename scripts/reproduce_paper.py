@@ -1,4 +1,4 @@
-"""Reproduce the seed paper's section V on our env: five figures and results.json.
+"""Reproduce the paper's section V on our env: five figures and results.json.
 
   python scripts/reproduce_paper.py --out results/paper          # full run, a few minutes on 2 cores
   python scripts/reproduce_paper.py --out /tmp/paper --quick     # smoke test, a few episodes
@@ -6,7 +6,7 @@
 Claims (figures 1-4), the headline success rate of the reference policy on
 PendubotSwingUpRandomized-v0 at 1 ms (100 seeded episodes), the control-period sweep, the
 elbow-friction report and the measured-angles option (figure 5 summarises the sweep and the elbow
-report). The experiments live in agents/paper.py; this script runs them and prints the numbers.
+report). The experiments live in pendubot_gym/benchmarks/paper.py; this script runs them and prints the numbers.
 The figures need the render extra (matplotlib).
 """
 

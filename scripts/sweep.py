@@ -1,5 +1,5 @@
 """Sweeps on Optuna: ``python scripts/sweep.py {run,status,report} GRID ...`` (see --help);
-the code is pendubot_gym/sweep (console script pendubot-sweep)."""
+the code is pendubot_gym/training/sweep and pendubot_gym/cli/sweep.py (console script pendubot-sweep)."""
 
 from __future__ import annotations
 

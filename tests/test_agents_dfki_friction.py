@@ -1,4 +1,4 @@
-"""The C.1 rig's identified friction on the project's one mapping, and the issue's randomisation."""
+"""The C.1 rig's identified friction on the project's one mapping, and its per-episode randomisation."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def test_hardware_values_are_the_one_mapping_of_the_identified_law():
     env = gym.make("pendubot_gym/PendubotC1SwingUpFriction-v0")
     assert np.array_equal(env.unwrapped.config.friction, np.stack([HARDWARE["actuated"], HARDWARE["unactuated"]]))
     assert all(np.array_equal(C1_FRICTION[j], HARDWARE[j]) for j in HARDWARE)
-    # the elbow's level at speed is cf pi/2 (the issue's "about 0.2 N m"), the law DFKI's within 3.2 % of cf
+    # the elbow's level at speed is cf pi/2 (about 0.2 N m), the law DFKI's within 3.2 % of cf
     v = np.linspace(0.0, 20.0, 4001)
     for joint, cf in (("actuated", 0.16), ("unactuated", 0.12)):
         assert np.max(np.abs(friction_torque(v, HARDWARE[joint]) - atan_law_torque(v, 1e-3, cf))) < 0.033 * cf

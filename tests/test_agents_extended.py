@@ -1,4 +1,4 @@
-"""ExtendedReferencePolicy: closed loop on the issue's scenario, interface, what it reads, specs."""
+"""ExtendedReferencePolicy: closed loop on the C.1 friction scenario, interface, what it reads, specs."""
 
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def test_extended_swings_up_and_balances_with_friction_on_both_joints(scenario_r
     sc = score(ext)
     assert sc["success"].all(), sc
     assert np.all(sc["limit_cycle"] <= 5e-3)
-    assert not score(paper)["success"].any()  # the paper's controller cannot (issue 12)
+    assert not score(paper)["success"].any()  # the paper's controller cannot
     # the episodes went energy -> rigid -> stuck, and the Coulomb estimate is close to the truth
     mode = ext.policy_state[:, :, ExtendedReferencePolicy.column("mode")]
     for row in mode:
@@ -142,7 +142,7 @@ def test_no_static_linear_balance_holds_both_a_free_and_a_locked_elbow(preset):
     ob = static_feedback_obstruction(model)
     th1, th2, th3, _, th5 = model.theta
     y = th1 * th2 - th3**2
-    # the closed forms of agents/README.md
+    # the closed forms of docs/extended-reference.md
     assert ob["phi_u"] == pytest.approx(th5 / y) and ob["phi_a"] == pytest.approx(-th5 / y)
     assert ob["b2"] / -ob["b3"] == pytest.approx(th2 / (th2 + th3))
     assert ob["conflict"]

@@ -1,4 +1,4 @@
-"""Regression tests of the reliability review (issue 10): bad input is refused at construction
+"""Bad input is refused at construction
 or reset with a ValueError naming its field, and nothing non-finite reaches a user."""
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def test_substeps_for_raises_above_its_limit_and_keeps_every_count_below():
     p = kernel.model_vector(theta, np.array([STIFF, [0.0] * 6]))
     with _raises("too many RK4 substeps"):
         kernel.substeps_for(p, 0.01, 0.001, limit=kernel.MAX_SUBSTEPS)
-    assert kernel.substeps_for(p, 0.01, 0.001) > 8e6  # what the env used to run; no limit by default
+    assert kernel.substeps_for(p, 0.01, 0.001) > 8e6  # what an unbounded substep count would run
     with _raises("too many RK4 substeps"):  # not finite: refused even without a limit
         kernel.substeps_for(kernel.model_vector(theta, np.array([(1e300,) * 6, [0.0] * 6])), 0.01, 0.001)
     paper = kernel.model_vector(theta, np.array([(0.02, 200, 20, 0.05, 200, 0.005), [0.0] * 6]))

@@ -1,6 +1,6 @@
 """Our kernel against an independent implementation of RealAIGym's ``double_pendulum`` plant.
 
-The reference below is written from their equations (anchors.md), in their coordinates
+The reference below is written from their equations (``double_pendulum/model/plant.py``), in their coordinates
 (``q1 = 0`` hanging down, ``q2`` relative, inertias about the joints), with the raw numbers of
 pendubot design C.1 model 1.0 -- not with our preset object:
 

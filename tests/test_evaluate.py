@@ -101,7 +101,7 @@ def test_extended_reference_swings_up_the_identified_c1_rig():
     """The rig identified from the shared C.1 recordings (rotors, friction on both joints with an
     elbow Stribeck hump, 8 ms actuation delay): the extended reference with C.1's design swings up
     and balances in every episode; the paper's controller, which assumes a frictionless elbow,
-    in none (issue 12's finding, on the identified rig)."""
+    in none (on the identified rig)."""
     ext = evaluate.evaluate("reference:extended@dfki_c1", "pendubot_gym/PendubotSwingUp-v0", episodes=4,
                             env_kwargs=C1_RIG)
     assert ext["successes"] == 4 and ext["diverged"] == 0

@@ -1,4 +1,4 @@
-"""Property-based fuzz of the envs, tried as a hostile user would (issue 10).
+"""Property-based fuzz of the envs, tried as a hostile user would.
 
 Constructor arguments, reset options, seeds and actions are drawn from mixtures of valid values,
 extreme numbers (0, tiny, huge, NaN, inf) and wrong types. Whatever is drawn, the env either

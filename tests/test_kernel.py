@@ -69,7 +69,7 @@ def mass_matrix(theta, qu) -> np.ndarray:
 
 
 def reference_accelerations(x, ua, uu, theta, fa, fu) -> np.ndarray:
-    """Eq. (3) of paper-notes written out independently: M ddq = u - C dq - G - f."""
+    """Eq. (3) of the paper written out independently: M ddq = u - C dq - G - f."""
     qa, qu, dqa, dqu = x
     _, _, th3, th4, th5 = theta
     cdq = np.array([-th3 * math.sin(qu) * (2 * dqa * dqu + dqu**2), th3 * math.sin(qu) * dqa**2])
@@ -91,7 +91,7 @@ def numerical_jacobian(p, x0, ua=0.0, eps=1e-6) -> tuple[np.ndarray, np.ndarray]
 
 
 def eq35(theta) -> tuple[np.ndarray, np.ndarray]:
-    """A, B of eq. (35) as printed in the seed."""
+    """A, B of eq. (35) as printed in the paper."""
     th1, th2, th3, th4, th5 = theta
     Y = th1 * th2 - th3**2
     A = np.zeros((4, 4))
@@ -287,7 +287,7 @@ def test_eq4_expanded(theta, random_states):
         got = kernel.accelerations(qa, qu, dqa, dqu, tau, 0.0, p)
         assert got[0] == pytest.approx(ddqa, rel=1e-10, abs=1e-10)
         assert got[1] == pytest.approx(ddqu, rel=1e-10, abs=1e-10)
-        # the seed's misprint (th1 th2 cos qa) is not what the dynamics say
+        # the paper's misprint (th1 th2 cos qa) is not what the dynamics say
         misprint = ddqa + (th2 * th4 - th1 * th2) * ca / xi
         if abs(ca) > 0.1:
             assert got[0] != pytest.approx(misprint, rel=1e-6, abs=1e-6)

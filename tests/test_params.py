@@ -17,13 +17,13 @@ FIELDS = ("m1", "m2", "l1", "lc1", "lc2", "I1", "I2", "g", "l2")
 
 @pytest.fixture
 def eom_numbers() -> dict[str, float]:
-    """The paper's rig (paper-notes, 'Coordinates and parameters')."""
+    """The paper's rig: the ``eom2015`` preset's numbers (docs/model.md)."""
     return {"m1": 0.09, "m2": 0.73, "l1": 0.15, "lc1": 0.09, "lc2": 0.08, "I1": 0.0073, "I2": 0.0001, "g": 9.8}
 
 
 @pytest.fixture
 def dfki_numbers() -> dict[str, tuple[float, float] | float]:
-    """RealAIGym pendubot design C.1 model 1.0 (anchors.md); inertias about the joints."""
+    """RealAIGym pendubot design C.1 model 1.0 (RealAIGym's ``model_parameters.yml``); inertias about the joints."""
     return {
         "m": (0.523, 0.626),
         "l": (0.2, 0.3),

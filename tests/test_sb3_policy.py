@@ -1,4 +1,4 @@
-"""agents/sb3_policy.py, agents/loader.py, agents/hybrid.py and the shipped models."""
+"""pendubot_gym/policies/sb3.py, spec.py, hybrid.py and the shipped models."""
 
 from __future__ import annotations
 
@@ -287,7 +287,7 @@ def test_unreadable_model_files_name_the_file(tiny_model, tmp_path):
     assert type(model).__name__ == "PPO" and vecnorm is not None
 
 
-#: The swing-up learners: every algorithm with a config in configs/ ships one (issue 14).
+#: The swing-up learners: every algorithm with a config in configs/ ships one.
 SWING_UP_ALGOS = ("ppo", "sac", "td3")
 SWING_UP_ID = "pendubot_gym/PendubotSwingUp-v0"
 

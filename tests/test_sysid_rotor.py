@@ -99,7 +99,7 @@ def test_rotor_fields_round_trip_through_a_mapping():
     assert PendubotParams.from_mapping(hw.as_dict()) == hw
 
 
-# -- the actuation delay and the model file in the envs (step 5 of issue 11) -------------------------
+# -- the actuation delay and the model file in the envs -------------------------------------------
 
 MODEL = Path(__file__).resolve().parents[1] / "configs" / "models" / "dfki_c1_model_1.0.yaml"
 

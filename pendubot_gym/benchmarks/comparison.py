@@ -21,7 +21,7 @@ single env. A neural policy's batched matrix products can differ in the last bit
 size, so its runs may differ that much between batch compositions (the tables are still a
 function of the seed and the budget).
 
-Categories (RealAIGym's robustness v2 as far as the env supports it, anchors.md; ``Category``
+Categories (RealAIGym's robustness v2 as far as the env supports it, docs/realaigym.md; ``Category``
 holds a description in words and how it differs from RealAIGym's, for the report):
 
 1. ``nominal``: swing-up from hanging on the plant, ``episodes`` seeded runs;
@@ -44,7 +44,7 @@ holds a description in words and how it differs from RealAIGym's, for the report
    so that a pulse changes the joint's speed as theirs do; dfki_c1: 5 N m), all ending before
    the plant's final ``hold`` window; RealAIGym's pulses are Gaussians of width sigma
    0.05-0.1 s, ours are rectangles of the same impulse, duration ``sqrt(2 pi) sigma``);
-4. ``hardware_friction`` (issue 12): swing-up with DFKI's identified friction of the C.1 rig on
+4. ``hardware_friction``: swing-up with DFKI's identified friction of the C.1 rig on
    both joints, every coefficient x log-uniform [0.5, 2] per episode, ``episodes`` runs;
 5. the balance task, for every policy that can balance (:func:`policy_tasks`): ``balance``
    (start upright +-0.05 in every coordinate, the ``Balance`` id's start, ``episodes`` runs) and
@@ -418,7 +418,7 @@ def build_categories(plant: Plant, episodes: int = 100, levels: int = 21, repeat
     for name, top in (("shoulder (all)", 2.0), ("Stribeck g1", 2.0), ("Coulomb g4", 2.0), ("viscous g6", 2.0)):
         runs += [Run(float(s), base(8) + j, name, {"friction": _friction_option(name, float(s))})
                  for j, s in enumerate(np.linspace(0.0, top, levels))]
-    # The elbow (issue 12): Coulomb 0-0.3 N m and viscous 0-0.01 N m s/rad on top of the plant's
+    # The elbow: Coulomb 0-0.3 N m and viscous 0-0.01 N m s/rad on top of the plant's
     # shoulder friction, `repeats` runs per level; on a plant that starts exactly at rest the runs
     # start with the Swing-up id's noise (+-0.05) so that the repeats differ.
     noisy = {} if np.any(plant.env_kwargs.get("init_noise", 0.05)) else {"init_noise": 0.05}
@@ -437,7 +437,7 @@ def build_categories(plant: Plant, episodes: int = 100, levels: int = 21, repeat
                          [Run(0.0, base(11) + i, env_kwargs=HARDWARE_FRICTION_KWARGS) for i in range(episodes)],
                          description="swing-up with DFKI's identified friction of the C.1 rig on both joints "
                                      "(Coulomb 0.16 / 0.12 N m as cf atan(100 v), viscous 1e-3 N m s), every "
-                                     "coefficient scaled by a log-uniform draw in [0.5, 2] per episode (issue 12)"))
+                                     "coefficient scaled by a log-uniform draw in [0.5, 2] per episode"))
     cats.append(Category("balance", "", [Run(0.0, base(9) + i, env_kwargs=BALANCE_KWARGS) for i in range(episodes)],
                          task="balance",
                          description="balance from upright, every coordinate perturbed by up to 0.05 (the Balance "

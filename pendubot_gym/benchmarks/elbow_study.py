@@ -1,4 +1,4 @@
-"""The elbow-friction experiments behind ``scripts/elbow_friction.py`` (issue 12).
+"""The elbow-friction experiments behind ``scripts/elbow_friction.py``.
 
 Every experiment runs one batched env (:class:`pendubot_gym.envs.vector_env.PendubotVectorEnv`, the
 same kernel and per-episode draws as ``gym.make``) with one batched ``predict`` per step, and
@@ -8,9 +8,9 @@ scores it with :func:`pendubot_gym.rollout.loop.success_and_time` and the projec
   ``(0.35, 0.35 rad, 1, 1 rad/s)`` (RealAIGym's) at every step of the last ``hold`` s (2 s; the
   comparison protocol's ``dfki_c1`` plant looks at the final state only, which this implies);
 * **limit cycle**: :func:`pendubot_gym.rollout.metrics.limit_cycle_amplitude` over the last
-  2 s (half the peak-to-peak of ``qa - pi/2`` and ``qu``); the issue's bar is 5 mrad.
+  2 s (half the peak-to-peak of ``qa - pi/2`` and ``qu``); the bar is 5 mrad.
 
-The scenario of the issue's done-when is :func:`scenario_kwargs`: RealAIGym's pendubot C.1
+The C.1 friction scenario is :func:`scenario_kwargs`: RealAIGym's pendubot C.1
 (``params="dfki_c1"``, 6 N m, 2 ms control and RK4 step, start hanging at rest, 10 s) with DFKI's
 identified friction law on both joints (:mod:`agents.dfki_friction`) and every coefficient scaled
 by its own log-uniform factor in ``[0.5, 2]`` per episode.
@@ -67,7 +67,7 @@ HOLD = 2.0
 LIMIT_CYCLE_BAR = 5e-3
 
 
-#: The unit-level reading of the mapping (the brief's wording: ``g4 = cf``, one ``tanh`` fitted to
+#: The unit-level reading of the mapping (``g4 = cf`` read literally, one ``tanh`` fitted to
 #: ``atan(100 v)`` by least squares on 0-10 rad/s, ``g5 = 114.7``): 36 % weaker at speed than the
 #: project's mapping. Only a second scenario for the study, not a mapping to use.
 _UNIT_LEVEL_G5 = 114.66
@@ -78,9 +78,9 @@ def _unit_level(b: float, cf: float) -> tuple[float, ...]:
 
 
 def scenario_kwargs(reading: str = "mapped", low: float = 0.5, high: float = 2.0) -> dict[str, Any]:
-    """The done-when scenario's env kwargs: the C.1 plant, DFKI's friction on both joints (``"mapped"``:
-    :func:`pendubot_gym.dynamics.friction.atan_law_coefficients`; ``"unit-level"``: the brief's literal
-    reading, see :data:`_UNIT_LEVEL_G5`), each coefficient x log-U[low, high]."""
+    """The C.1 friction scenario's env kwargs: the C.1 plant, DFKI's friction on both joints (``"mapped"``:
+    :func:`pendubot_gym.dynamics.friction.atan_law_coefficients`; ``"unit-level"``: the literal
+    reading ``g4 = cf``, see :data:`_UNIT_LEVEL_G5`), each coefficient x log-U[low, high]."""
     if reading == "mapped":
         friction = hardware_friction()
     elif reading == "unit-level":
@@ -100,7 +100,7 @@ def elbow_kwargs(coulomb: float = 0.0, viscous: float = 0.0, init_noise: float =
     return {**PLANT_KWARGS, "friction": {"actuated": shoulder, "unactuated": elbow}, "init_noise": init_noise}
 
 
-#: The shipped learner trained on the issue's scenario (the extended hybrid's swing-up).
+#: The shipped learner trained on the C.1 friction scenario (the extended hybrid's swing-up).
 C1_MODEL = Path(__file__).resolve().parents[1] / "models" / "ppo_PendubotC1SwingUpFriction-v0"
 
 
@@ -339,7 +339,7 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
     for match in ("mapped", "unit-level"):
         block = report["done_when"][match] = {}
         for name in ("paper", "extended"):
-            say(f"done-when scenario ({match} mapping): {name}, {episodes} episodes")
+            say(f"C.1 friction scenario ({match} mapping): {name}, {episodes} episodes")
             r = run_episodes(lambda env, n=name: make_policy(n, env), scenario_kwargs(match), seeds,
                              keep_policy_state=name == "extended")
             sc = score(r)
@@ -354,7 +354,7 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
             if match == "mapped":
                 traces[name] = (r, sc)
     if (C1_MODEL / "model.zip").exists() and importlib.util.find_spec("stable_baselines3") is not None:
-        say(f"done-when scenario: extended-hybrid (learner {C1_MODEL.name}), {episodes} episodes")
+        say(f"C.1 friction scenario: extended-hybrid (learner {C1_MODEL.name}), {episodes} episodes")
         r = run_episodes(lambda env: make_policy("extended-hybrid", env), scenario_kwargs(), seeds)
         report["done_when"]["mapped"]["extended-hybrid"] = _summary(score(r))
     say(f"held-out seeds {held_out_seed}..: extended")
@@ -430,7 +430,7 @@ def make_figures(report: dict[str, Any], traces: dict[str, Any], out: Any) -> li
         plt.close(fig)
         names.append(fname)
 
-    # trajectories of the done-when scenario
+    # trajectories of the C.1 friction scenario
     r, sc = traces["extended"]
     rp, _ = traces["paper"]
     t = r.times
@@ -482,7 +482,7 @@ def make_figures(report: dict[str, Any], traces: dict[str, Any], out: Any) -> li
         ax[1].bar(xpos + 0.38 * k, vals, width=0.36, color=colors[name], label=name)
     ax[1].set_xticks(xpos + 0.19, labels, fontsize=8)
     ax[1].set_ylabel("J (median over the 100 episodes)")
-    ax[1].set_title("energy budget, issue 12 scenario", fontsize=9)
+    ax[1].set_title("energy budget, C.1 friction scenario", fontsize=9)
     ax[1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(Path(out) / "evidence.png", dpi=110)

@@ -1,11 +1,11 @@
-"""The experiments of the seed paper's section V, run on our env with the reference policy.
+"""The experiments of the paper's section V, run on our env with the reference policy.
 
 Each experiment is a list of picklable *tasks* (plain dicts) run by :func:`run_task`, so
 ``scripts/reproduce_paper.py`` can spread them over processes. A task runs ``n`` seeded episodes
 in lockstep (:func:`pendubot_gym.rollout.loop.run_lockstep`) and returns either summary numbers or, with
 ``record``, the traces of its first episode for the figures.
 
-Claims (see ``docs/paper-notes.md``):
+Claims (the paper's section V; the equations: ``docs/model.md``):
 1. LQR alone, default friction, from the paper's start near the top: a limit cycle.
 2. The observer-based LQR (40) from the same start: no limit cycle; ``Omega_a_hat`` vs ``Omega_a``.
 3. Swing-up with friction: the plain law of [11] vs the robust law (18a)-(18b); ``Dhat``.
@@ -49,7 +49,7 @@ RANDOMIZED_ID = "pendubot_gym/PendubotSwingUpRandomized-v0"
 #: The seed's start for its simulations, section V-A: (eps1 + pi/2, eps1, eps2, eps2).
 PAPER_START = (HALF_PI + 0.05, 0.05, 0.01, 0.01)
 #: External pulses (t_start s, duration s, tau_a N m, tau_u N m): the shoulder at 3 s, the elbow
-#: at 6 s (the seed's Fig. 5e gives the times; its magnitudes are not in the text).
+#: at 6 s (the paper's Fig. 5e gives the times; its magnitudes are not in the text).
 PULSES = ((3.0, 0.1, 2.0, 0.0), (6.0, 0.1, 0.0, 0.2))
 ELBOW_VISCOUS = (1e-5, 1e-4, 3e-4, 1e-3)  # g6, N m s
 ELBOW_COULOMB = (1e-3, 1e-2, 5e-2)  # g4, N m (with g5 = 200 s/rad, as on the shoulder)

@@ -38,7 +38,7 @@ REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
 PROTOCOLS = ("project", "realaigym-v2")
 #: Options fixed by ``--protocol realaigym-v2`` (their levels, repeats, plant and run length).
 _REALAIGYM_FIXED = ("plant", "episodes", "levels", "repeats", "pulse_runs", "duration")
-#: The extended reference (issue 12) and the models trained on the C.1 rig: dfki_c1 only.
+#: The extended reference and the models trained on the C.1 rig: dfki_c1 only.
 C1_MODELS = ("ppo_PendubotC1SwingUpFriction-v0", "sac_dfki_c1_PendubotSwingUp-v0")
 #: Spec prefixes that wrap a model folder.
 _PREFIXES = ("extended-hybrid:", "hybrid:")
@@ -170,10 +170,10 @@ on --plant dfki_c1 also reference:extended (the extended reference for friction 
 extended-hybrid:<model folder> (the learner in its energy mode).
 Writes report.md, results.json, CSV tables and PNG plots into --out. The protocol (nominal and
 randomised-friction swing-ups, then the robustness benchmark) is
-pendubot_gym/evaluation/protocol.py; the report pendubot_gym/evaluation/report.py.
+pendubot_gym/benchmarks/comparison.py; the report pendubot_gym/reporting/comparison.py.
 
 --protocol realaigym-v2 runs RealAIGym's simulation and robustness leaderboards v2 exactly
-(pendubot_gym/realaigym; their plant, levels, repeats and success rules, so --plant, --episodes,
+(pendubot_gym/benchmarks/realaigym; their plant, levels, repeats and success rules, so --plant, --episodes,
 --levels, --repeats, --pulse-runs and --duration do not apply) and puts the policies in one table
 with the published leaderboard rows; its default policies are reference,
 models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo; with --quick the robustness

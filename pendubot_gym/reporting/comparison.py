@@ -95,7 +95,7 @@ DEFINITIONS: dict[str, str] = {
                                "friction coefficient scaled by a log-uniform draw in [0.5, 2] per episode).",
     "hardware friction swing-up": "successful episodes / episodes of `hardware_friction` (swing-up with DFKI's "
                                   "identified friction of the C.1 rig on both joints, every coefficient scaled by a "
-                                  "log-uniform draw in [0.5, 2] per episode; issue 12).",
+                                  "log-uniform draw in [0.5, 2] per episode).",
     "time to balance (s, median)": "when the arm arrives for good: the start of the final uninterrupted stretch of "
                                    "control steps with the true state inside the success box (to the end of the "
                                    "episode); median over the successful nominal episodes.",
@@ -740,7 +740,8 @@ def _limit_cycle_note(data: dict[str, Any]) -> str:
     dt = data.get("config", {}).get("control_dt")
     period = f"{1e3 * dt:g} ms" if dt else "the plant's control period"
     return ("Why the limit cycle of LQR alone differs from the README's 15.6 / 17.9 mrad: that figure (the paper's "
-            "claim 1, agents/README.md) is at a 1 ms control period with the paper's continuous LQR design, started "
+            "claim 1, docs/reference-policy.md) is at a 1 ms control period with the paper's continuous LQR design, "
+            "started "
             "near upright from the paper's initial state and measured over the last 5 s; this report runs at "
             f"{period} with the default discrete design (dlqr on the sampled model) after a full swing-up and "
             f"measures the last 2 s{here}.")
@@ -827,10 +828,11 @@ def _appendix(data: dict[str, Any]) -> list[str]:
                 f"`{c}` {v['loop_per_run_ms']:.0f} ms ({v['loop_runs']} timed of {v['runs']})" for c, v in per.items())
                 + ".")
         if sp["plant"] == "dfki_c1":
-            ext = 1e3 * steps / 3000.0  # anchors.md: RealAIGym's pure-Python RK4 loop, about 3,000 steps/s
+            # RealAIGym's pure-Python RK4 loop runs about 3,000 steps/s (their speed, not measured here)
+            ext = 1e3 * steps / 3000.0
             lines.append("")
             lines.append(f"For scale (not measured in this run): RealAIGym's pure-Python simulator at about 3,000 "
-                         f"RK4 steps/s (anchors.md) would take about {ext:.0f} ms per run of {steps:.0f} steps, "
+                         f"RK4 steps/s would take about {ext:.0f} ms per run of {steps:.0f} steps, "
                          f"{ext / sp['batched_per_run_ms']:.0f}x the batched time.")
         lines.append("")
     lines.append("CSV files: `summary.csv`, `robustness.csv` (scores), `robustness_success.csv` (success fractions), "

@@ -172,7 +172,7 @@ def write_report(data: dict[str, Any], out: str | Path, command: str | None = No
         "# RealAIGym pendubot leaderboards v2 (`realaigym-v2`)", "",
         f"Command: `{command}`" if command else "", "",
         "RealAIGym's simulation and robustness leaderboards v2 as their code runs them "
-        "(`pendubot_gym.benchmarks.realaigym`; README \"RealAIGym protocols\"): design C.1 model 1.0 with their identified "
+        "(`pendubot_gym.benchmarks.realaigym`; docs/realaigym.md): design C.1 model 1.0 with their identified "
         "parameters, motor inertia and friction zero, 6 N m on the shoulder, one RK4 step of 2 ms per control step, "
         "10 s from hanging at rest. Rows marked *published* are RealAIGym's numbers from their leaderboard pages "
         f"({lb.SOURCE}), not rerun here.", "",

@@ -1,7 +1,7 @@
 """The sweep's report: per algorithm and setting (env id, training randomisation), the success of
 each evaluation category aggregated over seeds, a friction-ladder table and plot, the cells.
 
-Written like the comparison report (pendubot_gym/evaluation/report.py): every column is defined
+Written like the comparison report (pendubot_gym/reporting/comparison.py): every column is defined
 under its table, sample sizes are in the tables, plots keep everything inside their axes.
 Outputs: ``report.md``, ``summary.csv`` (one row per setting and category), ``ladder.csv`` (one
 row per setting and friction level), ``cells.csv`` (one row per cell, category and level) and

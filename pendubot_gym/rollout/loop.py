@@ -5,7 +5,7 @@ one by one, so each episode is exactly a single env's (the comparison protocol u
 env instead). Episodes that end early (divergence, or a fall with ``terminate_on_fall``)
 stop stepping and are scored as they are.
 
-Success (issue 3): the true state is in the upright region (the env's ``info["upright"]``, the
+Success: the true state is in the upright region (the env's ``info["upright"]``, the
 switching region of section V-B) at the end and at every step of the last ``hold`` seconds.
 Time to balance: the start of the final uninterrupted upright stretch of a successful episode.
 """

@@ -37,7 +37,7 @@ Their simulator's step, in this order (:func:`simulate`, one row per run, all ro
 
 Run lengths follow their loops: ``while t < t_final: t += dt`` gives 5000 steps.
 
-Differences, each deliberate (README "RealAIGym protocols"): their noise and perturbations come
+Differences, each deliberate (docs/realaigym.md): their noise and perturbations come
 from numpy's unseeded global generator (different on every run of their benchmark); here each run
 has its own seeded generator (:func:`run_seed`) and the 50 profiles come from their algorithm on
 ``np.random.RandomState(seed)``. ``cf atan(100 q')`` is the project's eq. (7) fit of that law,

@@ -12,7 +12,7 @@ axes (all rows of a batch share one time grid):
 * ``u`` -- ``(..., N, 2)`` torques of both joints (N m), ``u[k]`` held from ``t[k]`` to ``t[k+1]``.
 
 What their code does, and therefore this module (where a published description says otherwise,
-the code wins; the README's "RealAIGym protocols" lists these):
+the code wins; docs/realaigym.md lists these):
 
 * The criteria use **both** joints' torques. In simulation the passive joint's recorded torque is
   0 (their simulator clips it to its torque limit 0); on the real rig the elbow motor's commanded

@@ -56,7 +56,7 @@ pendubot_gym/PendubotSwingUp-v0: &swingup
 pendubot_gym/PendubotSwingUpRandomized-v0:
   <<: *swingup
 
-# Issue 12's scenario (RealAIGym's C.1 rig, identified friction on both joints x log-U[0.5, 2],
+# The C.1 friction scenario (RealAIGym's C.1 rig, identified friction on both joints x log-U[0.5, 2],
 # 2 ms). Shipped as the learned swing-up of the extended hybrid (policy spec
 # "extended-hybrid:models/ppo_PendubotC1SwingUpFriction-v0"): the extended reference hands over
 # from it to its rigid swing-up once the energy is within 1 J of the top, which this policy

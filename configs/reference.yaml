@@ -1,6 +1,6 @@
 # Gains and settings of the reference policy (agents/reference.py): the robust energy swing-up
 # (18a)-(18b), the switching supervisor of section V-B, LQR (36)-(39) and the observer-based law (40).
-# The seed's Table I (its gains) is missing from the extracted text; every value below was tuned
+# The paper's Table I (its gains) is missing from the text followed here; every value below was tuned
 # here on seeds 100-131 of PendubotSwingUpRandomized-v0 and evaluated on seeds 0-99
 # (scripts/reproduce_paper.py). Units: SI; torques in N m.
 #

@@ -1,4 +1,4 @@
-"""Issue 12 in the comparison: the friction category's elbow sweeps, the hardware-friction scenario,
+"""Friction on the elbow in the comparison: the friction category's elbow sweeps, the hardware-friction scenario,
 the extended reference and its hybrid among the policies, the report's figures."""
 
 from __future__ import annotations

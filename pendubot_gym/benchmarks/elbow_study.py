@@ -453,7 +453,7 @@ def make_figures(report: dict[str, Any], traces: dict[str, Any], out: Any) -> li
     ax[2].set_ylabel("shoulder torque [N m]")
     ax[3].set_ylabel("c_hat (solid), true g4 (dashed) [N m]")
     ax[3].set_xlabel("time [s]")
-    fig.suptitle("Issue 12 scenario: dfki_c1, DFKI friction on both joints x log-U[0.5, 2]", fontsize=10)
+    fig.suptitle("C.1 friction scenario: dfki_c1, DFKI friction on both joints x log-U[0.5, 2]", fontsize=10)
     fig.tight_layout()
     fig.savefig(Path(out) / "scenario_trajectories.png", dpi=110)
     plt.close(fig)

@@ -46,7 +46,7 @@ __all__ = [
 
 SWING_UP_ID = "pendubot_gym/PendubotSwingUp-v0"
 RANDOMIZED_ID = "pendubot_gym/PendubotSwingUpRandomized-v0"
-#: The seed's start for its simulations, section V-A: (eps1 + pi/2, eps1, eps2, eps2).
+#: The paper's start for its simulations, section V-A: (eps1 + pi/2, eps1, eps2, eps2).
 PAPER_START = (HALF_PI + 0.05, 0.05, 0.01, 0.01)
 #: External pulses (t_start s, duration s, tau_a N m, tau_u N m): the shoulder at 3 s, the elbow
 #: at 6 s (the paper's Fig. 5e gives the times; its magnitudes are not in the text).

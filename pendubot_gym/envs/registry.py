@@ -26,7 +26,7 @@ ENV_IDS: dict[str, dict] = {
     "pendubot_gym/PendubotBalance-v0": {"task": "balance"},
     "pendubot_gym/PendubotSwingUpRandomized-v0": {"task": "swing_up", "randomize": True},
     "pendubot_gym/PendubotBalanceRandomized-v0": {"task": "balance", "randomize": True},
-    # Issue 12's scenario: RealAIGym's C.1 rig at their settings (6 N m, 2 ms, RK4 at 2 ms, start
+    # The C.1 friction scenario: RealAIGym's C.1 rig at their settings (6 N m, 2 ms, RK4 at 2 ms, start
     # at rest, their final-state box), its identified friction on both joints, every coefficient
     # x log-U[0.5, 2] per episode; 10 s = 5000 steps.
     "pendubot_gym/PendubotC1SwingUpFriction-v0": {

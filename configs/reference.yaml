@@ -50,7 +50,7 @@ designs:
       # L = 100 1/s: estimate lag 10 ms; Euler needs L dt < 2.
       L: 100.0
       discretization: euler
-      # Also cancel the estimated friction, -Omega_a_hat / Ga, during the swing-up. The seed says
+      # Also cancel the estimated friction, -Omega_a_hat / Ga, during the swing-up. The paper says
       # the friction of both links is "completely compensated ... during the swing-up motion"
       # (Fig. 4a-b); without it the actuated friction holds link 1 still near the top and the
       # energy stops 0.05-0.2 J short of E_top (82 % success instead of 100 %).

@@ -7,7 +7,7 @@
 # Two designs share the structure and differ in how they treat the control period:
 #   continuous  the paper's design for its 1 ms loop: control.lqr on (35), explicit-Euler observer.
 #   discrete    control.dlqr on the exact zero-order-hold discretisation of (35) at the env's
-#               control period; works from 1 ms to the env's default 10 ms (the stretch goal).
+#               control period; works from 1 ms to the env's default 10 ms (97 % at 10 ms).
 # ReferencePolicy.from_env(env) uses `default_design`; pass design="continuous" for the paper's.
 # dfki_c1 (RealAIGym's pendubot preset, 6 N m, 2 ms) is a separate design, chosen explicitly.
 # A design block's keys (e.g. its own `supervisor`) take precedence over the top-level ones.
@@ -74,8 +74,7 @@ designs:
     # KD / KE = 0.567 > 2 th1 (th4 + th5) = 0.436 on this plant (eom2015's 0.0909 breaks it).
     # A narrow plateau again: on 32 tuning seeds 100 % at (KE, KD, KP) = (0.6, 0.34, 2.6) and its
     # neighbours KE 0.55-0.65, KD 0.33-0.34, KP 2.2-3.0 (97-100 %); it drops to 10-80 % for
-    # KD >= 0.36 or KE >= 0.75. With KE = 1, KD = 0.5, KP = 1-2 (the former protocol override) the
-    # first pump overshoots E_top by 0.1-0.9 J and link 2 circles for the rest of the episode (the
+    # KD >= 0.36 or KE >= 0.75. With KE = 1, KD = 0.5, KP = 1-2 the first pump overshoots E_top by 0.1-0.9 J and link 2 circles for the rest of the episode (the
     # energy only bleeds off through link 1's motion, which KP holds still).
     swing_up: {KE: 0.6, KD: 0.34, KP: 2.6, dw: 0.1, delta: 0.07, Dhat0: 0.0, Dhat_max: 10.0}
     # Here the 2 ms hold matters: without the midpoint prediction these gains score 97 % (final

@@ -272,7 +272,7 @@ def test_input_gains(theta, random_states):
 
 
 def test_eq4_expanded(theta, random_states):
-    """(4a) with the note's correction (th2 th4 cos qa), and (4b), expanded from M^-1 (u - C dq - G)."""
+    """(4a) with its misprint corrected (th2 th4 cos qa), and (4b), expanded from M^-1 (u - C dq - G)."""
     th1, th2, th3, th4, th5 = theta
     p = kernel.model_vector(theta, np.zeros((2, 6)))
     rng = np.random.default_rng(4)

@@ -1,5 +1,5 @@
-"""README.md as a new user reads it: every Python block runs on its own in a fresh interpreter, and
-CI (.ci/run) runs exactly the two commands at the top of the README."""
+"""README.md and docs/ as a new user reads them: every Python block runs on its own in a fresh
+interpreter, and CI (.ci/run) runs exactly the two commands at the top of the README."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-READMES = [ROOT / "README.md", ROOT / "agents" / "README.md"]
+READMES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
 def fenced_blocks(path: Path, language: str) -> list[tuple[int, str]]:
@@ -35,8 +35,15 @@ PYTHON_BLOCKS = [(path, line, code) for path in READMES for line, code in fenced
 
 
 def test_the_readmes_have_python_blocks():
-    assert len([b for b in PYTHON_BLOCKS if b[0].name == "README.md" and b[0].parent == ROOT]) >= 4
-    assert any(b[0].parent.name == "agents" for b in PYTHON_BLOCKS)
+    per_file = {path.relative_to(ROOT).as_posix(): 0 for path in READMES}
+    for path, _, _ in PYTHON_BLOCKS:
+        per_file[path.relative_to(ROOT).as_posix()] += 1
+    assert per_file["README.md"] >= 3  # the quick start, the batched env, the reference policy
+    # the reference material's examples: the envs (batched, SB3), both references, RealAIGym, sysid
+    for doc, n in (("docs/env.md", 2), ("docs/reference-policy.md", 1), ("docs/extended-reference.md", 1),
+                   ("docs/realaigym.md", 1), ("docs/identification.md", 1)):
+        assert per_file[doc] >= n, doc
+    assert sum(per_file.values()) >= 9
 
 
 @pytest.mark.parametrize("path, line, code", PYTHON_BLOCKS,

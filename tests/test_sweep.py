@@ -250,7 +250,7 @@ def test_report_aggregates_over_seeds_with_intervals_and_defines_every_column(tm
 
 
 def test_rl_zoo_optimize_on_our_env_id_with_an_optuna_storage(tmp_path):
-    """The README's tuning command on a tiny budget: two trials in an SQLite study."""
+    """docs/sweeps.md's tuning command on a tiny budget: two trials in an SQLite study."""
     db = tmp_path / "tune.db"
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "pendubot_gym/PendubotSwingUp-v0",
            "--gym-packages", "pendubot_gym", "-conf", str(ROOT / "configs" / "ppo.yml"), "-optimize",

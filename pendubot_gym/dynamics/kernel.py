@@ -30,8 +30,8 @@ rounded values). The scalar :func:`integrate` (the single env) evaluates the sam
 in the same order, so a sub-env of the batched env steps bit for bit like a single env.
 
 The rotor terms enter every formula as additions that are exact zeros when the rotors are
-absent (``x + 0.0 == x``), so a model without rotors gets the same numbers, bit for bit, as
-before they existed (tested against recorded numbers) without a separate compiled loop.
+absent (``x + 0.0 == x``), so a model without rotors gets the numbers of the rotor-free formulas,
+bit for bit (tested against recorded numbers), without a separate compiled loop.
 """
 
 from __future__ import annotations

@@ -1,0 +1,158 @@
+"""The docs as a newcomer meets them: a short README with a table of contents, every relative link
+and anchor of README.md, agents/README.md and docs/*.md resolving, every file under docs/ reachable
+from the README, no pointer from code or docs to a docs/ file that does not exist, and no issue
+numbers in code or docs."""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+DOCS = sorted((ROOT / "docs").glob("*.md"))
+PAGES = [README, ROOT / "agents" / "README.md", *DOCS]
+
+LINK = re.compile(r"(?<!!)\[(?:[^\[\]]|\[[^\]]*\])*\]\(([^)\s]+)\)")
+FENCE = re.compile(r"^(```|~~~)")
+
+
+def prose(text: str) -> str:
+    """``text`` without fenced code blocks and inline code spans (links there are not links)."""
+    kept, inside = [], False
+    for line in text.splitlines():
+        if FENCE.match(line.lstrip()):
+            inside = not inside
+            continue
+        if not inside:
+            kept.append(re.sub(r"`[^`]*`", "", line))
+    return "\n".join(kept)
+
+
+def headings(text: str) -> list[str]:
+    """The ATX headings of a Markdown text, outside code blocks, as written."""
+    return [m[2].strip() for m in (re.match(r"^(#{1,6})\s+(.*?)\s*#*\s*$", ln) for ln in prose_lines(text)) if m]
+
+
+def prose_lines(text: str) -> list[str]:
+    out, inside = [], False
+    for line in text.splitlines():
+        if FENCE.match(line.lstrip()):
+            inside = not inside
+            continue
+        if not inside:
+            out.append(line)
+    return out
+
+
+def slug(heading: str) -> str:
+    """GitHub's anchor of a heading: markup dropped, lower case, punctuation removed, spaces to '-'."""
+    text = re.sub(r"`([^`]*)`", r"\1", heading)
+    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", text)
+    text = re.sub(r"[*_]{1,3}([^*_]+)[*_]{1,3}", r"\1", text).lower()
+    kept = "".join(c for c in text if c in " -_" or unicodedata.category(c)[0] in "LN")
+    return kept.replace(" ", "-")
+
+
+def anchors(path: Path) -> set[str]:
+    seen: dict[str, int] = {}
+    out = set()
+    for h in headings(path.read_text()):
+        s = slug(h)
+        n = seen.get(s, 0)
+        seen[s] = n + 1
+        out.add(s if n == 0 else f"{s}-{n}")
+    return out
+
+
+def links(path: Path) -> list[str]:
+    return LINK.findall(prose(path.read_text()))
+
+
+def test_slug_matches_github():
+    assert slug("Linearisation (35) and LQR (36)-(40)") == "linearisation-35-and-lqr-36-40"
+    assert slug("The friction of the C.1 rig on eq. (7)") == "the-friction-of-the-c1-rig-on-eq-7"
+    assert slug("Why `qa` — from the horizontal") == "why-qa--from-the-horizontal"
+
+
+def test_the_link_finder_finds_links_and_skips_code():
+    text = "see [a](x.md#b) and [[11]](y.md), `[c](z.md)`\n```\n[d](w.md)\n```\n![img](p.png)"
+    assert LINK.findall(prose(text)) == ["x.md#b", "y.md"]
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_every_relative_link_and_anchor_resolves(page):
+    assert page.exists(), page
+    broken = []
+    for target in links(page):
+        if re.match(r"^[a-z][a-z0-9+.-]*:", target):  # http:, https:, mailto: ...
+            continue
+        file, _, anchor = target.partition("#")
+        dest = (page.parent / file).resolve() if file else page
+        if not dest.exists():
+            broken.append(f"{target}: no file {dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest}")
+        elif anchor and (dest.suffix != ".md" or anchor not in anchors(dest)):
+            broken.append(f"{target}: no heading #{anchor} in {dest.relative_to(ROOT)}")
+    assert not broken, f"{page.relative_to(ROOT)}: " + "; ".join(broken)
+
+
+def test_readme_is_short_and_has_a_table_of_contents():
+    text = README.read_text()
+    assert len(text.splitlines()) <= 250
+    lines = text.splitlines()
+    assert "## Contents" in lines
+    start = lines.index("## Contents") + 1
+    toc = []
+    for ln in lines[start:]:
+        if ln.startswith("## "):
+            break
+        toc += re.findall(r"\]\(#([^)]+)\)", ln)
+    sections = [slug(h[3:]) for h in prose_lines(text) if h.startswith("## ") and h != "## Contents"]
+    assert toc == sections, "the table of contents lists every section of the README, in order"
+    for needed in ("install", "quick-start", "the-environments", "policies", "main-commands", "where-to-read-more"):
+        assert needed in sections, needed
+
+
+def test_every_doc_is_reachable_from_the_readme():
+    linked = {(ROOT / t.partition("#")[0]).resolve() for t in links(README) if not t.startswith("#")}
+    assert DOCS and not [d.name for d in DOCS if d.resolve() not in linked]
+
+
+def test_docs_have_a_title_and_short_paragraphs():
+    for page in [README, *DOCS]:
+        text = page.read_text()
+        assert text.startswith("# "), page.name
+        for para in re.split(r"\n\s*\n", "\n".join(prose_lines(text))):
+            if para.lstrip().startswith(("|", "-", "*", "1.", "2.", "3.", "4.")):
+                continue  # tables and lists
+            words = len(re.sub(r"`[^`]*`", "", para).split())  # prose words, code spans not counted
+            assert words <= 150, f"{page.name}: a paragraph of {words} words: {para[:60]!r}"
+
+
+SOURCES = [p for ext in ("py", "md", "yml", "yaml", "toml", "cfg", "sh") for p in ROOT.rglob(f"*.{ext}")
+           if not {".git", "data", "results", "runs"} & set(p.relative_to(ROOT).parts)
+           and not any(part.startswith(".venv") or part == "venv" for part in p.relative_to(ROOT).parts)]
+SOURCES += [ROOT / ".ci" / "run", ROOT / ".importlinter"]
+
+
+def test_pointers_to_docs_name_files_that_exist():
+    missing = []
+    for path in SOURCES:
+        for name in re.findall(r"\bdocs/([\w.-]+\.md)", path.read_text(errors="replace")):
+            if not (ROOT / "docs" / name).exists():
+                missing.append(f"{path.relative_to(ROOT)}: docs/{name}")
+    assert not missing, missing
+
+
+def test_no_issue_numbers_in_code_or_docs():
+    found = []
+    for path in SOURCES:
+        if path == Path(__file__).resolve():
+            continue
+        for i, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+            if re.search(r"\bissue\s?#?\d+", line, re.IGNORECASE):
+                found.append(f"{path.relative_to(ROOT)}:{i}")
+    assert not found, found

@@ -116,6 +116,21 @@ def test_readme_is_short_and_has_a_table_of_contents():
         assert needed in sections, needed
 
 
+#: A path into the repository as the docs write it (in prose, code spans or commands).
+REPO_PATH = re.compile(r"(?<![\w/.:-])((?:configs|pendubot_gym|agents|scripts|models|tests|reports|docs)/[\w./-]*[\w/])"
+                       r"(?![\w*<{])")
+ENV_ID = re.compile(r"pendubot_gym/Pendubot\w+-v\d+")
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_every_repository_path_named_exists(page):
+    """A file or folder the docs name (``configs/ppo.yml``, ``pendubot_gym/envs/env.py``, in prose or
+    in a command) exists, so a moved file cannot leave the docs pointing at nothing."""
+    named = {m for m in REPO_PATH.findall(page.read_text()) if not ENV_ID.fullmatch(m)}
+    missing = sorted(m for m in named if not (ROOT / m.rstrip("/")).exists())
+    assert not missing, f"{page.relative_to(ROOT)} names {missing}"
+
+
 def test_every_doc_is_reachable_from_the_readme():
     linked = {(ROOT / t.partition("#")[0]).resolve() for t in links(README) if not t.startswith("#")}
     assert DOCS and not [d.name for d in DOCS if d.resolve() not in linked]

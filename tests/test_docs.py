@@ -5,6 +5,7 @@ numbers in code or docs."""
 
 from __future__ import annotations
 
+import importlib
 import re
 import unicodedata
 from pathlib import Path
@@ -129,6 +130,38 @@ def test_every_repository_path_named_exists(page):
     named = {m for m in REPO_PATH.findall(page.read_text()) if not ENV_ID.fullmatch(m)}
     missing = sorted(m for m in named if not (ROOT / m.rstrip("/")).exists())
     assert not missing, f"{page.relative_to(ROOT)} names {missing}"
+
+
+DOTTED = re.compile(r"(?<![\w/.])((?:pendubot_gym|agents)(?:\.\w+)+)")
+
+
+def resolve(name: str) -> object:
+    """The object a dotted name the docs write (``pendubot_gym.envs.sb3.make_sb3_vec_env``) stands
+    for: its longest importable module prefix, then attributes."""
+    parts = name.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ModuleNotFoundError as exc:
+            if exc.name and not exc.name.startswith(("pendubot_gym", "agents")):
+                raise  # an optional dependency missing: not the docs' fault, but say so
+            continue
+        for attr in parts[i:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ModuleNotFoundError(name)
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_every_dotted_name_resolves(page):
+    """A module, class or function the docs name by its dotted path exists there."""
+    broken = []
+    for name in sorted(set(DOTTED.findall(page.read_text()))):
+        try:
+            resolve(name)
+        except (ModuleNotFoundError, AttributeError) as exc:
+            broken.append(f"{name} ({exc})")
+    assert not broken, f"{page.relative_to(ROOT)}: " + "; ".join(broken)
 
 
 def test_every_doc_is_reachable_from_the_readme():

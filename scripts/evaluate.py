@@ -39,7 +39,7 @@ if str(ROOT) not in sys.path:
 
 import pendubot_gym  # noqa: E402,F401  (registers the ids)
 from pendubot_gym.cli import common as cli  # noqa: E402
-from pendubot_gym.rollout.loop import Rollout, success_and_time  # noqa: E402
+from pendubot_gym.rollout.loop import run_lockstep, success_and_time  # noqa: E402
 
 
 def _load(spec: Any, env_id: str, env_kwargs: dict[str, Any]):
@@ -55,41 +55,9 @@ def _load(spec: Any, env_id: str, env_kwargs: dict[str, Any]):
 
 
 def run_episodes(policy, env_id: str, seeds: list[int], env_kwargs: dict[str, Any] | None = None):
-    """Lockstep rollouts: ``(Rollout, returns (B,))``."""
-    env_kwargs = dict(env_kwargs or {})
-    envs = [gym.make(env_id, **env_kwargs) for _ in seeds]
-    try:
-        n_steps = envs[0].spec.max_episode_steps
-        dt = float(envs[0].unwrapped.config.control_dt)
-        b = len(seeds)
-        obs = np.stack([env.reset(seed=s)[0] for env, s in zip(envs, seeds, strict=True)]).astype(np.float64)
-        upright = np.zeros((b, n_steps), dtype=bool)
-        length = np.zeros(b, dtype=int)
-        diverged = np.zeros(b, dtype=bool)
-        returns = np.zeros(b)
-        active = np.ones(b, dtype=bool)
-        friction = np.stack([env.unwrapped.episode.friction for env in envs])
-        policy.reset()
-        state, start = None, np.ones(b, dtype=bool)
-        for k in range(n_steps):
-            actions, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(b, dtype=bool)
-            actions = np.asarray(actions, dtype=np.float32).reshape(b, -1)
-            for i in np.flatnonzero(active):
-                o, r, terminated, truncated, info = envs[i].step(actions[i])
-                obs[i] = o
-                returns[i] += r
-                upright[i, k] = info["upright"]
-                length[i] = k + 1
-                diverged[i] |= bool(info["diverged"])
-                if terminated or truncated:
-                    active[i] = False
-            if not active.any():
-                break
-    finally:
-        for env in envs:
-            env.close()
-    return Rollout(dt, list(seeds), upright, length, diverged, friction), returns
+    """Lockstep rollouts (:func:`pendubot_gym.rollout.loop.run_lockstep`): ``(Rollout, returns (B,))``."""
+    rollout = run_lockstep(env_id, policy, seeds, env_kwargs=env_kwargs, record=("returns",))
+    return rollout, rollout.returns
 
 
 def evaluate(spec: Any, env_id: str, episodes: int = 100, seed: int = 0, env_kwargs: dict[str, Any] | None = None,

@@ -23,6 +23,8 @@ from pendubot_gym.cli import common as cli
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.angles import wrap
 from pendubot_gym.policies.spec import load_policy
+from pendubot_gym.rollout.batch import LockstepEnvs
+from pendubot_gym.rollout.loop import run_batch
 from pendubot_gym.rollout.metrics import time_to_stay
 
 
@@ -53,29 +55,24 @@ def main(argv: list[str] | None = None) -> int:
     env = gym.make(args.env, render_mode="rgb_array")
     with cli.user_errors(FileNotFoundError, ValueError, prefix=f"--policy {args.policy!r}: "):
         policy = load_policy(args.policy, env)
-    policy.reset()
-    obs, info = env.reset(seed=args.seed)
     dt = env.unwrapped.config.control_dt
     n_steps = max(1, int(round(args.seconds / dt)))
     keep = set(np.linspace(0, n_steps - 1, args.frames).round().astype(int).tolist())
-    frames, times, states, torques = [], [], [], []
-    total_reward, upright, end = 0.0, [], "time"
-    for k in range(n_steps):
-        action, _ = policy.predict(obs)
-        obs, reward, terminated, truncated, info = env.step(action)
-        total_reward += reward
-        upright.append(info["upright"])
-        times.append(info["time"])
-        states.append(info["state"])
-        torques.append(info["torque"])
-        if k in keep:
-            frames.append(env.render())
-        if terminated or truncated:
-            end = "diverged" if info["diverged"] else ("terminated" if terminated else "truncated")
-            break
-    env.close()
-    states = np.array(states)
-    p = kernel.model_vector(info["params"].theta, info["friction"])
+    frames = []
+    batch = LockstepEnvs(lambda: env, [args.seed], [None])
+    try:
+        r = run_batch(batch, policy, n_steps, ("state", "time", "torque", "returns"), [args.seed],
+                      on_step=lambda k: frames.append(env.render()) if k in keep else None)
+        params, friction = env.unwrapped.episode.params, env.unwrapped.episode.friction
+    finally:
+        batch.close()
+    steps = int(r.length[0])
+    times, states, torques = r.extra["time"][0, :steps], r.states[0, :steps], r.torque[0, :steps]
+    total_reward, upright = float(r.returns[0]), r.upright[0, :steps]
+    end = "time"
+    if r.terminated[0] or r.truncated[0]:
+        end = "diverged" if r.diverged[0] else ("terminated" if r.terminated[0] else "truncated")
+    p = kernel.model_vector(params.theta, friction)
     height = (p[3] * np.sin(states[:, 0]) + p[4] * np.sin(states[:, 0] + states[:, 1])) / (p[3] + p[4])
 
     print(f"env: {args.env} (seed {args.seed}), policy {args.policy}: {len(times)} steps of {dt * 1e3:g} ms, "

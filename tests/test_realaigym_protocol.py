@@ -292,14 +292,71 @@ def tracker():
     return TrajectoryPolicy.load(Path(__file__).resolve().parents[1] / "models" / "realaigym_trajopt_tvlqr")
 
 
+def their_simulator_loop(policy, run: rp.Run) -> np.ndarray:
+    """An independent statement of their ``Simulator``'s loop for one run (lists of past states
+    and applied torques, one scalar kernel step per control step, one ``predict`` on a ``(1, 6)``
+    observation per step): the final state ``(4,)`` in their coordinates (NaN if it diverged).
+    The oracle that the batched :class:`Stepper` (``simulate``) is checked against."""
+    times = rp.their_times()
+    n_steps = times.size - 1
+    p = run.params.model_vector()
+    pr = run.params
+    noise_v, noise_u = rp._run_normals(run, n_steps)
+    n_delay = run.delay_steps + 1
+    x = np.array(rp.X0, dtype=np.float64)
+    x[0] -= 0.5 * np.pi
+    x_values = [x.copy()]
+    tau_values: list[np.ndarray] = []
+    diverged = False
+    policy.reset()
+    state, start = None, np.ones(1, dtype=bool)
+    for k in range(n_steps):
+        t = times[k]
+        # get_measurement
+        meas = x.copy()
+        if n_delay > 1 and run.delay_mode != "None":
+            old = x_values[max(-n_delay, -len(x_values))]
+            if run.delay_mode == "posvel":
+                meas = old.copy()
+            else:
+                meas[2:] = old[2:]
+        if noise_v is not None:
+            meas[2:] = meas[2:] + run.meas_sigma * noise_v[k]
+        # get_control_u
+        action, state = policy.predict(rp._observation(meas[None, :]), state=state, episode_start=start,
+                                       deterministic=True)
+        start = np.zeros(1, dtype=bool)
+        u = np.array([min(max(float(np.asarray(action).reshape(-1)[0]), -1.0), 1.0) * pr.tl1, 0.0])
+        # get_real_applied_u
+        last = tau_values[-1] if tau_values else np.zeros(2)
+        nu = last + run.u_response * (u - last)
+        if noise_u is not None:
+            nu[0] = nu[0] + run.u_sigma * noise_u[k]
+        nu[0] = min(max(nu[0], -pr.tl1), pr.tl1)
+        nu[1] = min(max(nu[1], -pr.tl2), pr.tl2)
+        i = int(t / rp.DT)
+        if run.perturbation is not None and i < run.perturbation.shape[-1]:
+            nu[0] += run.perturbation[0, i]
+            nu[1] += run.perturbation[1, i]
+        # step (their plant: B = diag(1, 0) for the pendubot)
+        status = kernel.integrate(x, float(nu[0]), 0.0 if pr.tl2 == 0.0 else float(nu[1]), p, rp.DT, 1, np.inf)
+        diverged = diverged or status != kernel.STATUS_OK
+        x_values.append(x.copy())
+        tau_values.append(nu)
+    out = pl.to_theirs(x)
+    return np.full(4, np.nan) if diverged else out
+
+
 def test_batched_equals_reference_loop_on_a_sample(tracker):
     runs = _sample(rp.robustness_runs(0))
     batched = rp.simulate(tracker, runs)
     outcomes = []
     for r in runs:
-        one = rp.simulate_one(tracker, r)
-        outcomes.append(one.success[0])
-        assert np.allclose(one.x_final[0], batched.x_final[runs.index(r)], atol=1e-9, equal_nan=True), r.category
+        x_final = their_simulator_loop(tracker, r)
+        outcomes.append(bool(rp.final_state_success(x_final)))
+        assert np.allclose(x_final, batched.x_final[runs.index(r)], atol=1e-9, equal_nan=True), r.category
+        one = rp.simulate_one(tracker, r)  # a run alone: the batch's numbers, whatever the batch
+        np.testing.assert_array_equal(one.x_final[0], batched.x_final[runs.index(r)])
     assert batched.success.tolist() == outcomes
     assert 0 < sum(outcomes) < len(outcomes)  # the sample has both outcomes
 

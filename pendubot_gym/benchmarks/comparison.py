@@ -71,7 +71,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.policy import as_policy
 from agents.reference import ReferencePolicy
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.friction import PAPER_LIKE, atan_law_coefficients
@@ -83,7 +82,8 @@ from pendubot_gym.envs.task import DEFAULT_UPRIGHT_REGION
 from pendubot_gym.policies.hybrid import HybridPolicy
 from pendubot_gym.policies.spec import _model, load_policy
 from pendubot_gym.rollout import metrics as mx
-from pendubot_gym.rollout.loop import Rollout, success_and_time
+from pendubot_gym.rollout.batch import BatchedRows, LockstepEnvs
+from pendubot_gym.rollout.loop import Rollout, run_batch, success_and_time
 
 __all__ = [
     "Plant",
@@ -101,6 +101,7 @@ __all__ = [
     "run_category",
     "run_categories",
     "run_loop",
+    "PerturbedBatch",
     "load_compare_policy",
     "evaluate_policy",
     "ROBUSTNESS",
@@ -734,6 +735,35 @@ class Perturbation:
         return seen
 
 
+class PerturbedBatch:
+    """A batch (:mod:`pendubot_gym.rollout.batch`) seen through a :class:`Perturbation`: the
+    policy's actions pass :meth:`Perturbation.action` before the batch steps, and the policy sees
+    :meth:`Perturbation.observe` of the batch's observations (their first six entries)."""
+
+    def __init__(self, batch: Any, perturbation: Perturbation) -> None:
+        self.batch = batch
+        self.perturbation = pert = perturbation
+        self.num_envs, self.dt = batch.num_envs, batch.dt
+        self.friction, self.theta = getattr(batch, "friction", None), getattr(batch, "theta", None)
+        self.state = batch.state
+        self.obs = pert.start(np.asarray(batch.obs[:, :6], dtype=np.float64))
+        self._x_start = batch.state.copy() if pert.substep is not None else None
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        pert = self.perturbation
+        a = pert.action(np.asarray(actions, dtype=np.float64).reshape(self.num_envs))
+        obs, reward, terminated, truncated, info = self.batch.step(a)
+        obs = np.asarray(obs[:, :6], dtype=np.float64)
+        if self._x_start is not None:
+            ext = info["external_torque"]
+            self.obs = pert.observe(obs, self._x_start, info["torque"] + ext[:, 0], ext[:, 1])
+            self._x_start = info["state"].copy()
+        else:
+            self.obs = pert.observe(obs)
+        self.state = self.batch.state
+        return self.obs, reward, terminated, truncated, info
+
+
 def _make_env(plant: Plant, n: int, kwargs: dict[str, Any], randomize: bool, n_steps: int,
               parallel: bool | None = False):
     kw = {**plant.env_kwargs, **kwargs}
@@ -768,7 +798,6 @@ def run_categories(policy: Any, categories: Sequence[Category], plant: Plant, n_
     run's outcome does not depend on the batch it is in (its seed, options and perturbation
     draws are its own; for neural policies up to the last bits of batched matrix products)."""
 
-    policy = as_policy(policy)
     n_steps = plant.n_steps if n_steps is None else int(n_steps)
     dt = plant.control_dt
     runs = [r for c in categories for r in c.runs]
@@ -779,82 +808,46 @@ def run_categories(policy: Any, categories: Sequence[Category], plant: Plant, n_
         key = repr((randomize[i], sorted(r.env_kwargs.items())))
         groups.setdefault(key, (r.env_kwargs, randomize[i], []))[2].append(i)
     t0 = time.perf_counter()
-    envs, l1, l2 = [], np.empty(B), np.empty(B)
-    obs = np.empty((B, 6))
-    states = np.empty((B, n_steps + 1, 4))
-    torque = np.zeros((B, n_steps + 1))
-    upright = np.zeros((B, n_steps), dtype=bool)
-    diverged = np.zeros(B, dtype=bool)
+    parts, l1, l2 = [], np.empty(B), np.empty(B)
     substep = any("delay_s" in r.perturb for r in runs)
-    external = np.zeros((B, 2)) if substep else None  # external torques of the last step (SubstepDelay)
     models = []
-    for kwargs, rand, rows in groups.values():
-        env = _make_env(plant, len(rows), kwargs, rand, n_steps, parallel)
-        seeds = [runs[i].seed for i in rows]
-        opts = [runs[i].options for i in rows]
-        if any(o for o in opts):  # one reset with each run's seed and options
-            env.reset_subenvs(np.arange(len(rows)), seeds, opts)
-        else:
-            env.reset(seed=seeds)
-        rows = np.asarray(rows)
-        obs[rows] = env.observations[:, :6]
-        states[rows, 0] = env.state
-        for j, p in enumerate(env.params):
-            l1[rows[j]], l2[rows[j]] = p.l1, p.l2
-        if substep:
-            models.append((rows, RowModels.of_vector_env(env, dt)))
-        envs.append((env, rows))
-    single = len(envs) == 1
-    pert = Perturbation(runs, n_steps, _limit(plant), RowModels.stack(models, B) if substep else None)
-    seen = pert.start(obs) if pert.active else obs
-    policy.reset()
-    state, start = None, np.ones(B, dtype=bool)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        desc = progress if isinstance(progress, str) else ", ".join(c.name for c in categories)
-        bar = tqdm(total=n_steps, desc=f"{desc} ({B} runs)", leave=False, unit="step", mininterval=0.5)
     try:
-        for k in range(n_steps):
-            action, state = policy.predict(seen, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(B, dtype=bool)
-            action = np.asarray(action, dtype=np.float64).reshape(B)
-            if pert.active:
-                action = pert.action(action)
-            action = action.astype(np.float32).reshape(B, 1)
-            for env, rows in envs:
-                o, _, _, _, info = env.step(action if single else action[rows])
-                if single:
-                    obs[:] = o[:, :6]
-                    states[:, k + 1] = info["state"]
-                    torque[:, k] = info["torque"]
-                    upright[:, k] = info["upright"]
-                    diverged |= info["diverged"]
-                    if external is not None:
-                        external[:] = info["external_torque"]
-                else:
-                    obs[rows] = o[:, :6]
-                    states[rows, k + 1] = info["state"]
-                    torque[rows, k] = info["torque"]
-                    upright[rows, k] = info["upright"]
-                    diverged[rows] |= info["diverged"]
-                    if external is not None:
-                        external[rows] = info["external_torque"]
-            if external is not None:
-                seen = pert.observe(obs, states[:, k], torque[:, k] + external[:, 0], external[:, 1])
+        for kwargs, rand, rows in groups.values():
+            env = _make_env(plant, len(rows), kwargs, rand, n_steps, parallel)
+            parts.append((env, rows))
+            seeds = [runs[i].seed for i in rows]
+            opts = [runs[i].options for i in rows]
+            if any(o for o in opts):  # one reset with each run's seed and options
+                env.reset_subenvs(np.arange(len(rows)), seeds, opts)
             else:
-                seen = pert.observe(obs) if pert.active else obs
+                env.reset(seed=seeds)
+            for j, p in enumerate(env.params):
+                l1[rows[j]], l2[rows[j]] = p.l1, p.l2
+            if substep:
+                models.append((np.asarray(rows), RowModels.of_vector_env(env, dt)))
+        batch = BatchedRows(parts, obs_dim=6)
+        x0 = batch.state.copy()
+        pert = Perturbation(runs, n_steps, _limit(plant), RowModels.stack(models, B) if substep else None)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm  # optional: progress bars only
+
+            desc = progress if isinstance(progress, str) else ", ".join(c.name for c in categories)
+            bar = tqdm(total=n_steps, desc=f"{desc} ({B} runs)", leave=False, unit="step", mininterval=0.5)
+        try:
+            r = run_batch(PerturbedBatch(batch, pert) if pert.active else batch, policy, n_steps, ("state", "torque"),
+                          [run.seed for run in runs], on_step=None if bar is None else lambda _k: bar.update(1))
+        finally:
             if bar is not None:
-                bar.update(1)
+                bar.close()
     finally:
-        if bar is not None:
-            bar.close()
         threaded = np.zeros(B, dtype=bool)  # the way each row's env stepped at the end (it may switch)
-        for env, rows in envs:
+        for env, rows in parts:
             threaded[rows] = _stepped_threaded(env)
             env.close()
-    torque[:, -1] = torque[:, -2]
+    states = np.concatenate([x0[:, None], r.states], axis=1)  # (B, T + 1, 4): from the start state
+    torque = np.concatenate([r.torque, r.torque[:, -1:]], axis=1)  # (B, T + 1): the last one held
+    upright, diverged = r.upright, r.diverged
     wall = time.perf_counter() - t0
     out, lo = {}, 0
     for c in categories:
@@ -931,7 +924,6 @@ def run_loop(policy: Any, category: Category, plant: Plant, rows: Sequence[int],
     env and step, the same per-run perturbations): ``(success (len(rows),), wall time s)``. The
     speed-up baseline."""
 
-    policy = as_policy(policy)
     n_steps = plant.n_steps if n_steps is None else int(n_steps)
     t0 = time.perf_counter()
     ups, div = np.zeros((len(rows), n_steps), dtype=bool), np.zeros(len(rows), dtype=bool)
@@ -942,36 +934,18 @@ def run_loop(policy: Any, category: Category, plant: Plant, rows: Sequence[int],
             kw["randomize"] = True
             if kw.get("friction") == "none":
                 kw.pop("friction")
-        env = gym.make(plant.env_id, max_episode_steps=n_steps, **kw)
-        obs, info = env.reset(seed=run.seed, options=run.options)
-        substep = "delay_s" in run.perturb
-        pert = Perturbation([run], n_steps, _limit(plant), RowModels.of_env(env) if substep else None)
-        seen = pert.start(obs[None, :6].astype(np.float64)) if pert.active else obs[None, :6]
-        x_start = np.asarray(info["state"], dtype=np.float64)[None]
-        policy.reset()
-        state, start = None, np.ones(1, dtype=bool)
-        for k in range(n_steps):
-            action, state = policy.predict(seen, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(1, dtype=bool)
-            action = np.asarray(action, dtype=np.float64).reshape(1)
-            if pert.active:
-                action = pert.action(action)
-            obs, _, terminated, _, info = env.step(action.astype(np.float32))
-            if substep:
-                ext = np.asarray(info["external_torque"], dtype=np.float64)
-                seen = pert.observe(obs[None, :6].astype(np.float64), x_start, np.array([info["torque"] + ext[0]]),
-                                    ext[1:2])
-                x_start = np.asarray(info["state"], dtype=np.float64)[None]
-            else:
-                seen = pert.observe(obs[None, :6].astype(np.float64)) if pert.active else obs[None, :6]
-            ups[j, k] = info["upright"]
-            if info["diverged"]:
-                div[j] = True
-            if category.task == "balance" and fell(np.asarray(info["state"])[None, None])[0]:
-                div[j] = True  # scored as a failure, as the Balance ids end the episode
-            if terminated:
-                break
-        env.close()
+        batch = LockstepEnvs(lambda kw=kw: gym.make(plant.env_id, max_episode_steps=n_steps, **kw), [run.seed],
+                             [run.options])
+        try:
+            models = RowModels.of_env(batch.envs[0]) if "delay_s" in run.perturb else None
+            pert = Perturbation([run], n_steps, _limit(plant), models)
+            r = run_batch(PerturbedBatch(batch, pert) if pert.active else batch, policy, n_steps,
+                          ("state",) if category.task == "balance" else ())
+        finally:
+            batch.close()
+        ups[j] = r.upright[0]
+        # a fall is scored as a failure, as the Balance ids end the episode
+        div[j] = r.diverged[0] or (category.task == "balance" and bool(fell(r.states[:, :r.length[0]])[0]))
     wall = time.perf_counter() - t0
     rollout = Rollout(plant.control_dt, [0] * len(rows), ups, np.full(len(rows), n_steps), div,
                       np.zeros((len(rows), 2, 6)))

@@ -30,12 +30,12 @@ import numpy as np
 from agents.dfki_friction import HARDWARE_B, HARDWARE_CF, hardware_friction, hardware_randomization
 from agents.extended import MODES, ExtendedReferencePolicy
 from agents.model import NominalModel
-from agents.policy import as_policy
 from agents.reference import ReferencePolicy
 from pendubot_gym.dynamics.angles import wrap
 from pendubot_gym.dynamics.friction import friction_torque
 from pendubot_gym.policies.sb3 import SB3ModelPolicy
-from pendubot_gym.rollout.loop import Rollout, success_and_time
+from pendubot_gym.rollout.batch import BatchedRows
+from pendubot_gym.rollout.loop import Rollout, run_batch, success_and_time
 from pendubot_gym.rollout.metrics import limit_cycle_amplitude
 
 __all__ = [
@@ -123,7 +123,8 @@ def make_policy(name: str, env: Any) -> Any:
 def run_episodes(policy: Any | Callable[[Any], Any], env_kwargs: Mapping[str, Any], seeds: Sequence[int],
                  duration: float = DURATION, options: Sequence[Mapping[str, Any] | None] | None = None,
                  keep_policy_state: bool = False) -> Rollout:
-    """One episode per seed on one batched env, one ``predict`` per step on the whole batch.
+    """One episode per seed on one batched env, one ``predict`` per step on the whole batch
+    (:func:`pendubot_gym.rollout.loop.run_batch`).
 
     ``policy`` is a policy or a factory ``env -> policy`` (called with the batched env, whose
     ``config`` is the nominal one). ``options`` (one reset-options mapping per seed) override the
@@ -140,41 +141,16 @@ def run_episodes(policy: Any | Callable[[Any], Any], env_kwargs: Mapping[str, An
     try:
         if callable(policy) and not hasattr(policy, "predict"):
             policy = policy(env)
-        policy = as_policy(policy)
         if options is not None:
             if len(options) != b:
                 raise ValueError(f"options: got {len(options)} mappings for {b} seeds")
             env.reset_subenvs(np.arange(b), seeds, list(options))
         else:
             env.reset(seed=seeds)
-        obs = env.observations[:, :6].astype(np.float64)
-        friction = np.array(env.friction, dtype=np.float64)
-        theta = np.stack([p.theta for p in env.params])
-        states = np.zeros((b, n_steps, 4))
-        torque = np.zeros((b, n_steps))
-        upright = np.zeros((b, n_steps), dtype=bool)
-        diverged = np.zeros(b, dtype=bool)
-        pstates = None
-        policy.reset()
-        state, start = None, np.ones(b, dtype=bool)
-        for k in range(n_steps):
-            action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(b, dtype=bool)
-            if keep_policy_state and isinstance(state, np.ndarray):
-                if pstates is None:
-                    pstates = np.zeros((b, n_steps, state.shape[1]))
-                pstates[:, k] = state
-            o, _, _, _, info = env.step(np.asarray(action, dtype=np.float32).reshape(b, 1))
-            obs = o[:, :6].astype(np.float64)
-            diverged |= info["diverged"]
-            # a diverged row restarts on the next step (autoreset): keep its last state
-            states[:, k] = np.where(diverged[:, None], states[:, k - 1] if k else info["state"], info["state"])
-            torque[:, k] = info["torque"]
-            upright[:, k] = info["upright"] & ~diverged
+        record = ("state", "torque", "policy_state") if keep_policy_state else ("state", "torque")
+        return run_batch(BatchedRows([(env, np.arange(b))], obs_dim=6), policy, n_steps, record, seeds)
     finally:
         env.close()
-    return Rollout(dt, seeds, upright, np.full(b, n_steps), diverged, friction, states, torque, None, pstates,
-                   theta, None if pstates is None else pstates[:, -1])
 
 
 def score(rollout: Rollout, hold: float = HOLD, bar: float = LIMIT_CYCLE_BAR) -> dict[str, np.ndarray]:

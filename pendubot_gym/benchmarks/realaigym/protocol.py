@@ -65,6 +65,7 @@ from pendubot_gym.benchmarks.realaigym import scoring
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.realaigym_params import DT, LEADERBOARD, RealAIGymParams, to_theirs
 from pendubot_gym.policies.controller_folder import load_controller
+from pendubot_gym.rollout.loop import run_batch
 
 __all__ = [
     "DT",
@@ -83,6 +84,7 @@ __all__ = [
     "robustness_runs",
     "sample_rows",
     "Stepper",
+    "StepperBatch",
     "simulate",
     "simulate_one",
     "final_state_success",
@@ -425,14 +427,37 @@ class Stepper:
         return np.column_stack([u0, u1])
 
 
+class StepperBatch:
+    """A :class:`Stepper` as a batch of the rollout loop (:mod:`pendubot_gym.rollout.batch`): the
+    policy sees the project's observation (float32) of each row's measurement (step 1) and its
+    normalised action is the shoulder command ``clip(a, -1, 1) * tl1`` (N m). ``info`` after a step:
+    ``state`` (true states, paper coordinates), ``applied`` (``(B, 2)`` N m, their ``tau_values``),
+    ``command`` (``(B,)`` N m), ``diverged``; episodes never end (their simulator runs on, a
+    diverged row frozen at its last finite state)."""
+
+    def __init__(self, stepper: Stepper) -> None:
+        self.stepper = st = stepper
+        self.num_envs, self.dt = st.n, DT
+        self.state = st.x
+        self.obs = _observation(st.measure())
+        self._zeros = np.zeros(st.n, dtype=bool)
+        self._reward = np.zeros(st.n)
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        st = self.stepper
+        cmd0 = np.clip(np.asarray(actions, dtype=np.float64).reshape(st.n), -1.0, 1.0) * st.tl1
+        u = st.step(cmd0)
+        self.obs = _observation(st.measure())  # the next step's measurement (nothing moves before it)
+        info = {"state": st.x, "applied": u, "command": cmd0, "upright": self._zeros, "diverged": st.diverged}
+        return self.obs, self._reward, self._zeros, self._zeros, info
+
+
 def simulate(policy: Any, runs: Sequence[Run], record: bool = False, parallel: bool = False,
              progress: bool | str = False) -> SimOutcome:
-    """Every run of ``runs`` stepped together (:class:`Stepper`): one ``policy.predict`` per
-    step on the whole ``(B, 6)`` batch, one :func:`pendubot_gym.dynamics.kernel.integrate_batch` call (one
-    RK4 step of 2 ms per row). ``record`` keeps the trajectories (memory ``B x 5001 x 8 x 8``
-    bytes)."""
-
-    policy = as_policy(policy)
+    """Every run of ``runs`` stepped together (:class:`Stepper` in the rollout loop,
+    :func:`pendubot_gym.rollout.loop.run_batch`): one ``policy.predict`` per step on the whole
+    ``(B, 6)`` batch, one :func:`pendubot_gym.dynamics.kernel.integrate_batch` call (one RK4 step
+    of 2 ms per row). ``record`` keeps the trajectories (memory ``B x 5001 x 8 x 8`` bytes)."""
     runs = list(runs)
     B = len(runs)
     if B == 0:
@@ -441,33 +466,16 @@ def simulate(policy: Any, runs: Sequence[Run], record: bool = False, parallel: b
     n_steps = times.size - 1
     st = Stepper(runs, n_steps, parallel=parallel)
     t0 = time.perf_counter()
-    if record:
-        xs = np.empty((B, n_steps + 1, 4))
-        xs[:, 0] = st.x
-        us = np.empty((B, n_steps, 2))
-        ucs = np.zeros((B, n_steps, 2))
-    policy.reset()
-    state, start = None, np.ones(B, dtype=bool)
+    x0 = st.x.copy()
     bar = None
     if progress:
-        from tqdm.auto import tqdm
+        from tqdm.auto import tqdm  # optional: progress bars only
 
         bar = tqdm(total=n_steps, desc=progress if isinstance(progress, str) else f"realaigym ({B} runs)",
                    leave=False, unit="step", mininterval=0.5)
     try:
-        for k in range(n_steps):
-            # 1. measurement; 2. the command; 3.-4. applied torque and one RK4 step
-            action, state = policy.predict(_observation(st.measure()), state=state, episode_start=start,
-                                           deterministic=True)
-            start = np.zeros(B, dtype=bool)
-            cmd0 = np.clip(np.asarray(action, dtype=np.float64).reshape(B), -1.0, 1.0) * st.tl1
-            u = st.step(cmd0)
-            if record:
-                xs[:, k + 1] = st.x
-                us[:, k] = u
-                ucs[:, k, 0] = cmd0
-            if bar is not None:
-                bar.update(1)
+        r = run_batch(StepperBatch(st), policy, n_steps, ("state", "applied", "command") if record else (),
+                      on_step=None if bar is None else lambda _k: bar.update(1))
     finally:
         if bar is not None:
             bar.close()
@@ -477,78 +485,18 @@ def simulate(policy: Any, runs: Sequence[Run], record: bool = False, parallel: b
     x_final[diverged] = np.nan
     out = SimOutcome(x_final, diverged, final_state_success(x_final), wall)
     if record:
-        xs = to_theirs(xs)
+        xs = to_theirs(np.concatenate([x0[:, None], r.states], axis=1))
         xs[diverged, -1] = np.nan
-        out.t, out.x, out.u, out.u_con = np.array(times), xs, us, ucs
+        ucs = np.zeros((B, n_steps, 2))
+        ucs[:, :, 0] = r.extra["command"]
+        out.t, out.x, out.u, out.u_con = np.array(times), xs, r.extra["applied"], ucs
     return out
 
 
 def simulate_one(policy: Any, run: Run, record: bool = False) -> SimOutcome:
-    """The reference loop: one run, stepped like their ``Simulator`` (lists of past states and
-    applied torques, one scalar :func:`pendubot_gym.dynamics.kernel.integrate` per step, one
-    ``predict`` on a ``(1, 6)`` observation per step). Same numbers as :func:`simulate`'s row."""
-
-    policy = as_policy(policy)
-    times = their_times()
-    n_steps = times.size - 1
-    p = run.params.model_vector()
-    pr = run.params
-    noise_v, noise_u = _run_normals(run, n_steps)
-    n_delay = run.delay_steps + 1
-    t0 = time.perf_counter()
-    x = np.array(X0, dtype=np.float64)
-    x[0] -= 0.5 * np.pi
-    x_values = [x.copy()]
-    tau_values: list[np.ndarray] = []
-    u_con: list[np.ndarray] = []
-    diverged = False
-    policy.reset()
-    state, start = None, np.ones(1, dtype=bool)
-    for k in range(n_steps):
-        t = times[k]
-        # get_measurement
-        meas = x.copy()
-        if n_delay > 1 and run.delay_mode != "None":
-            old = x_values[max(-n_delay, -len(x_values))]
-            if run.delay_mode == "posvel":
-                meas = old.copy()
-            else:
-                meas[2:] = old[2:]
-        if noise_v is not None:
-            meas[2:] = meas[2:] + run.meas_sigma * noise_v[k]
-        # get_control_u
-        action, state = policy.predict(_observation(meas[None, :]), state=state, episode_start=start,
-                                       deterministic=True)
-        start = np.zeros(1, dtype=bool)
-        u = np.array([min(max(float(np.asarray(action).reshape(-1)[0]), -1.0), 1.0) * pr.tl1, 0.0])
-        u_con.append(u)
-        # get_real_applied_u
-        last = tau_values[-1] if tau_values else np.zeros(2)
-        nu = last + run.u_response * (u - last)
-        if noise_u is not None:
-            nu[0] = nu[0] + run.u_sigma * noise_u[k]
-        nu[0] = min(max(nu[0], -pr.tl1), pr.tl1)
-        nu[1] = min(max(nu[1], -pr.tl2), pr.tl2)
-        i = int(t / DT)
-        if run.perturbation is not None and i < run.perturbation.shape[-1]:
-            nu[0] += run.perturbation[0, i]
-            nu[1] += run.perturbation[1, i]
-        # step (their plant: B = diag(1, 0) for the pendubot)
-        status = kernel.integrate(x, float(nu[0]), 0.0 if pr.tl2 == 0.0 else float(nu[1]), p, DT, 1, np.inf)
-        diverged = diverged or status != kernel.STATUS_OK
-        x_values.append(x.copy())
-        tau_values.append(nu)
-    wall = time.perf_counter() - t0
-    x_final = to_theirs(x)[None, :]
-    if diverged:
-        x_final[:] = np.nan
-    out = SimOutcome(x_final, np.array([diverged]), final_state_success(x_final), wall)
-    if record:
-        out.t = np.array(times)
-        out.x = to_theirs(np.array(x_values))[None]
-        out.u = np.array(tau_values)[None]
-        out.u_con = np.array(u_con)[None]
-    return out
+    """One run alone: :func:`simulate` of ``[run]``, one ``predict`` on a ``(1, 6)`` observation
+    per step (the Python loop one run at a time that :func:`loop_check` times against the batch)."""
+    return simulate(policy, [run], record=record)
 
 
 # -- the benchmarks ---------------------------------------------------------------------------------
@@ -648,8 +596,8 @@ def robustness_benchmark(policy: Any, seed: int = 0, include_rotor_inertia: bool
 
 def loop_check(policy: Any, result: RobustnessResult, per_category: int = 2) -> dict[str, Any]:
     """Step ``per_category`` runs of each category of ``result`` one at a time
-    (:func:`simulate_one`, their ``Simulator``'s loop) and compare their successes with the
-    batched ones. Returns ``same_success``, ``loop_runs``, ``loop_s``, ``loop_per_run_ms``,
+    (:func:`simulate_one`: the same loop on one row, a Python loop per run) and compare their
+    successes with the batched ones. Returns ``same_success``, ``loop_runs``, ``loop_s``, ``loop_per_run_ms``,
     ``batched_per_run_ms``, ``loop_estimate_full_s`` (the loop's time per run of each category
     times its runs, summed) and ``ratio`` (that estimate over the batched wall time)."""
 

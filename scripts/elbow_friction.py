@@ -61,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     cli.require("matplotlib", "for the figures")
     cli.output_dir(args.out)
     from pendubot_gym.benchmarks import elbow_study as fs
+    from pendubot_gym.reporting.elbow import make_figures
 
     if importlib.util.find_spec("torch") is not None:
         import torch
@@ -80,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     report["meta"] = {"command": " ".join(["python", "scripts/elbow_friction.py", *(argv or sys.argv[1:])]),
                       "episodes": args.episodes, "seed": args.seed, "held_out_seed": args.held_out_seed,
                       "sweep_episodes": args.sweep_episodes, "quick": args.quick}
-    report["meta"]["figures"] = fs.make_figures(report, traces, args.out)
+    report["meta"]["figures"] = make_figures(report, traces, args.out)
     report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)
     with open(args.out / "results.json", "w") as fh:
         json.dump(report, fh, indent=2, default=cli.json_default)

@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pendubot_gym.benchmarks import paper  # noqa: E402
 from pendubot_gym.cli import common as cli  # noqa: E402
+from pendubot_gym.reporting.paper import make_figures  # noqa: E402
 
 PERIODS = (0.001, 0.002, 0.005, 0.01)
 
@@ -64,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     report = paper.summarize(results, PERIODS)
     report["meta"] = {"quick": args.quick, "episodes": counts, "episode_seconds": seconds,
                       "wall_seconds": round(time.perf_counter() - t0, 1), "workers": args.workers}
-    figures = paper.make_figures(results, report, args.out)
+    figures = make_figures(results, report, args.out)
     report["meta"]["figures"] = figures
     report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)
     with open(args.out / "results.json", "w") as fh:

@@ -23,6 +23,7 @@ from pendubot_gym.cli import common as cli
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.angles import wrap
 from pendubot_gym.policies.spec import load_policy
+from pendubot_gym.reporting.figures import pyplot
 from pendubot_gym.rollout.batch import LockstepEnvs
 from pendubot_gym.rollout.loop import run_batch
 from pendubot_gym.rollout.metrics import time_to_stay
@@ -47,10 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     cli.require("pygame", "to render the frames")
     cli.require("matplotlib", "for the picture")
     cli.output_file(args.out, "--out")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     env = gym.make(args.env, render_mode="rgb_array")
     with cli.user_errors(FileNotFoundError, ValueError, prefix=f"--policy {args.policy!r}: "):

@@ -11,8 +11,9 @@ import pytest
 
 from agents.balance import LQRBalancer
 from agents.model import NominalModel
-from pendubot_gym.benchmarks.elbow_study import damping_margin, score, sweep
+from pendubot_gym.benchmarks.elbow_study import damping_margin, run_study, score, sweep
 from pendubot_gym.cli import common as cli
+from pendubot_gym.reporting.elbow import make_figures
 from pendubot_gym.rollout.loop import Rollout
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "elbow_friction.py"
@@ -85,3 +86,14 @@ def test_script_refuses_an_out_that_is_a_file(tmp_path, capsys):
     target.write_text("x")
     assert cli.run(elbow_friction.main, ["--out", str(target)], prog="elbow_friction.py") == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_figures_of_a_tiny_study(tmp_path):
+    report, traces = run_study(episodes=3, sweep_episodes=1, coulomb=(0.0, 0.1), viscous=(1e-3,), balance_episodes=1)
+    report["meta"] = {"sweep_episodes": 1}
+    names = make_figures(report, traces, tmp_path)
+    assert names == ["success_vs_elbow_coulomb.png", "success_vs_elbow_viscous.png", "scenario_trajectories.png",
+                     "evidence.png"]
+    for name in names:
+        data = (tmp_path / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name

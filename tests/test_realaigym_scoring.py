@@ -200,10 +200,11 @@ def test_published_real_hardware_best_rows_follow_our_formula(scored):
 
 def test_markdown_table_marks_published_rows():
     from pendubot_gym.benchmarks.realaigym import leaderboard as lb
+    from pendubot_gym.reporting.realaigym import leaderboard_table
 
     ours = {"ours-x": {"simulation": {"score_v2": 0.7, "swingup_time": 1.3, "energy": 7.7, "tau_cost": 2.6,
                                       "tau_smoothness": 0.005, "velocity_cost": 49.0}, "robustness": {"overall": 0.93}}}
-    table = lb.markdown_table(ours)
+    table = leaderboard_table(ours)
     lines = table.strip().splitlines()
     assert lines[2].startswith("| ours-x | ours | 0.700 |")
     assert "| History SAC | published | 0.682 |" in table and "| AR-EAPO | published | 0.659 |" in table

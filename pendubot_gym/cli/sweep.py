@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from pendubot_gym.cli import common as cli
-from pendubot_gym.reporting.sweep import markdown_table, write_report
+from pendubot_gym.reporting.sweep import sweep_table, write_report
 from pendubot_gym.training.sweep import worker as wk
 from pendubot_gym.training.sweep.grid import load_grid
 from pendubot_gym.training.sweep.storage import describe_url, make_storage, supports_heartbeat
@@ -130,7 +130,7 @@ def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_
 
 def print_table(rows: list[dict[str, Any]]) -> None:
 
-    print(markdown_table(rows))
+    print(sweep_table(rows))
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:

@@ -15,9 +15,7 @@ discussion sentences are generated from the numbers only.
 
 from __future__ import annotations
 
-import csv
 import json
-import math
 import re
 from pathlib import Path
 from typing import Any
@@ -25,6 +23,8 @@ from typing import Any
 import numpy as np
 
 from pendubot_gym.benchmarks.comparison import ELBOW_SWEEPS, NOISE_CATEGORIES, ROBUSTNESS
+from pendubot_gym.reporting.figures import pyplot, save
+from pendubot_gym.reporting.tables import columns_of, format_value, markdown_table, write_csv
 from pendubot_gym.rollout.metrics import V2_NORMALISATION, break_at_wraps
 
 __all__ = ["write_report", "summary_rows", "robustness_rows", "balance_rows", "DEFINITIONS", "category_figure",
@@ -139,21 +139,6 @@ for _c in ROBUSTNESS:
                                "/ runs.")
 
 
-def _fmt(v: Any, digits: int = 3) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "—"
-    if isinstance(v, str):
-        return v
-    if isinstance(v, bool):
-        return str(v)
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    a = abs(v)
-    if a != 0 and (a < 1e-3 or a >= 1e4):
-        return f"{v:.2e}"
-    return f"{v:.{digits}g}" if a < 1 else f"{v:.{digits + 1}g}"
-
-
 def _count(cat: dict[str, Any] | None) -> str | None:
     return None if not cat else f"{cat['successes']}/{cat['runs']}"
 
@@ -261,28 +246,6 @@ def balance_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def _markdown(rows: list[dict[str, Any]], headers: list[tuple[str, str]] | None = None) -> str:
-    if not rows:
-        return "(no rows)\n"
-    headers = headers or [(k, k) for k in rows[0]]
-    out = ["| " + " | ".join(h for _, h in headers) + " |", "|" + "---|" * len(headers)]
-    for r in rows:
-        out.append("| " + " | ".join(_fmt(r.get(k)).replace("|", "/") for k, _ in headers) + " |")
-    return "\n".join(out) + "\n"
-
-
-def _csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    if not rows:
-        return
-    keys = list(rows[0])
-    for r in rows[1:]:
-        keys += [k for k in r if k not in keys]
-    with path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-
-
 def _level_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
     rows = []
     for spec, s in data["policies"].items():
@@ -295,15 +258,6 @@ def _level_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
 # -- plots ------------------------------------------------------------------------------------------
 
 _OK, _FAIL, _UP = "#1b7837", "#c51b7d", "#e08214"  # green / magenta / orange (apart for red-green blindness too)
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _category_levels(data: dict[str, Any], c: str, specs: list[str]) -> tuple[list[str], dict[str, dict]]:
@@ -327,7 +281,7 @@ def category_figure(data: dict[str, Any], c: str) -> tuple[Any, str] | None:
     sub-parameter (no fraction is drawn from a single run). Categories with repeats: the success
     fraction of each level, one panel per policy (small multiples, no offsets), with the number
     of runs per point in the title."""
-    plt = _pyplot()
+    plt = pyplot()
     specs = [p for p in _swing_up_policies(data) if c in data["policies"][p]["categories"]]
     if not specs:
         return None
@@ -395,7 +349,7 @@ def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
             lines[p] = lv
     if not lines:
         return None
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
     # policies often coincide (all succeed at 0, all fail beyond): open markers shrinking in the
     # drawing order and distinct line styles keep every one of them visible where they overlap
@@ -511,7 +465,7 @@ def trajectory_figure(traj: dict[str, dict[str, Any]], title: str, mrad: bool = 
     """Angles from upright (wrapped to [−π, π), the line broken at each wrap) and the shoulder
     torque of one episode per policy; the legend sits above the panels. ``mrad``: angles in mrad
     on an automatic scale (balancing), else in rad on [−π, π]."""
-    plt = _pyplot()
+    plt = pyplot()
     n = len(traj)
     fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.9), squeeze=False, sharex=True, layout="constrained")
     for row, (spec, tr) in enumerate(traj.items()):
@@ -543,7 +497,6 @@ def trajectory_figure(traj: dict[str, dict[str, Any]], title: str, mrad: bool = 
 
 
 def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
-    plt = _pyplot()
     files = []
     for c in ROBUSTNESS:
         made = category_figure(data, c)
@@ -551,14 +504,12 @@ def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
             continue
         fig, caption = made
         name = f"success_{c}.png"
-        fig.savefig(out / name, dpi=110)
-        plt.close(fig)
+        save(fig, out / name)
         files.append((name, caption))
     made = elbow_coulomb_figure(data)
     if made is not None:
         fig, caption = made
-        fig.savefig(out / "success_elbow_coulomb.png", dpi=110)
-        plt.close(fig)
+        save(fig, out / "success_elbow_coulomb.png")
         files.append(("success_elbow_coulomb.png", caption))
     for key, name, title, caption, mrad in (
         ("trajectories", "trajectories.png", "Swing-up: the first nominal episode of each policy",
@@ -571,8 +522,7 @@ def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
         traj = data.get(key) or {}
         if traj:
             fig = trajectory_figure(traj, title, mrad)
-            fig.savefig(out / name, dpi=100)
-            plt.close(fig)
+            save(fig, out / name, dpi=100)
             files.append((name, caption))
     return files
 
@@ -593,13 +543,13 @@ def discussion(data: dict[str, Any]) -> list[str]:
         top = max(rows[p]["nominal_success"] for p in ok)
         best = [p for p in ok if rows[p]["nominal_success"] == top]
         out.append(f"On the nominal plant the highest swing-up success ({pct(top)}) is reached by " +
-                   ", ".join(f"`{p}` (mean v2 score {_fmt(rows[p]['v2_score'])})" for p in best) + ".")
+                   ", ".join(f"`{p}` (mean v2 score {format_value(rows[p]['v2_score'])})" for p in best) + ".")
         timed = [p for p in ok if rows[p]["time_to_balance"] is not None]
         if timed:
             fast = min(timed, key=lambda p: rows[p]["time_to_balance"])
             slow = max(timed, key=lambda p: rows[p]["time_to_balance"])
-            out.append(f"The fastest to balance is `{fast}` (median {_fmt(rows[fast]['time_to_balance'])} s), "
-                       f"the slowest `{slow}` ({_fmt(rows[slow]['time_to_balance'])} s).")
+            out.append(f"The fastest to balance is `{fast}` (median {format_value(rows[fast]['time_to_balance'])} s), "
+                       f"the slowest `{slow}` ({format_value(rows[slow]['time_to_balance'])} s).")
         failing = [p for p in ok if rows[p]["nominal_success"] < 0.5]
         if failing:
             out.append("Below 50 % nominal success: " + ", ".join(f"`{p}` ({pct(rows[p]['nominal_success'])})"
@@ -629,8 +579,8 @@ def discussion(data: dict[str, Any]) -> list[str]:
     if "reference" in rows and "reference:lqr" in rows:
         a, b = rows["reference"]["limit_cycle_qa_mrad"], rows["reference:lqr"]["limit_cycle_qa_mrad"]
         if a is not None and b is not None:
-            out.append(f"At the top the observer-based law leaves a limit cycle of {_fmt(a)} mrad in qa, LQR alone "
-                       f"{_fmt(b)} mrad (nominal successes).")
+            out.append(f"At the top the observer-based law leaves a limit cycle of {format_value(a)} mrad in qa, "
+                       f"LQR alone {format_value(b)} mrad (nominal successes).")
     out += _paper_vs_learner(rows, pols, groups, rob)
     for c in ROBUSTNESS:
         fails = sum(pols[p]["categories"][c]["runs"] - pols[p]["categories"][c]["successes"] for p in rows
@@ -674,7 +624,7 @@ def _paper_vs_learner(rows: dict[str, dict[str, Any]], pols: dict[str, Any], gro
         a, b = ref.get(key), lrn.get(key)
         if pct:
             return "—" if a is None or b is None else f"{100 * a:.0f} % vs {100 * b:.0f} %"
-        return f"{_fmt(a)} vs {_fmt(b)}{unit}"
+        return f"{format_value(a)} vs {format_value(b)}{unit}"
 
     out = [f"The paper's controller (`reference`) against the best pure learner (`{best}`): nominal success "
            f"{pair('nominal_success', pct=True)}, randomised friction {pair('randomized_success', pct=True)}; "
@@ -700,11 +650,12 @@ def _paper_vs_learner(rows: dict[str, dict[str, Any]], pols: dict[str, Any], gro
     hybrids = [p for p in groups.get("hybrid", []) if p in rows]
     if hybrids:
         h = rows[hybrids[0]]
-        out.append(f"The hybrid (`{hybrids[0]}`) swings up in a median {_fmt(h['time_to_balance'])} s to balance "
-                   f"(the learner {_fmt(lrn['time_to_balance'])} s, the reference {_fmt(ref['time_to_balance'])} s) "
-                   f"and balances with the observer: limit cycle {_fmt(h['limit_cycle_qa_mrad'])} mrad in qa "
-                   f"(learner {_fmt(lrn['limit_cycle_qa_mrad'])}, reference {_fmt(ref['limit_cycle_qa_mrad'])}); "
-                   f"robustness {_fmt(rob.get(hybrids[0]))}.")
+        f = format_value
+        out.append(f"The hybrid (`{hybrids[0]}`) swings up in a median {f(h['time_to_balance'])} s to balance "
+                   f"(the learner {f(lrn['time_to_balance'])} s, the reference {f(ref['time_to_balance'])} s) "
+                   f"and balances with the observer: limit cycle {f(h['limit_cycle_qa_mrad'])} mrad in qa "
+                   f"(learner {f(lrn['limit_cycle_qa_mrad'])}, reference {f(ref['limit_cycle_qa_mrad'])}); "
+                   f"robustness {f(rob.get(hybrids[0]))}.")
     return out
 
 
@@ -736,7 +687,7 @@ def _header(data: dict[str, Any]) -> list[str]:
 def _limit_cycle_note(data: dict[str, Any]) -> str:
     rows = {r["policy"]: r for r in summary_rows(data)}
     lqr = rows.get("reference:lqr", {}).get("limit_cycle_qa_mrad")
-    here = f" (here {_fmt(lqr)} mrad in qa for `reference:lqr`)" if lqr is not None else ""
+    here = f" (here {format_value(lqr)} mrad in qa for `reference:lqr`)" if lqr is not None else ""
     dt = data.get("config", {}).get("control_dt")
     period = f"{1e3 * dt:g} ms" if dt else "the plant's control period"
     return ("Why the limit cycle of LQR alone differs from the README's 15.6 / 17.9 mrad: that figure (the paper's "
@@ -850,12 +801,12 @@ def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
     counts = robustness_rows(data, key="count")
     bal = balance_rows(data)
     categories = data.get("categories", [])
-    _csv(out / "summary.csv", summary)
-    _csv(out / "robustness.csv", rob)
-    _csv(out / "robustness_success.csv", robustness_rows(data, key="success"))
-    _csv(out / "balance.csv", bal)
-    _csv(out / "categories.csv", categories)
-    _csv(out / "levels.csv", _level_rows(data))
+    write_csv(out / "summary.csv", summary)
+    write_csv(out / "robustness.csv", rob)
+    write_csv(out / "robustness_success.csv", robustness_rows(data, key="success"))
+    write_csv(out / "balance.csv", bal)
+    write_csv(out / "categories.csv", categories)
+    write_csv(out / "levels.csv", _level_rows(data))
     figures = _plot_all(data, out)
     json_data = {k: v for k, v in data.items() if k not in ("trajectories", "balance_trajectories")}
     (out / "results.json").write_text(json.dumps(json_data, indent=1, default=float))
@@ -865,9 +816,9 @@ def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
     headers: list[str] = []
 
     def table(rows: list[dict[str, Any]], cols: list[tuple[str, str]] | None) -> None:
-        cols = cols or ([(k, k) for k in rows[0]] if rows else [])
+        cols = cols or [(k, k) for k in columns_of(rows)]
         headers.extend(h for _, h in cols)
-        lines.append(_markdown(rows, cols))
+        lines.append(markdown_table(rows, cols) + "\n")
 
     if categories:
         lines += ["", "## The categories", ""]

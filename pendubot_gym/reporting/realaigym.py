@@ -10,10 +10,9 @@ simulation run: tip height and shoulder torque) into a folder.
 
 from __future__ import annotations
 
-import csv
 import json
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +21,10 @@ import numpy as np
 from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 from pendubot_gym.benchmarks.realaigym import protocol as rp
 from pendubot_gym.benchmarks.realaigym import scoring as sc
+from pendubot_gym.reporting.figures import pyplot, save
+from pendubot_gym.reporting.tables import Column, format_value, markdown_table, write_csv
 
-__all__ = ["DEFAULT_POLICIES", "build_policies", "evaluate", "write_report"]
+__all__ = ["DEFAULT_POLICIES", "build_policies", "evaluate", "leaderboard_table", "write_report"]
 
 #: What ``--protocol realaigym-v2`` compares by default.
 DEFAULT_POLICIES = ("reference", "models/realaigym_trajopt_tvlqr", "models/realaigym_residual_ppo")
@@ -84,52 +85,74 @@ def evaluate(specs: Sequence[str] | Mapping[str, Any], seed: int = 0, parallel: 
     return out
 
 
-def _f(v: Any, digits: int) -> str:
-    return "" if v is None else f"{v:.{digits}f}"
+def _fixed(digits: int, bold: bool = False, missing: str = "") -> Callable[[Any], str]:
+    """A cell formatter: ``digits`` decimals (bold: between ``**``); ``missing`` where there is no number."""
+    def cell(v: Any) -> str:
+        text = format_value(v, digits, "f", missing)
+        return f"**{text}**" if bold and text != missing else text
+
+    return cell
 
 
-def _simulation_table(data: dict[str, Any]) -> str:
-    rows = []
-    for spec, e in data["policies"].items():
-        s = e["simulation"]
-        rows.append((f"`{spec}`", "ours", s["score_v2"], s["success"], s["swingup_time"], s["energy"], s["tau_cost"],
-                     s["tau_smoothness"], s["velocity_cost"], s["score_v1"]))
-    for name, r in lb.SIMULATION_V2.items():
-        rows.append((name, "published", r["score"], 1.0, r["swingup_time"], r["energy"], r["tau_cost"],
-                     r["tau_smoothness"], r["velocity_cost"], None))
-    rows.sort(key=lambda r: -r[2])
-    out = ["| policy | source | v2 score | success | swing-up (s) | energy (J) | torque cost (N² m² s) "
-           "| smoothness (N m) | velocity cost (rad²/s) | v1 score |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        out.append(f"| {r[0]} | {r[1]} | **{r[2]:.3f}** | {r[3]:.0f} | {r[4]:.2f} | {r[5]:.2f} | {r[6]:.2f} "
-                   f"| {r[7]:.4f} | {r[8]:.1f} | {_f(r[9], 3)} |")
-    return "\n".join(out)
+_SIMULATION_COLUMNS = (
+    Column("policy"), Column("source"), Column("score_v2", "v2 score", _fixed(3, bold=True)),
+    Column("success", "success", _fixed(0)), Column("swingup_time", "swing-up (s)", _fixed(2)),
+    Column("energy", "energy (J)", _fixed(2)), Column("tau_cost", "torque cost (N² m² s)", _fixed(2)),
+    Column("tau_smoothness", "smoothness (N m)", _fixed(4)),
+    Column("velocity_cost", "velocity cost (rad²/s)", _fixed(1)),
+    Column("score_v1", "v1 score", _fixed(3)),
+)
 
 
-def _robustness_table(data: dict[str, Any]) -> str:
+def _simulation_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """Ours and the published rows of the simulation leaderboard, best v2 score first."""
+    rows = [{"policy": f"`{spec}`", "source": "ours", **{k: e["simulation"][k] for k in _SIM_KEYS}}
+            for spec, e in data["policies"].items()]
+    rows += [{"policy": name, "source": "published", "success": 1.0, "score_v2": r["score"],
+              **{k: r[k] for k in ("swingup_time", "energy", "tau_cost", "tau_smoothness", "velocity_cost")}}
+             for name, r in lb.SIMULATION_V2.items()]
+    return sorted(rows, key=lambda r: -r["score_v2"])
+
+
+def _robustness_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+    """Ours and the published rows of the robustness leaderboard, best overall score first."""
     rows = []
     for spec, e in data["policies"].items():
         if "robustness" in e:
             note = " (sample)" if e.get("sampled") else ""
             note += "" if e.get("include_rotor_inertia") else " (no Ir runs)"
-            rows.append((f"`{spec}`", "ours" + note, e["robustness"]))
-    for name, r in lb.ROBUSTNESS_V2.items():
-        rows.append((name, "published", r))
-    rows.sort(key=lambda r: -r[2]["overall"])
-    head = "| policy | source | " + " | ".join(_CAT_LABELS[c] for c in rp.CATEGORIES) + " | overall |"
-    out = [head, "|" + "---|" * (len(rp.CATEGORIES) + 3)]
-    for name, src, s in rows:
-        out.append(f"| {name} | {src} | " + " | ".join(f"{s[c]:.3f}" for c in rp.CATEGORIES)
-                   + f" | **{s['overall']:.3f}** |")
-    return "\n".join(out)
+            rows.append({"policy": f"`{spec}`", "source": "ours" + note, **e["robustness"]})
+    rows += [{"policy": name, "source": "published", **r} for name, r in lb.ROBUSTNESS_V2.items()]
+    return sorted(rows, key=lambda r: -r["overall"])
+
+
+_ROBUSTNESS_COLUMNS = (Column("policy"), Column("source"),
+                       *(Column(c, _CAT_LABELS[c], _fixed(3)) for c in rp.CATEGORIES),
+                       Column("overall", "overall", _fixed(3, bold=True)))
+
+
+def leaderboard_table(ours: Mapping[str, Mapping[str, Any]]) -> str:
+    """One markdown table: our policies (``{name: {"simulation": simulation_benchmark result,
+    "robustness": RobustnessResult.scores() or None}}``) and every published row, marked
+    "published", sorted by the simulation v2 score (a row without one last)."""
+    rows = []
+    for name, res in ours.items():
+        sim = res.get("simulation") or {}
+        rows.append({"policy": name, "source": "ours", **sim, "overall": (res.get("robustness") or {}).get("overall")})
+    for name in sorted(set(lb.SIMULATION_V2) | set(lb.ROBUSTNESS_V2)):
+        sim = lb.SIMULATION_V2.get(name, {})
+        rows.append({"policy": name, "source": "published", **sim, "score_v2": sim.get("score"),
+                     "overall": lb.ROBUSTNESS_V2.get(name, {}).get("overall")})
+    rows.sort(key=lambda r: -(r["score_v2"] if r.get("score_v2") is not None else -1.0))
+    columns = [Column("policy"), Column("source"), Column("score_v2", "sim v2", _fixed(3)),
+               Column("swingup_time", "swing-up (s)", _fixed(2)), Column("energy", "energy (J)", _fixed(2)),
+               Column("tau_cost", "torque cost", _fixed(2)), Column("tau_smoothness", "smoothness", _fixed(4)),
+               Column("velocity_cost", "velocity cost", _fixed(1)), Column("overall", "robustness v2", _fixed(3))]
+    return markdown_table(rows, columns) + "\n"
 
 
 def _plot(data: dict[str, Any], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     for spec, e in data["policies"].items():
         tr = e["trajectory"]
@@ -142,9 +165,7 @@ def _plot(data: dict[str, Any], path: Path) -> None:
     ax[1].set_xlim(0, 4)
     ax[0].legend(fontsize=8, loc="lower right")
     ax[0].set_title("Simulation leaderboard v2 run: C.1 model 1.0, 6 N m, RK4 at 2 ms, from hanging")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save(fig, path, dpi=90, tight=True)
 
 
 def write_report(data: dict[str, Any], out: str | Path, command: str | None = None) -> Path:
@@ -152,22 +173,14 @@ def write_report(data: dict[str, Any], out: str | Path, command: str | None = No
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     _plot(data, out / "swingup.png")
-    with open(out / "simulation.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["policy", "source"] + list(_SIM_KEYS))
-        for spec, e in data["policies"].items():
-            w.writerow([spec, "ours"] + [e["simulation"][k] for k in _SIM_KEYS])
-        for name, r in lb.SIMULATION_V2.items():
-            w.writerow([name, "published", 1.0, r["swingup_time"], r["energy"], "", "", r["tau_cost"],
-                        r["tau_smoothness"], r["velocity_cost"], r["score"], ""])
-    with open(out / "robustness.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["policy", "source"] + list(rp.CATEGORIES) + ["overall"])
-        for spec, e in data["policies"].items():
-            if "robustness" in e:
-                w.writerow([spec, "ours"] + [e["robustness"][c] for c in rp.CATEGORIES + ("overall",)])
-        for name, r in lb.ROBUSTNESS_V2.items():
-            w.writerow([name, "published"] + [r[c] for c in rp.CATEGORIES + ("overall",)])
+    sim_rows = [{"policy": spec, "source": "ours", **e["simulation"]} for spec, e in data["policies"].items()]
+    sim_rows += [{"policy": name, "source": "published", "success": 1.0, "score_v2": r["score"], **r}
+                 for name, r in lb.SIMULATION_V2.items()]
+    write_csv(out / "simulation.csv", sim_rows, ["policy", "source", *_SIM_KEYS])
+    rob_rows = [{"policy": spec, "source": "ours", **e["robustness"]} for spec, e in data["policies"].items()
+                if "robustness" in e]
+    rob_rows += [{"policy": name, "source": "published", **r} for name, r in lb.ROBUSTNESS_V2.items()]
+    write_csv(out / "robustness.csv", rob_rows, ["policy", "source", *rp.CATEGORIES, "overall"])
     lines = [
         "# RealAIGym pendubot leaderboards v2 (`realaigym-v2`)", "",
         f"Command: `{command}`" if command else "", "",
@@ -179,7 +192,7 @@ def write_report(data: dict[str, Any], out: str | Path, command: str | None = No
         "## Simulation leaderboard v2", "",
         "Score v2 = success × (1 − ⅕ Σ tanh(π c / n)) over swing-up time, energy, torque cost, smoothness and "
         "velocity cost, n = 20 / 60 / 20 / 0.1 / 400; v1 beside it for our runs.", "",
-        _simulation_table(data), "",
+        markdown_table(_simulation_rows(data), _SIMULATION_COLUMNS), "",
         "![tip height and shoulder torque of each policy's simulation run](swingup.png)", "",
     ]
     if any("robustness" in e for e in data["policies"].values()):
@@ -189,7 +202,7 @@ def write_report(data: dict[str, Any], out: str | Path, command: str | None = No
             "values each (score = successes / runs); noise: 21 levels × 10 runs, a level passes above 50 %; torque "
             "response and delay: 21 runs; perturbations: 50 profiles. Overall = mean of the six. "
             f"Noise draws and perturbation profiles: seed {data['seed']}.", "",
-            _robustness_table(data), "",
+            markdown_table(_robustness_rows(data), _ROBUSTNESS_COLUMNS), "",
         ]
         if any(e.get("sampled") for e in data["policies"].values()):
             lines += [f"**Quick check, not the leaderboard**: our robustness rows ran {data.get('sample')} runs of "

@@ -10,7 +10,6 @@ row per setting and friction level), ``cells.csv`` (one row per cell, category a
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,33 +17,23 @@ from typing import Any
 
 from pendubot_gym.benchmarks.comparison import PLANTS
 from pendubot_gym.reporting import stats
+from pendubot_gym.reporting.figures import pyplot, save
+from pendubot_gym.reporting.tables import format_value, markdown_table, write_csv
 from pendubot_gym.training.sweep.evaluation import LADDER
 from pendubot_gym.training.sweep.grid import Grid
 from pendubot_gym.training.sweep.worker import cell_status, cell_trials
 
-__all__ = ["collect", "summary_rows", "ladder_rows", "markdown_table", "write_report", "ladder_figure"]
+__all__ = ["collect", "summary_rows", "ladder_rows", "sweep_table", "write_report", "ladder_figure"]
 
 
-def markdown_table(rows: Sequence[dict[str, Any]], headers: Sequence[str] | None = None) -> str:
-    """A GitHub table of ``rows`` (columns: ``headers`` or every key met, in order)."""
-    if not rows:
-        return "(no rows)"
-    if headers is None:
-        headers = []
-        for r in rows:
-            headers += [k for k in r if k not in headers]
-    lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
-    for r in rows:
-        lines.append("| " + " | ".join(_fmt(r.get(h)) for h in headers) + " |")
-    return "\n".join(lines)
+def _cell(v: Any) -> str:
+    return format_value(v, 3, "g")
 
 
-def _fmt(v: Any) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "—"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
+def sweep_table(rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
+    """A markdown table of ``rows`` (:func:`pendubot_gym.reporting.tables.markdown_table`; columns:
+    ``columns`` or every key met, in order), numbers to three significant digits."""
+    return markdown_table(rows, columns, fmt=_cell)
 
 
 def collect(study: Any, grid: Grid) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
@@ -143,22 +132,10 @@ def _definitions(level: float, resamples: int, seed: int) -> dict[str, str]:
     }
 
 
-def _csv(path: Path, rows: list[dict[str, Any]], columns: list[str]) -> None:
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
-
-
 def ladder_figure(rows: list[dict[str, Any]], groups: dict, level: float = 0.95) -> Any:
     """Success against the shoulder friction level: per setting the mean over seeds with its
     bootstrap interval (band and bars) and each seed's curve (thin), y from 0 to 1."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 5.2), layout="constrained")
     settings = list(dict.fromkeys((r["algo"], r["env"], r["train"]) for r in rows))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -211,8 +188,8 @@ def write_report(study: Any, grid: Grid, out_dir: str | Path, resamples: int = 1
     n_done = sum(r["state"] == "done" for r in status)
     summ = summary_rows(groups, level, resamples, seed)
     ladder = ladder_rows(groups, level, resamples, seed)
-    _csv(out / "summary.csv", summ, SUMMARY_COLUMNS)
-    _csv(out / "ladder.csv", ladder, LADDER_COLUMNS)
+    write_csv(out / "summary.csv", summ, SUMMARY_COLUMNS)
+    write_csv(out / "ladder.csv", ladder, LADDER_COLUMNS)
     cell_rows = []
     for key, cells in groups.items():
         for c in cells:
@@ -221,7 +198,7 @@ def write_report(study: Any, grid: Grid, out_dir: str | Path, resamples: int = 1
                     cell_rows.append({**_setting(key), "seed": c["seed"], "trial": c["trial"], "category": name,
                                       "level": lv["level"], "runs": lv["runs"], "successes": lv["successes"],
                                       "train_s": c["train"].get("wall_time_s")})
-    _csv(out / "cells.csv", cell_rows, ["algo", "env", "train", "seed", "trial", "category", "level", "runs",
+    write_csv(out / "cells.csv", cell_rows, ["algo", "env", "train", "seed", "trial", "category", "level", "runs",
                                         "successes", "train_s"])
     defs = _definitions(level, resamples, seed)
     lines = [f"# Sweep `{grid.study}`", "",
@@ -237,19 +214,15 @@ def write_report(study: Any, grid: Grid, out_dir: str | Path, resamples: int = 1
 
     lines += [PLANTS[grid.evaluation.plant].describe(), ""]
     lines += [f"- {d}" for d in grid.evaluation.describe()] + [""]
-    lines += ["## Success per setting and category", "", markdown_table(summ, SUMMARY_COLUMNS), ""]
+    lines += ["## Success per setting and category", "", sweep_table(summ, SUMMARY_COLUMNS), ""]
     lines += [f"- `{c}`: {defs[c]}" for c in SUMMARY_COLUMNS] + [""]
     if ladder:
         lines += ["## Success against shoulder friction", "", "![success vs friction](success_vs_friction.png)", "",
-                  markdown_table(ladder, LADDER_COLUMNS), ""]
+                  sweep_table(ladder, LADDER_COLUMNS), ""]
         lines += [f"- `{c}`: {defs[c]}" for c in LADDER_COLUMNS if c not in SUMMARY_COLUMNS or c == "friction_scale"]
         lines += ["- the other columns as in the table above", ""]
-        fig = ladder_figure(ladder, groups, level)
-        fig.savefig(out / "success_vs_friction.png", dpi=130)
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-    lines += ["## Cells", "", markdown_table(status), "",
+        save(ladder_figure(ladder, groups, level), out / "success_vs_friction.png", dpi=130)
+    lines += ["## Cells", "", sweep_table(status), "",
               "- `cell`: algo_EnvName_train_s<seed>; `state`: done / running / waiting / failed / not queued; "
               "`trials`: Optuna trials of the cell (more than one: a retry after a killed worker, or a skipped "
               "duplicate); `trial`: the trial that completed it; one column per category: successes / runs; "

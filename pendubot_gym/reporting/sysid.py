@@ -1,4 +1,4 @@
-"""The identification report: markdown tables and PNG figures (matplotlib, imported lazily).
+"""The identification report: markdown tables and PNG figures.
 
 :func:`write_report` takes what :mod:`scripts/identify.py <pendubot_gym.sysid.workflow>` computed
 (the identified models, the compared ones, held-out rollout errors and torque residuals per
@@ -23,12 +23,16 @@ import numpy as np
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.friction import atan_law_torque, friction_torque
 from pendubot_gym.dynamics.model_file import ModelFile
+from pendubot_gym.reporting.figures import pyplot, save
+from pendubot_gym.reporting.tables import Column, format_value, markdown_table
 from pendubot_gym.sysid.derivatives import Smoothed, smooth
 from pendubot_gym.sysid.workflow import StudyOutcome
 
 __all__ = ["binned_friction", "write_report", "write_study_report"]
 
 _JOINTS = ("shoulder (actuated)", "elbow")
+_BASE_COLUMNS = ("base parameter", "value", Column("std", "std (block bootstrap of the least-squares stage)",
+                                                   lambda v: format_value(v, 6, "f")))
 
 
 def binned_friction(model: ModelFile, smoothed: Sequence[Smoothed], torque: str, bins: int = 41,
@@ -61,16 +65,8 @@ def binned_friction(model: ModelFile, smoothed: Sequence[Smoothed], torque: str,
     return out
 
 
-def _fmt(v: float, d: int = 4) -> str:
-    return "—" if v is None or not np.isfinite(v) else f"{v:.{d}f}"
-
-
 def _plot_friction(path: Path, binned, models: Mapping[str, ModelFile], extra: Mapping[str, Any]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axs = plt.subplots(1, 2, figsize=(11, 4))
     for j, ax in enumerate(axs):
         b = binned[j]
@@ -86,17 +82,11 @@ def _plot_friction(path: Path, binned, models: Mapping[str, ModelFile], extra: M
         ax.set_ylabel("torque (N m)")
         ax.grid(alpha=0.3)
     axs[0].legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, tight=True)
 
 
 def _plot_rollout(path: Path, splits: Sequence[Mapping[str, Any]], torque: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axs = plt.subplots(1, len(splits), figsize=(4.2 * len(splits), 3.6), squeeze=False)
     for ax, split in zip(axs[0], splits, strict=True):
         for name, res in split["rollout"][torque].items():
@@ -107,17 +97,11 @@ def _plot_rollout(path: Path, splits: Sequence[Mapping[str, Any]], torque: str) 
         ax.grid(alpha=0.3, which="both")
     axs[0][0].set_ylabel(f"RMS angle error (rad), {torque} torque")
     axs[0][0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, tight=True)
 
 
 def _plot_residuals(path: Path, splits: Sequence[Mapping[str, Any]], torque: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     names = list(splits[0]["residuals"][torque])
     fig, axs = plt.subplots(1, 2, figsize=(max(10.0, 2.2 * len(splits)), 4.0))
     width = 0.8 / len(names)
@@ -133,9 +117,7 @@ def _plot_residuals(path: Path, splits: Sequence[Mapping[str, Any]], torque: str
         ax.set_ylim(0, 1.25 * ax.get_ylim()[1])  # room for the legend above the bars
         ax.grid(alpha=0.3, axis="y")
     axs[0].legend(fontsize=7, ncol=len(names), loc="upper center")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, tight=True)
 
 
 def _rollout_table(splits, torque: str, horizons, reference: str | None) -> list[str]:
@@ -149,7 +131,7 @@ def _rollout_table(splits, torque: str, horizons, reference: str | None) -> list
         ref = s["rollout"][torque].get(reference) if reference else None
         for name in names:
             r = s["rollout"][torque][name]
-            row = f"| {s['test']} | {name} | " + " | ".join(_fmt(r["rms"][h]) for h in horizons) + " |"
+            row = f"| {s['test']} | {name} | " + " | ".join(format_value(r["rms"][h], 4, "f") for h in horizons) + " |"
             if reference:
                 if name == reference or ref is None:
                     row += " |"
@@ -167,14 +149,12 @@ def write_report(out: Path, summary: Mapping[str, Any], final: Mapping[str, Any]
     out.mkdir(parents=True, exist_ok=True)
     horizons = summary["horizons"]
     md = ["# System identification report", ""]
+    recordings = [{"recording": r["name"], "samples": r["n"], "duration (s)": f"{r['duration']:.2f}",
+                   "median / max period (ms)": f"{r['dt_median'] * 1e3:.2f} / {r['dt_max'] * 1e3:.2f}",
+                   "max speed shoulder / elbow (rad/s)": f"{r['v_max'][0]:.1f} / {r['v_max'][1]:.1f}"}
+                  for r in summary["recordings"]]
     md += [f"Command: `{summary['command']}`", "",
-           "Recordings (paper coordinates after the layout's conversion):", "",
-           "| recording | samples | duration (s) | median / max period (ms) | max speed shoulder / elbow (rad/s) |",
-           "|---|---|---|---|---|"]
-    for r in summary["recordings"]:
-        md.append(f"| {r['name']} | {r['n']} | {r['duration']:.2f} "
-                  f"| {r['dt_median'] * 1e3:.2f} / {r['dt_max'] * 1e3:.2f} "
-                  f"| {r['v_max'][0]:.1f} / {r['v_max'][1]:.1f} |")
+           "Recordings (paper coordinates after the layout's conversion):", "", markdown_table(recordings)]
     md += ["", "Method: `pendubot_gym.sysid.identify` (zero-phase filtered derivatives, inverse-dynamics least "
            "squares in "
            "the base parameters, rotor and linear friction coefficients with an outer search of the friction shapes "
@@ -186,14 +166,12 @@ def write_report(out: Path, summary: Mapping[str, Any], final: Mapping[str, Any]
         md += [f"## Identified on the training recordings ({', '.join(fin['train'])}), {torque} torque", "",
                f"Model file: `{fin['path']}` (identification {fin['seconds']:.1f} s). "
                f"Actuation delay **{fin['delay'] * 1e3:.2f} ms**.", "",
-               "| base parameter | value | std (block bootstrap of the least-squares stage) |", "|---|---|---|"]
-        for k, v in fin["base"].items():
-            md.append(f"| {k} | {v:.6g} | {_fmt(fin['std'].get(k, np.nan), 6)} |")
-        md += ["", "| physical parameter | value |", "|---|---|"]
-        md += [f"| {k} | {v:.6g} |" for k, v in fin["params"].items()]
-        md += ["", "| friction eq. (7) | g1 | g2 | g3 | g4 | g5 | g6 |", "|---|---|---|---|---|---|---|"]
-        for j, joint in enumerate(("actuated", "unactuated")):
-            md.append(f"| {joint} | " + " | ".join(f"{v:.4g}" for v in fin["friction"][j]) + " |")
+               markdown_table([{"base parameter": k, "value": f"{v:.6g}", "std": fin["std"].get(k)}
+                               for k, v in fin["base"].items()], _BASE_COLUMNS)]
+        md += ["", markdown_table([{"physical parameter": k, "value": f"{v:.6g}"} for k, v in fin["params"].items()])]
+        friction = [{"friction eq. (7)": joint, **{f"g{i + 1}": f"{v:.4g}" for i, v in enumerate(fin["friction"][j])}}
+                    for j, joint in enumerate(("actuated", "unactuated"))]
+        md += ["", markdown_table(friction)]
         md += ["", "Warnings: " + ("; ".join(fin["warnings"]) if fin["warnings"] else "none"), ""]
         if fin.get("notes"):
             md += ["Physical mapping: " + "; ".join(fin["notes"]), ""]
@@ -212,11 +190,9 @@ def write_report(out: Path, summary: Mapping[str, Any], final: Mapping[str, Any]
             _plot_rollout(out / fig, splits, torque)
             md += ["", f"![rollout]({fig})", "", f"*RMS angle error against the horizon on each held-out recording, "
                    f"{torque} torque (log scale).*", "", "Held-out torque residual RMS (N m, shoulder / elbow):", "",
-                   "| held out | " + " | ".join(splits[0]["residuals"][torque]) + " |",
-                   "|---|" + "---|" * len(splits[0]["residuals"][torque])]
-            for s in splits:
-                md.append(f"| {s['test']} | " + " | ".join(f"{v[0]:.3f} / {v[1]:.3f}"
-                                                           for v in s["residuals"][torque].values()) + " |")
+                   markdown_table([{"held out": s["test"], **{n: f"{v[0]:.3f} / {v[1]:.3f}"
+                                                              for n, v in s["residuals"][torque].items()}}
+                                   for s in splits])]
             fig = f"residuals_{torque}.png"
             _plot_residuals(out / fig, splits, torque)
             md += ["", f"![residuals]({fig})", "", f"*Held-out torque residuals ({torque} torque) per joint.*", ""]

@@ -1,5 +1,5 @@
-"""RealAIGym's published pendubot leaderboards (their numbers, as published) and a table of ours
-beside them.
+"""RealAIGym's published pendubot leaderboards (their numbers, as published); the table of ours
+beside them is :func:`pendubot_gym.reporting.realaigym.leaderboard_table`.
 
 Source: https://dfki-ric-underactuated-lab.github.io/real_ai_gym_leaderboard/ (the pendubot
 simulation performance v1 and v2, simulation robustness v2 and real-system v2 pages), read
@@ -11,9 +11,8 @@ scorer is on their published trajectories (``tests/data/realaigym``).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
 
-__all__ = ["SIMULATION_V2", "SIMULATION_V1", "ROBUSTNESS_V2", "REAL_HARDWARE_V2", "SOURCE", "markdown_table"]
+__all__ = ["SIMULATION_V2", "SIMULATION_V1", "ROBUSTNESS_V2", "REAL_HARDWARE_V2", "SOURCE"]
 
 SOURCE = "https://dfki-ric-underactuated-lab.github.io/real_ai_gym_leaderboard/"
 
@@ -70,35 +69,3 @@ REAL_HARDWARE_V2 = {
     "sac_lqr": {"successes": 4, "swingup_time": 0.67, "energy": 37.12, "tau_cost": 78.7, "tau_smoothness": 0.774,
                 "velocity_cost": 114.04, "best": 0.338, "average": 0.124},
 }
-
-
-def _fmt(v: Any, digits: int) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, str):
-        return v
-    return f"{v:.{digits}f}"
-
-
-def markdown_table(ours: Mapping[str, Mapping[str, Any]]) -> str:
-    """One markdown table: our policies (``{name: {"simulation": simulation_benchmark result,
-    "robustness": RobustnessResult.scores() or None}}``) and every published row, marked
-    "published", sorted by the simulation v2 score."""
-    rows = []
-    for name, res in ours.items():
-        sim = res.get("simulation") or {}
-        rob = res.get("robustness") or {}
-        rows.append((name, "ours", sim.get("score_v2"), sim.get("swingup_time"), sim.get("energy"),
-                     sim.get("tau_cost"), sim.get("tau_smoothness"), sim.get("velocity_cost"), rob.get("overall")))
-    for name in sorted(set(SIMULATION_V2) | set(ROBUSTNESS_V2)):
-        sim = SIMULATION_V2.get(name, {})
-        rob = ROBUSTNESS_V2.get(name, {})
-        rows.append((name, "published", sim.get("score"), sim.get("swingup_time"), sim.get("energy"),
-                     sim.get("tau_cost"), sim.get("tau_smoothness"), sim.get("velocity_cost"), rob.get("overall")))
-    rows.sort(key=lambda r: -(r[2] if r[2] is not None else -1.0))
-    head = ("| policy | source | sim v2 | swing-up (s) | energy (J) | torque cost | smoothness | velocity cost "
-            "| robustness v2 |\n|---|---|---|---|---|---|---|---|---|\n")
-    digits = (3, 2, 2, 2, 4, 1, 3)
-    body = "".join(f"| {r[0]} | {r[1]} | " + " | ".join(_fmt(v, d) for v, d in zip(r[2:], digits, strict=True))
-                   + " |\n" for r in rows)
-    return head + body

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -13,11 +12,10 @@ import numpy as np
 from gymnasium import spaces
 
 from pendubot_gym.dynamics import checks, kernel
-from pendubot_gym.dynamics.params import PendubotParams
 from pendubot_gym.envs.realism import ActuationDelay, DelayLine, compensation_torque, pulse_torques
 from pendubot_gym.envs.render import PendubotRenderer
 from pendubot_gym.envs.settings import ANGLE_WRAP, FRICTION_OBS_HIGH, EnvConfig, Episode
-from pendubot_gym.envs.task import evaluate_cs
+from pendubot_gym.envs.task import REWARD_INFO_KEYS, evaluate_cs
 from pendubot_gym.envs.task import task_vector as pack_task
 
 __all__ = [
@@ -48,24 +46,27 @@ _TWO_PI = 2.0 * math.pi
 
 
 @_jit
-def step_outcome(x: np.ndarray, status: int, a: float, p: np.ndarray, task: np.ndarray, falls: bool):
+def step_outcome(x: np.ndarray, status: int, a: float, p: np.ndarray, task: np.ndarray, falls: bool,
+                 terms: np.ndarray):
     """Reward, upright flag and termination of a step that ended in ``x`` with integration ``status``.
 
     ``task`` is :func:`task_vector` (reward weights, upright region, fall limits in one array). On
     divergence (``status`` not :data:`kernel.STATUS_OK`; ``x`` then holds the last finite state)
     the reward is the step's without the fall penalty minus the ``diverged`` weight, and the
-    episode terminates.
+    episode terminates. The reward's terms go to ``terms`` ``(6,)`` (order of
+    :data:`pendubot_gym.envs.task.REWARD_KEYS`; they add up to the reward in that order).
     """
     return _step_outcome_cs(x, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]), status, a, p, task,
-                            falls)
+                            falls, terms)
 
 
 @_jit
-def _step_outcome_cs(x, sa, ca, su, cu, status, a, p, task, falls):
+def _step_outcome_cs(x, sa, ca, su, cu, status, a, p, task, falls, terms):
     if status != kernel.STATUS_OK:
-        reward, upright, _ = evaluate_cs(x, sa, ca, su, cu, a, p, task, False)
-        return reward - task[4], upright, True
-    return evaluate_cs(x, sa, ca, su, cu, a, p, task, falls)
+        reward, upright, _ = evaluate_cs(x, sa, ca, su, cu, a, p, task, False, terms)
+        terms[4] = -task[4]
+        return reward + terms[4], upright, True
+    return evaluate_cs(x, sa, ca, su, cu, a, p, task, falls, terms)
 
 
 @_jit
@@ -98,21 +99,21 @@ def _wrap_state(x, shift) -> bool:
 
 
 @_jit
-def _step_outcome_wrap(x, status, a, p, task, falls):
+def _step_outcome_wrap(x, status, a, p, task, falls, terms):
     """:func:`step_outcome`, then (a finite step) angles past :data:`ANGLE_WRAP` reduced (see
     :func:`_wrap_state`). The single env's step without the derivative filter: the same
     arguments as :func:`step_outcome`, so its call costs no more."""
-    reward, upright, terminated = step_outcome(x, status, a, p, task, falls)
+    reward, upright, terminated = step_outcome(x, status, a, p, task, falls, terms)
     if status == kernel.STATUS_OK and (abs(x[0]) > ANGLE_WRAP or abs(x[1]) > ANGLE_WRAP):
         _wrap_state(x, np.empty(2))
     return reward, upright, terminated
 
 
 @_jit
-def _step_outcome_wrap_shift(x, status, a, p, task, falls, shift):
+def _step_outcome_wrap_shift(x, status, a, p, task, falls, terms, shift):
     """:func:`_step_outcome_wrap` that also writes the multiples of ``2 pi`` taken off into
     ``shift`` ``(2,)`` (zeros when none), for the derivative filter to follow."""
-    reward, upright, terminated = step_outcome(x, status, a, p, task, falls)
+    reward, upright, terminated = step_outcome(x, status, a, p, task, falls, terms)
     if status == kernel.STATUS_OK:
         _wrap_state(x, shift)
     else:
@@ -122,14 +123,15 @@ def _step_outcome_wrap_shift(x, status, a, p, task, falls, shift):
 
 
 @_jit
-def _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs, shift):
+def _finish_row(i, x, status, a, p, v_max, task, falls, reward, terms, upright, terminated, obs, write_obs, shift):
     # The sines and cosines serve the reward, the upright test and (plain sensors) the observation.
     xi = x[i]
     sa = math.sin(xi[0])
     ca = math.cos(xi[0])
     su = math.sin(xi[1])
     cu = math.cos(xi[1])
-    reward[i], upright[i], terminated[i] = _step_outcome_cs(xi, sa, ca, su, cu, status[i], a[i], p[i], task, falls)
+    reward[i], upright[i], terminated[i] = _step_outcome_cs(xi, sa, ca, su, cu, status[i], a[i], p[i], task, falls,
+                                                             terms[i])
     if status[i] == kernel.STATUS_OK:
         if _wrap_state(xi, shift[i]):  # (rare) observed as the single env does: from the reduced angles
             sa = math.sin(xi[0])
@@ -144,9 +146,10 @@ def _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, termina
 
 
 @_jit
-def finish_batch(x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs, shift) -> None:
-    """After ``kernel.integrate_batch``: :func:`step_outcome` of each row into ``reward, upright,
-    terminated``, and with ``write_obs`` (sensors without noise, filter or delay) the observation
+def finish_batch(x, status, a, p, v_max, task, falls, reward, terms, upright, terminated, obs, write_obs,
+                 shift) -> None:
+    """After ``kernel.integrate_batch``: :func:`step_outcome` of each row into ``reward``, the
+    reward's terms ``(N, 6)`` into ``terms``, ``upright`` and ``terminated``, and with ``write_obs`` (sensors without noise, filter or delay) the observation
     of each row that did not diverge into ``obs`` ``(N, D)``; a diverged row keeps its last one.
     Then angles past :data:`ANGLE_WRAP` are reduced, the multiples of ``2 pi`` taken off in
     ``shift`` ``(N, 2)`` (zeros elsewhere).
@@ -155,15 +158,17 @@ def finish_batch(x, status, a, p, v_max, task, falls, reward, upright, terminate
     body compiles worse.)
     """
     for i in range(x.shape[0]):
-        _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs, shift)
+        _finish_row(i, x, status, a, p, v_max, task, falls, reward, terms, upright, terminated, obs, write_obs,
+                    shift)
 
 
 @_pjit
-def finish_batch_parallel(x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs,
+def finish_batch_parallel(x, status, a, p, v_max, task, falls, reward, terms, upright, terminated, obs, write_obs,
                           shift) -> None:
     """:func:`finish_batch` with the rows shared out over numba's threads (same results)."""
     for i in nb.prange(x.shape[0]):
-        _finish_row(i, x, status, a, p, v_max, task, falls, reward, upright, terminated, obs, write_obs, shift)
+        _finish_row(i, x, status, a, p, v_max, task, falls, reward, terms, upright, terminated, obs, write_obs,
+                    shift)
 
 
 @_jit
@@ -199,7 +204,7 @@ def observe_batch_parallel(measured: np.ndarray, v_max: float, out: np.ndarray) 
 
 def task_vector(cfg: EnvConfig) -> np.ndarray:
     """The task settings :func:`step_outcome` takes (:func:`pendubot_gym.envs.task.task_vector` of ``cfg``)."""
-    return pack_task(cfg.reward_weights, cfg.upright_region, cfg.fall_limits)
+    return pack_task(cfg.reward.weights, cfg.task.upright_region, cfg.task.fall_limits)
 
 
 def make_spaces(cfg: EnvConfig) -> tuple[spaces.Box, spaces.Box]:
@@ -265,6 +270,11 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
     ``velocity=1e-3``, ``torque=1e-2``, ``upright=1``. A diverging step gets ``-diverged``
     (default 100); a fall in the balance task ``-fallen`` more (default 0).
 
+    Each step's ``info`` holds the terms of its reward, signed as they enter it:
+    ``reward_height`` (``height * h``), ``reward_velocity``, ``reward_torque``, ``reward_upright``,
+    ``reward_diverged`` and ``reward_fallen`` (``pendubot_gym.envs.task.REWARD_INFO_KEYS``); added
+    in that order they give the reward exactly.
+
     ## Starting State
 
     ``swing_up``: ``(-pi/2, 0, 0, 0)`` plus uniform noise of half-width 0.05 on each component.
@@ -295,31 +305,37 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Arguments
 
-    | Argument            | Default        | Meaning |
-    |---------------------|----------------|---------|
-    | ``task``            | ``"swing_up"`` | ``"swing_up"`` or ``"balance"`` |
-    | ``params``          | ``"eom2015"``  | preset name (``"eom2015"``, ``"dfki_c1"``), a mapping of ``m1, m2, l1, lc1, lc2, I1, I2, g, l2`` (optionally with ``"preset"`` to override one), or ``PendubotParams`` |
-    | ``friction``        | paper-like on the shoulder | ``{"actuated": g1..g6 or None, "unactuated": g1..g6 or None}``; default ``(0.02, 200, 20, 0.05, 200, 0.005)`` on the shoulder, none on the elbow; ``"none"`` for a frictionless plant |
-    | ``torque_limit``    | 5.0            | N m |
-    | ``control_dt``      | 0.01           | s, control period (torque held) |
-    | ``sim_dt``          | 0.001          | s, largest RK4 substep |
-    | ``randomize``       | ``None``       | per-episode ranges, see ``pendubot_gym.envs.randomize``; ``True`` is the default of the ``…Randomized`` ids |
-    | ``reward_weights``  | see Rewards    | mapping of ``height, velocity, torque, upright, diverged, fallen`` |
-    | ``initial_state``, ``init_noise`` | by task | start and uniform half-widths (rad, rad/s) |
-    | ``upright_region``  | ``(0.35, 0.4, 0.3, 0.3)`` | rad, rad, rad/s, rad/s |
-    | ``fall_limits``, ``terminate_on_fall`` | ``(0.8, 0.8)``, by task | rad |
-    | ``max_velocity``    | 200.0          | rad/s, observation bound and divergence limit |
-    | ``observe_friction``| ``False``      | append the 12 normalised friction coefficients |
-    | ``measurement_noise``| ``(0, 0)``    | Gaussian std of measured angles (rad) and velocities (rad/s) |
-    | ``velocity_filter`` | ``None``       | ``True`` (``wc=10 rad/s, zeta=0.7``) or ``{"wc", "zeta"}``: velocities from measured angles by eq. (50) |
-    | ``torque_noise``    | 0.0            | Gaussian std added to the commanded torque (N m) |
-    | ``torque_response`` | ``None``       | first-order response ``tau += k (tau_cmd - tau)`` per control step, ``k`` in (0, 2) |
-    | ``delay``           | 0              | measurement delay, control steps |
-    | ``actuation_delay`` | 0.0 (the model file's with ``model``) | s: the torque of a step reaches the joint this late (any multiple or fraction of ``control_dt``; zero before the first command) |
-    | ``model``           | ``None``       | a model file (``pendubot_gym.sysid``, e.g. an identified rig): sets ``params``, ``friction`` and ``actuation_delay`` |
-    | ``torque_pulses``   | ``None``       | external pulses ``(t_start s, duration s, tau_a N m, tau_u N m)``, held per control step |
-    | ``elbow_compensation`` | ``None``    | the elbow's own motor cancels its friction (RealAIGym's rig): ``True`` or ``{"friction": g1..g6, "bound": N m}``; each step it applies ``clip(f(dqu), +-bound)`` on the elbow, ``f`` its model (default: the configured elbow friction, not the episode's draw), ``dqu`` the observation's elbow speed, bound 0.5 N m by default |
-    | ``render_mode``     | ``None``       | ``"human"`` or ``"rgb_array"`` |
+    Keyword arguments only, each optional; each lands in one group of settings of
+    ``env.config`` (:class:`pendubot_gym.envs.settings.EnvConfig`, column "Group") and reads
+    back checked as ``env.config.<argument>`` (``config.task`` is the task group, the task
+    ``config.task.name``). An unknown argument raises a ``ValueError`` (also a ``TypeError``)
+    naming it and the closest valid names.
+
+    | Argument            | Group     | Default        | Meaning |
+    |---------------------|-----------|----------------|---------|
+    | ``params``          | plant     | ``"eom2015"``  | preset name (``"eom2015"``, ``"dfki_c1"``), a mapping of ``m1, m2, l1, lc1, lc2, I1, I2, g, l2`` (optionally with ``"preset"`` to override one), or ``PendubotParams`` |
+    | ``friction``        | plant     | paper-like on the shoulder | ``{"actuated": g1..g6 or None, "unactuated": g1..g6 or None}``; default ``(0.02, 200, 20, 0.05, 200, 0.005)`` on the shoulder, none on the elbow; ``"none"`` for a frictionless plant |
+    | ``model``           | plant     | ``None``       | a model file (``pendubot_gym.sysid``, e.g. an identified rig): sets ``params``, ``friction`` and ``actuation_delay`` |
+    | ``control_dt``      | plant     | 0.01           | s, control period (torque held) |
+    | ``sim_dt``          | plant     | 0.001          | s, largest RK4 substep |
+    | ``max_velocity``    | plant     | 200.0          | rad/s, observation bound and divergence limit |
+    | ``task``            | task      | ``"swing_up"`` | ``"swing_up"`` or ``"balance"`` |
+    | ``initial_state``, ``init_noise`` | task | by task | start and uniform half-widths (rad, rad/s) |
+    | ``upright_region``  | task      | ``(0.35, 0.4, 0.3, 0.3)`` | rad, rad, rad/s, rad/s |
+    | ``fall_limits``, ``terminate_on_fall`` | task | ``(0.8, 0.8)``, by task | rad |
+    | ``reward_weights``  | reward    | see Rewards    | mapping of ``height, velocity, torque, upright, diverged, fallen`` |
+    | ``measurement_noise``| sensors  | ``(0, 0)``     | Gaussian std of measured angles (rad) and velocities (rad/s) |
+    | ``velocity_filter`` | sensors   | ``None``       | ``True`` (``wc=10 rad/s, zeta=0.7``) or ``{"wc", "zeta"}``: velocities from measured angles by eq. (50) |
+    | ``delay``           | sensors   | 0              | measurement delay, control steps |
+    | ``observe_friction``| sensors   | ``False``      | append the 12 normalised friction coefficients |
+    | ``torque_limit``    | actuator  | 5.0            | N m |
+    | ``torque_noise``    | actuator  | 0.0            | Gaussian std added to the commanded torque (N m) |
+    | ``torque_response`` | actuator  | ``None``       | first-order response ``tau += k (tau_cmd - tau)`` per control step, ``k`` in (0, 2) |
+    | ``actuation_delay`` | actuator  | 0.0 (the model file's with ``model``) | s: the torque of a step reaches the joint this late (any multiple or fraction of ``control_dt``; zero before the first command) |
+    | ``torque_pulses``   | actuator  | ``None``       | external pulses ``(t_start s, duration s, tau_a N m, tau_u N m)``, held per control step |
+    | ``elbow_compensation`` | actuator | ``None``     | the elbow's own motor cancels its friction (RealAIGym's rig): ``True`` or ``{"friction": g1..g6, "bound": N m}``; each step it applies ``clip(f(dqu), +-bound)`` on the elbow, ``f`` its model (default: the configured elbow friction, not the episode's draw), ``dqu`` the observation's elbow speed, bound 0.5 N m by default |
+    | ``randomize``       | randomization | ``None``   | per-episode ranges, see ``pendubot_gym.envs.randomize``; ``True`` is the default of the ``…Randomized`` ids |
+    | ``render_mode``     | (the env) | ``None``       | ``"human"`` or ``"rgb_array"`` |
 
     ``reset(options=...)`` takes ``state``, ``friction`` (mapping of joints, ``(2, 6)``, ``"none"``
     or ``"default"``), ``params`` and ``torque_pulses`` for that episode, overriding the
@@ -343,25 +359,8 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
-    def __init__(
-        self,
-        task: str = "swing_up",
-        params: str | Mapping[str, Any] | PendubotParams | None = None,
-        friction: Mapping[str, Any] | str | None = None,
-        torque_limit: float = 5.0,
-        control_dt: float = 0.01,
-        sim_dt: float = 0.001,
-        randomize: Mapping[str, Any] | bool | None = None,
-        render_mode: str | None = None,
-        **kwargs: Any,
-    ) -> None:
-        try:
-            self.config = EnvConfig.from_kwargs(
-                task=task, params=params, friction=friction, torque_limit=torque_limit,
-                control_dt=control_dt, sim_dt=sim_dt, randomize=randomize, **kwargs,
-            )
-        except TypeError as exc:  # an unknown keyword argument
-            raise ValueError(f"PendubotEnv: {exc}") from None
+    def __init__(self, *, render_mode: str | None = None, **kwargs: Any) -> None:
+        self.config = EnvConfig.from_kwargs(("render_mode",), **kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.render_mode = render_mode
@@ -389,6 +388,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         # The compiled outcome of a step; with the derivative filter it also reports the multiples of
         # 2 pi an angle past ANGLE_WRAP lost, so that the filter follows (see _measure).
         self._shift = np.zeros(2)
+        self._terms = np.zeros(len(REWARD_INFO_KEYS))  # the last step's reward terms (REWARD_KEYS)
         self._outcome = _step_outcome_wrap
         if cfg.velocity_filter is not None:
             self._outcome = functools.partial(_step_outcome_wrap_shift, shift=self._shift)
@@ -426,7 +426,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         observe(measured, cfg.max_velocity, self._obs)
         if self.render_mode == "human":
             self.render()
-        return self._obs.copy(), self._info(upright=False, diverged=False)
+        return self._obs.copy(), self._info(upright=False, diverged=False, reward_terms=False)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = _checked_action(action)
@@ -466,7 +466,8 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
                 status = kernel.integrate(self._x, float(late) + ext_a, ext_u, ep.p, float(h2), int(n2),
                                           cfg.max_velocity)
             self._applied = float(late)
-        reward, upright, terminated = self._outcome(self._x, status, a, ep.p, self._task, cfg.terminate_on_fall)
+        reward, upright, terminated = self._outcome(self._x, status, a, ep.p, self._task, cfg.terminate_on_fall,
+                                                    self._terms)
         self._time += cfg.control_dt
         if status != kernel.STATUS_OK:
             # The state stays at the last finite one; the observation repeats.
@@ -535,7 +536,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
             measured[2:] += sv * self.np_random.standard_normal(out=self._noise)
         return measured
 
-    def _info(self, upright: bool, diverged: bool) -> dict[str, Any]:
+    def _info(self, upright: bool, diverged: bool, reward_terms: bool = True) -> dict[str, Any]:
         info = {
             "state": self._x.copy(),
             "time": self._time,
@@ -548,6 +549,8 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         }
         if self.config.elbow_compensation is not None:
             info["elbow_compensation"] = self._compensation
+        if reward_terms:  # a step's: the terms the compiled step wrote
+            info.update(zip(REWARD_INFO_KEYS, self._terms.tolist(), strict=True))
         return info
 
 

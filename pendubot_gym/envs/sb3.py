@@ -33,12 +33,13 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from pendubot_gym.envs.task import REWARD_INFO_KEYS
 from pendubot_gym.envs.vector_env import PendubotVectorEnv
 
 __all__ = ["PendubotSB3VecEnv", "make_sb3_vec_env", "STEP_INFO_KEYS"]
 
 #: The batched env's info keys present at every step, which ``info_keys`` may ask for.
-STEP_INFO_KEYS = ("state", "time", "upright", "diverged", "torque", "external_torque")
+STEP_INFO_KEYS = ("state", "time", "upright", "diverged", "torque", "external_torque", *REWARD_INFO_KEYS)
 
 
 class PendubotSB3VecEnv(VecEnv):

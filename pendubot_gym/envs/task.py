@@ -9,6 +9,8 @@ Reward (per control step), on the true state after the step and the normalised a
 with ``h = (th4 sin qa + th5 sin(qa + qu)) / (th4 + th5)`` in ``[-1, 1]``, the potential energy
 normalised to 1 at the top and -1 hanging. A step whose integration diverges gets
 ``-w_diverged``; a balance episode that falls gets ``-w_fallen`` on top of the step's reward.
+Each term, signed as it enters the reward, is in the step's ``info`` under ``reward_<key>``
+(:data:`REWARD_INFO_KEYS`); they add up to the reward.
 
 Upright: ``|wrap(qa - pi/2)| <= r_qa, |wrap(qu)| <= r_qu, |dqa| <= r_dqa, |dqu| <= r_dqu`` with the
 switching region of the paper's section V-B ``(0.35, 0.4, 0.3, 0.3)`` by default.
@@ -29,6 +31,7 @@ from pendubot_gym.dynamics import checks
 __all__ = [
     "TASKS",
     "REWARD_KEYS",
+    "REWARD_INFO_KEYS",
     "DEFAULT_REWARD_WEIGHTS",
     "DEFAULT_UPRIGHT_REGION",
     "DEFAULT_FALL_LIMITS",
@@ -39,6 +42,8 @@ __all__ = [
 ]
 
 REWARD_KEYS: tuple[str, ...] = ("height", "velocity", "torque", "upright", "diverged", "fallen")
+#: The ``info`` key of each term of a step's reward, in the order of :data:`REWARD_KEYS`.
+REWARD_INFO_KEYS: tuple[str, ...] = tuple(f"reward_{key}" for key in REWARD_KEYS)
 DEFAULT_REWARD_WEIGHTS: dict[str, float] = {
     "height": 1.0,
     "velocity": 1e-3,
@@ -75,38 +80,45 @@ def task_vector(weights: np.ndarray, region: np.ndarray, fall: np.ndarray) -> np
     ``cos`` of the upright region's two angles, its two speeds, and ``cos`` of the two fall limits.
 
     The angle tests use cosines, ``|wrap(qa - pi/2)| <= r  <=>  sin qa >= cos r`` and
-    ``|wrap(qu)| <= r  <=>  cos qu >= cos r`` (for ``0 <= r <= pi``), so a step needs no angle
-    wrapping and shares the sines and cosines of the height.
+    ``|wrap(qu)| <= r  <=>  cos qu >= cos r`` (for ``0 <= r <= pi``, as
+    :class:`pendubot_gym.envs.settings.TaskSettings` checks), so a step needs no angle wrapping and
+    shares the sines and cosines of the height.
     """
     region = np.asarray(region, dtype=np.float64)
     fall = np.asarray(fall, dtype=np.float64)
-    if np.any(region[:2] > math.pi) or np.any(fall > math.pi):
-        raise ValueError("angles of upright_region and fall_limits must be <= pi rad")
     return np.concatenate([np.asarray(weights, dtype=np.float64), np.cos(region[:2]), region[2:], np.cos(fall)])
 
 
 @nb.njit(cache=True, nogil=True)
-def evaluate(x: np.ndarray, action: float, p: np.ndarray, task: np.ndarray, falls: bool):
+def evaluate(x: np.ndarray, action: float, p: np.ndarray, task: np.ndarray, falls: bool, terms: np.ndarray):
     """Reward, upright flag and fallen flag of one step; ``x`` ``(4,)``, ``p`` the kernel's model
-    vector, ``task`` from :func:`task_vector`."""
-    return evaluate_cs(x, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]), action, p, task, falls)
+    vector, ``task`` from :func:`task_vector`. The reward's terms go to ``terms`` ``(6,)`` (see
+    :func:`evaluate_cs`)."""
+    return evaluate_cs(x, math.sin(x[0]), math.cos(x[0]), math.sin(x[1]), math.cos(x[1]), action, p, task, falls,
+                       terms)
 
 
 @nb.njit(cache=True, nogil=True)
 def evaluate_cs(
     x: np.ndarray, sa: float, ca: float, su: float, cu: float, action: float, p: np.ndarray, task: np.ndarray,
-    falls: bool,
+    falls: bool, terms: np.ndarray,
 ):
-    """:func:`evaluate` given ``sin qa, cos qa, sin qu, cos qu`` (shared with the observation)."""
+    """:func:`evaluate` given ``sin qa, cos qa, sin qu, cos qu`` (shared with the observation).
+
+    ``terms`` ``(6,)`` receives each term of the reward in the order of :data:`REWARD_KEYS`, signed
+    as it enters the reward (the penalties negative, ``diverged`` 0 here): added in that order they
+    give the reward exactly, the additions being those of the reward itself.
+    """
     upright = sa >= task[6] and cu >= task[7] and abs(x[2]) <= task[8] and abs(x[3]) <= task[9]
     fallen = falls and (sa < task[10] or cu < task[11])
     height = (p[3] * sa + p[4] * (sa * cu + ca * su)) / (p[3] + p[4])
-    r = (
-        task[0] * height
-        - task[1] * (x[2] * x[2] + x[3] * x[3])
-        - task[2] * action * action
-        + task[3] * upright
-    )
+    terms[0] = task[0] * height
+    terms[1] = -(task[1] * (x[2] * x[2] + x[3] * x[3]))
+    terms[2] = -(task[2] * action * action)
+    terms[3] = task[3] * upright
+    terms[4] = 0.0
+    terms[5] = -task[5] if fallen else 0.0
+    r = terms[0] + terms[1] + terms[2] + terms[3]
     if fallen:
-        r -= task[5]
+        r += terms[5]
     return r, upright, fallen

@@ -23,7 +23,8 @@ reset on the following step (``AutoresetMode.NEXT_STEP``): that step ignores the
 returns their first observation, reward 0 and no termination.
 
 ``infos`` follows Gymnasium's vector convention (arrays over sub-envs, ``"_key"`` masks):
-``state``, ``time``, ``upright``, ``diverged``, ``torque`` and ``external_torque`` every step;
+``state``, ``time``, ``upright``, ``diverged``, ``torque``, ``external_torque`` and the reward's
+terms ``reward_height``, ... (as the single env's; a restarting sub-env's are 0) every step;
 ``divergence`` for sub-envs that diverged; ``friction`` and ``params`` for sub-envs whose
 episode starts in that call (every sub-env after ``reset``). The episodes in force are also in
 :attr:`PendubotVectorEnv.friction` and :attr:`PendubotVectorEnv.params`.
@@ -57,6 +58,7 @@ from pendubot_gym.envs.env import (
 from pendubot_gym.envs.realism import ActuationDelay, DelayLine, compensation_torques, pulse_torques
 from pendubot_gym.envs.render import PendubotRenderer
 from pendubot_gym.envs.settings import EnvConfig
+from pendubot_gym.envs.task import REWARD_INFO_KEYS
 
 __all__ = ["PendubotVectorEnv", "PARALLEL_MIN_ENVS"]
 
@@ -216,10 +218,8 @@ class PendubotVectorEnv(VectorEnv):
             or max_episode_steps < 1
         ):
             raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
-        try:
-            self.config = cfg = EnvConfig.from_kwargs(**kwargs)
-        except TypeError as exc:  # an unknown keyword argument
-            raise ValueError(f"PendubotVectorEnv: {exc}") from None
+        own = ("num_envs", "max_episode_steps", "render_mode", "parallel")
+        self.config = cfg = EnvConfig.from_kwargs(own, **kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         n = self.num_envs = int(num_envs)
@@ -399,6 +399,7 @@ class PendubotVectorEnv(VectorEnv):
                     kept_obs = self._obs[first_bad].copy()
 
         reward = np.empty(n)
+        terms = np.empty((n, len(REWARD_INFO_KEYS)))
         upright = np.empty(n, dtype=bool)
         terminated = np.empty(n, dtype=bool)
         plain = self._plain_sensors and not cfg.delay
@@ -407,13 +408,13 @@ class PendubotVectorEnv(VectorEnv):
         self._run_advance(
             (self._x, ua, uu, self._p, h, n_sub, cfg.max_velocity, self._status),
             (self._x, self._status, a, self._p, cfg.max_velocity, self._task, cfg.terminate_on_fall,
-             reward, upright, terminated, self._obs, plain, self._shift),
+             reward, terms, upright, terminated, self._obs, plain, self._shift),
         )
         if first_bad is not None:  # diverged in the first part of the step: that step's outcome
             for i in first_bad:
                 self._status[i] = status1[i]
                 reward[i], upright[i], terminated[i] = step_outcome(self._x[i], status1[i], a[i], self._p[i],
-                                                                    self._task, cfg.terminate_on_fall)
+                                                                    self._task, cfg.terminate_on_fall, terms[i])
             self._obs[first_bad] = kept_obs
         self._time += cfg.control_dt
         diverged = self._status != kernel.STATUS_OK
@@ -449,7 +450,7 @@ class PendubotVectorEnv(VectorEnv):
             diverged[restart] = False
             any_diverged = bool(diverged.any())
         self._autoreset = terminated | truncated
-        infos = self._step_infos(upright, diverged, any_diverged, restart)
+        infos = self._step_infos(upright, diverged, any_diverged, restart, terms)
         return self._obs.copy(), reward, terminated, truncated, infos
 
     def render(self) -> tuple[np.ndarray, ...] | None:
@@ -695,8 +696,10 @@ class PendubotVectorEnv(VectorEnv):
         return infos
 
     def _step_infos(
-        self, upright: np.ndarray, diverged: np.ndarray, any_diverged: bool, restart: np.ndarray | None
+        self, upright: np.ndarray, diverged: np.ndarray, any_diverged: bool, restart: np.ndarray | None,
+        terms: np.ndarray,
     ) -> dict[str, Any]:
+        """A step's infos; ``terms`` ``(N, 6)``: each sub-env's reward terms (REWARD_KEYS)."""
         n = self.num_envs
         infos = {
             "state": self._x.copy(),
@@ -710,6 +713,12 @@ class PendubotVectorEnv(VectorEnv):
             infos["elbow_compensation"] = self._compensation.copy()
         for key in list(infos):
             infos[f"_{key}"] = np.ones(n, dtype=bool)
+        if restart is not None:  # restarted sub-envs: reward 0, so every term 0
+            terms[restart] = 0.0
+        masks = np.ones((len(REWARD_INFO_KEYS), n), dtype=bool)
+        for j, key in enumerate(REWARD_INFO_KEYS):
+            infos[key] = terms[:, j]
+            infos[f"_{key}"] = masks[j]
         if any_diverged:
             divergence = np.full(n, None, dtype=object)
             for i in np.flatnonzero(diverged):

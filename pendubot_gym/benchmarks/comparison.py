@@ -77,6 +77,7 @@ from pendubot_gym.dynamics.friction import PAPER_LIKE, atan_law_coefficients
 from pendubot_gym.dynamics.kernel import NP
 from pendubot_gym.dynamics.params import resolve_params
 from pendubot_gym.envs.env import observe_batch
+from pendubot_gym.envs.realism import DelayLine, noisy_torque, respond
 from pendubot_gym.envs.registry import ENV_IDS
 from pendubot_gym.envs.task import DEFAULT_UPRIGHT_REGION
 from pendubot_gym.policies.hybrid import HybridPolicy
@@ -685,15 +686,13 @@ class Perturbation:
                 self.normals[i] = np.random.default_rng([runs[i].seed, 1]).standard_normal((n_steps, 3))
         self.tau = np.zeros(b)
         self.k_step = 0
-        d = int(self.delay.max()) + 1 if b else 1
-        self.history = np.zeros((d, b, 6))  # a ring: row (head - j) % d is the observation of j steps ago
-        self.head = 0
-        self.late = np.flatnonzero(self.delay > 0)  # the rows that see an old observation
+        self.history = DelayLine(self.delay, (b, 6))  # the observations the delayed rows see
+        self.delayed = bool(self.delay.any())
 
     def start(self, obs: np.ndarray) -> np.ndarray:
         """The first observation; fills the delay line."""
         obs = self._noisy(obs)
-        self.history[:] = obs
+        self.history.fill(obs)
         if self.substep is not None:
             self.substep.start(obs)
         return obs.copy()
@@ -707,10 +706,10 @@ class Perturbation:
     def action(self, a: np.ndarray) -> np.ndarray:
         """The normalised action to send for the policy's ``a`` ``(B,)``."""
         cmd = np.clip(a, -1.0, 1.0) * self.limit
-        self.tau = np.where(self.k == 1.0, cmd, self.tau + self.k * (cmd - self.tau))
+        self.tau = np.where(self.k == 1.0, cmd, respond(self.tau, cmd, self.k))
         tau = self.tau
         if self.normals is not None and self.sig_tau.any():
-            tau = np.clip(tau + self.sig_tau * self.normals[:, self.k_step, 0], -self.limit, self.limit)
+            tau = noisy_torque(tau, self.sig_tau * self.normals[:, self.k_step, 0], self.limit)
         return tau / self.limit
 
     def observe(self, obs: np.ndarray, x_start: np.ndarray | None = None, ua: np.ndarray | None = None,
@@ -721,15 +720,11 @@ class Perturbation:
         self.k_step += 1
         if self.normals is not None and self.k_step < self.normals.shape[1]:
             obs = self._noisy(obs)
-        d = self.history.shape[0]
-        if d == 1:
-            seen = obs.copy()
+        if self.delayed:
+            self.history.write(obs)
+            seen = self.history.read()  # undelayed rows: the observation just written
         else:
-            self.head = (self.head + 1) % d
-            self.history[self.head] = obs
             seen = obs.copy()
-            late = self.late
-            seen[late] = self.history[(self.head - self.delay[late]) % d, late]
         if self.substep is not None:
             seen[self.substep.rows] = self.substep.push(x_start, ua, uu)
         return seen

@@ -12,7 +12,14 @@ import numpy as np
 from gymnasium import spaces
 
 from pendubot_gym.dynamics import checks, kernel
-from pendubot_gym.envs.realism import ActuationDelay, DelayLine, compensation_torque, pulse_torques
+from pendubot_gym.envs.realism import (
+    ActuationDelay,
+    DelayLine,
+    compensation_torque,
+    noisy_torque,
+    pulse_torques,
+    respond,
+)
 from pendubot_gym.envs.render import PendubotRenderer
 from pendubot_gym.envs.settings import ANGLE_WRAP, FRICTION_OBS_HIGH, EnvConfig, Episode
 from pendubot_gym.envs.task import REWARD_INFO_KEYS, evaluate_cs
@@ -436,11 +443,10 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         if cfg.torque_response is None:
             self._torque = tau_cmd
         else:
-            self._torque += cfg.torque_response * (tau_cmd - self._torque)
+            self._torque = respond(self._torque, tau_cmd, cfg.torque_response)
         tau = self._torque
         if cfg.torque_noise > 0.0:
-            tau = min(max(tau + cfg.torque_noise * self.np_random.standard_normal(), -cfg.torque_limit),
-                      cfg.torque_limit)
+            tau = noisy_torque(tau, cfg.torque_noise * self.np_random.standard_normal(), cfg.torque_limit)
         ext_a = ext_u = 0.0
         if ep.pulses.shape[0]:
             ext_a, ext_u = (float(v) for v in pulse_torques(ep.pulses, self._time))

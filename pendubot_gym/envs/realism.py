@@ -51,6 +51,8 @@ __all__ = [
     "DerivativeFilter",
     "DelayLine",
     "ActuationDelay",
+    "respond",
+    "noisy_torque",
     "validate_pulses",
     "pulse_torques",
     "DEFAULT_COMPENSATION_BOUND",
@@ -135,27 +137,72 @@ class DerivativeFilter:
 
 
 class DelayLine:
-    """A measurement delay of ``delay`` control steps over arrays of shape ``shape``."""
+    """A delay of ``delay`` samples over arrays of shape ``shape``: :meth:`push` stores the newest
+    sample and returns the one ``delay`` pushes ago (the :meth:`fill` value until there is one).
 
-    def __init__(self, delay: int, shape: tuple[int, ...]) -> None:
-        if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or not 0 <= delay <= MAX_DELAY:
-            raise ValueError(f"delay must be an integer number of control steps in [0, {MAX_DELAY}], got {delay!r}")
-        self.delay = int(delay)
-        self._buffer = np.zeros((self.delay + 1, *shape))
-        self._head = 0
+    ``delay`` is one number of samples for the whole array, or one per row (an integer array
+    over ``shape[0]``, e.g. one per sub-env or run; set again with :meth:`set_delay`). ``depth``
+    (default ``max(delay) + 1``) is the number of samples kept: a row's delay may grow up to
+    ``depth - 1``. Rows start afresh one at a time with :meth:`fill_rows`; all rows share one
+    write position, so a row's delayed sample depends only on its own pushes since its fill.
+    """
+
+    def __init__(self, delay: int | np.ndarray, shape: tuple[int, ...], depth: int | None = None) -> None:
+        per_row = isinstance(delay, np.ndarray)
+        delays = np.asarray(delay)
+        if per_row:
+            if delays.dtype.kind not in "iu" or delays.shape != shape[:1] or (delays.size and (
+                    delays.min() < 0 or delays.max() > MAX_DELAY)):
+                raise ValueError(f"delay must be integers in [0, {MAX_DELAY}], one per row ({shape[:1]}), "
+                                 f"got {delay!r}")
+            self.delay = delays.astype(np.int64)
+            top = int(self.delay.max()) if self.delay.size else 0
+        else:
+            if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or not 0 <= delay <= MAX_DELAY:
+                raise ValueError(f"delay must be an integer number of control steps in [0, {MAX_DELAY}], got {delay!r}")
+            self.delay = int(delay)
+            top = self.delay
+        self.depth = top + 1 if depth is None else int(depth)
+        if self.depth < top + 1:
+            raise ValueError(f"depth {self.depth} is too small for a delay of {top} samples")
+        self._per_row = per_row
+        self._buffer = np.zeros((self.depth, *shape))
+        self._rows = np.arange(shape[0]) if per_row else None
+        self._head = 0  # where the next sample goes
 
     def fill(self, value: np.ndarray) -> None:
-        """Start an episode: every delayed sample equals ``value``."""
+        """Start afresh: every delayed sample equals ``value``."""
         self._buffer[...] = value
         self._head = 0
 
-    def push(self, value: np.ndarray) -> np.ndarray:
-        """Store the newest sample; return the one from ``delay`` steps ago (a view, copy to keep)."""
-        if self.delay == 0:
-            return value
+    def fill_rows(self, rows: np.ndarray, value: np.ndarray) -> None:
+        """Rows ``rows`` start afresh: each of their delayed samples equals ``value`` (``(len(rows), ...)``)."""
+        self._buffer[:, rows] = value
+
+    def set_delay(self, rows: np.ndarray, delay: np.ndarray) -> None:
+        """Per-row delays: rows ``rows`` get ``delay`` (each below :attr:`depth`)."""
+        delay = np.asarray(delay, dtype=np.int64)
+        if np.any(delay < 0) or np.any(delay >= self.depth):
+            raise ValueError(f"delays must be in [0, {self.depth - 1}] samples, got {delay.tolist()}")
+        self.delay[rows] = delay
+
+    def write(self, value: np.ndarray) -> None:
+        """Store the newest sample."""
         self._buffer[self._head] = value
-        self._head = (self._head + 1) % (self.delay + 1)
-        return self._buffer[self._head]
+        self._head = (self._head + 1) % self.depth
+
+    def read(self) -> np.ndarray:
+        """The sample ``delay`` writes ago of each row (a view with one delay, else a copy)."""
+        if self._per_row:
+            return self._buffer[(self._head - 1 - self.delay) % self.depth, self._rows]
+        return self._buffer[(self._head - 1 - self.delay) % self.depth]
+
+    def push(self, value: np.ndarray) -> np.ndarray:
+        """:meth:`write` the newest sample and :meth:`read` the delayed one (a view, copy to keep)."""
+        if not self._per_row and self.delay == 0:
+            return value
+        self.write(value)
+        return self.read()
 
 
 class ActuationDelay:
@@ -200,6 +247,23 @@ class ActuationDelay:
         n1 = np.maximum(np.ceil(n * self.split / self.dt - 1e-9), 1).astype(np.int64)
         n2 = np.maximum(np.ceil(n * (self.dt - self.split) / self.dt - 1e-9), 1).astype(np.int64)
         return n1, self.split / n1, n2, (self.dt - self.split) / n2
+
+
+def respond(tau: np.ndarray, command: np.ndarray, k: float | np.ndarray) -> np.ndarray:
+    """The motor's first-order torque response over one control step: ``tau + k (command - tau)``
+    (N m; ``k`` dimensionless, 1 = the command at once up to rounding)."""
+    return tau + k * (command - tau)
+
+
+def noisy_torque(tau: np.ndarray, noise: np.ndarray | float | None, limit: float | np.ndarray) -> np.ndarray:
+    """The applied torque with additive ``noise`` (N m, already scaled by its sigma; ``None``:
+    none), clipped to ``+-limit`` (N m): ``clip(tau + noise, -limit, limit)``. Python floats in,
+    a float out (the single env's step, where a numpy call would cost more than the formula)."""
+    if noise is not None:
+        tau = tau + noise
+    if isinstance(tau, float):
+        return min(max(tau, -limit), limit)
+    return np.clip(tau, -limit, limit)
 
 
 def validate_pulses(pulses: Sequence[Any] | np.ndarray | None) -> np.ndarray:

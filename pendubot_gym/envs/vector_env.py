@@ -55,7 +55,14 @@ from pendubot_gym.envs.env import (
     step_outcome,
     task_vector,
 )
-from pendubot_gym.envs.realism import ActuationDelay, DelayLine, compensation_torques, pulse_torques
+from pendubot_gym.envs.realism import (
+    ActuationDelay,
+    DelayLine,
+    compensation_torques,
+    noisy_torque,
+    pulse_torques,
+    respond,
+)
 from pendubot_gym.envs.render import PendubotRenderer
 from pendubot_gym.envs.settings import EnvConfig
 from pendubot_gym.envs.task import REWARD_INFO_KEYS
@@ -97,14 +104,6 @@ def _launch(parallel_fn, serial_fn, args: tuple) -> None:
         _THREAD_SAFE_LAYER = numba.threading_layer() != "workqueue"
     finally:
         _LAUNCH_LOCK.release()
-
-
-class _RowDelayLine(DelayLine):
-    """A :class:`DelayLine` over ``(N, 4)`` whose rows can start afresh one at a time."""
-
-    def fill_rows(self, rows: np.ndarray, value: np.ndarray) -> None:
-        """Every delayed sample of ``rows`` equals ``value`` (``(len(rows), 4)``)."""
-        self._buffer[:, rows] = value
 
 
 class _NormalStreams:
@@ -254,7 +253,7 @@ class PendubotVectorEnv(VectorEnv):
         self._compensation = np.zeros(n)  # the elbow motor's torque (elbow_compensation), N m
         self._compensation_spec = np.zeros((n, 7))  # its model g1..g6 and bound per sub-env
         self._filter_state = np.zeros((n, 2, 2))
-        self._delay = _RowDelayLine(cfg.delay, (n, 4))
+        self._delay = DelayLine(cfg.delay, (n, 4))
         self._act = ActuationDelay(cfg.actuation_delay, cfg.control_dt, (n,)) if cfg.actuation_delay else None
         # each sub-env's substeps of the two parts of a step under the actuation delay
         self._act_n1, self._act_n2 = np.zeros(n, dtype=np.int64), np.ones(n, dtype=np.int64)
@@ -363,13 +362,13 @@ class PendubotVectorEnv(VectorEnv):
         if cfg.torque_response is None:
             self._torque[:] = tau_cmd
         else:
-            self._torque += cfg.torque_response * (tau_cmd - self._torque)
+            self._torque[:] = respond(self._torque, tau_cmd, cfg.torque_response)
         tau = self._applied
         tau[:] = self._torque
         if cfg.torque_noise > 0.0:
             noise = self._streams.take(stepping, 1)[:, 0]
             rows = slice(None) if stepping is None else stepping
-            tau[rows] = np.clip(tau[rows] + cfg.torque_noise * noise, -lim, lim)
+            tau[rows] = noisy_torque(tau[rows], cfg.torque_noise * noise, lim)
         early = None
         if self._act is not None:  # the torques sent before reach the joints now (see ActuationDelay)
             early, late = self._act.push(tau)

@@ -64,6 +64,7 @@ from pendubot_gym.benchmarks.comparison import PLANTS, load_compare_policy
 from pendubot_gym.benchmarks.realaigym import scoring
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.realaigym_params import DT, LEADERBOARD, RealAIGymParams, to_theirs
+from pendubot_gym.envs.realism import DelayLine, noisy_torque, respond
 from pendubot_gym.policies.controller_folder import load_controller
 from pendubot_gym.rollout.loop import run_batch
 
@@ -321,8 +322,8 @@ class Stepper:
         self.k_resp, self.sig_v, self.sig_u = np.empty(B), np.empty(B), np.empty(B)
         self.d_steps, self.mode = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
         self.x = np.empty((B, 4))
-        self.x_start = np.empty((B, 4))
-        self.hist = np.empty((self.depth, B, 4))
+        # the true states after each step (the start state before), read d_steps back
+        self.hist = DelayLine(np.zeros(B, dtype=np.int64), (B, 4), depth=self.depth)
         self.u_last = np.zeros((B, 2))
         self.k = np.zeros(B, dtype=np.int64)
         self.diverged = np.zeros(B, dtype=bool)
@@ -376,8 +377,8 @@ class Stepper:
         x0 = np.asarray(X0, dtype=np.float64).copy()
         x0[0] -= 0.5 * np.pi  # to the paper's coordinates
         self.x[rows] = x0
-        self.x_start[rows] = x0
-        self.hist[:, rows] = x0
+        self.hist.set_delay(rows, self.d_steps[rows])
+        self.hist.fill_rows(rows, x0)
         self.u_last[rows] = 0.0
         self.k[rows] = 0
         self.diverged[rows] = False
@@ -387,8 +388,7 @@ class Stepper:
         meas = self.x.copy()
         late = self.mode > 0
         if late.any():
-            back = np.maximum(self.k - self.d_steps, 0)
-            old = np.where((back == 0)[:, None], self.x_start, self.hist[back % self.depth, self._rows])
+            old = self.hist.read()
             both = late & (self.mode == 2)
             vel = late & (self.mode == 1)
             meas[both] = old[both]
@@ -403,12 +403,13 @@ class Stepper:
         ``(B, 2)`` (response, noise, limits, perturbation); every row advances one step."""
         if np.any(self.k >= self.n_steps):
             raise ValueError(f"a row is past its {self.n_steps} steps")
-        u0 = self.u_last[:, 0] + self.k_resp * (cmd0 - self.u_last[:, 0])
-        u1 = self.u_last[:, 1] + self.k_resp * (0.0 - self.u_last[:, 1])
-        if self._noise_u is not None:
-            u0 = u0 + self.sig_u * self._noise_u[self._rows, self.k]
-        u0 = np.clip(u0, -self.tl1, self.tl1)
-        u1 = np.clip(u1, -self.tl2, self.tl2)
+        # their response acts on the torque applied last (noise and perturbation included) and
+        # every torque is clipped, with or without noise
+        u0 = respond(self.u_last[:, 0], cmd0, self.k_resp)
+        u1 = respond(self.u_last[:, 1], 0.0, self.k_resp)
+        u0 = noisy_torque(u0, None if self._noise_u is None else self.sig_u * self._noise_u[self._rows, self.k],
+                          self.tl1)
+        u1 = noisy_torque(u1, None, self.tl2)
         if self._pert_rows.size:
             j = self._pert_index[self.k[self._pert_rows]]
             on = j < self._pert_stack.shape[-1]
@@ -423,7 +424,7 @@ class Stepper:
         self.u_last[:, 0] = u0
         self.u_last[:, 1] = u1
         self.k += 1
-        self.hist[self.k % self.depth, self._rows] = self.x
+        self.hist.write(self.x)
         return np.column_stack([u0, u1])
 
 

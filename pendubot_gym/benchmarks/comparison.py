@@ -77,7 +77,7 @@ from pendubot_gym.dynamics.friction import PAPER_LIKE, atan_law_coefficients
 from pendubot_gym.dynamics.kernel import NP
 from pendubot_gym.dynamics.params import resolve_params
 from pendubot_gym.envs.env import observe_batch
-from pendubot_gym.envs.realism import DelayLine, noisy_torque, respond
+from pendubot_gym.envs.realism import Actuator, DelayLine
 from pendubot_gym.envs.registry import ENV_IDS
 from pendubot_gym.envs.task import DEFAULT_UPRIGHT_REGION
 from pendubot_gym.policies.hybrid import HybridPolicy
@@ -684,7 +684,7 @@ class Perturbation:
             self.normals = np.zeros((b, n_steps, 3))
             for i in np.flatnonzero(noisy):
                 self.normals[i] = np.random.default_rng([runs[i].seed, 1]).standard_normal((n_steps, 3))
-        self.tau = np.zeros(b)
+        self.actuator = Actuator((b,), self.limit, self.k, exact_at_one=True)
         self.k_step = 0
         self.history = DelayLine(self.delay, (b, 6))  # the observations the delayed rows see
         self.delayed = bool(self.delay.any())
@@ -706,11 +706,10 @@ class Perturbation:
     def action(self, a: np.ndarray) -> np.ndarray:
         """The normalised action to send for the policy's ``a`` ``(B,)``."""
         cmd = np.clip(a, -1.0, 1.0) * self.limit
-        self.tau = np.where(self.k == 1.0, cmd, respond(self.tau, cmd, self.k))
-        tau = self.tau
+        noise = None
         if self.normals is not None and self.sig_tau.any():
-            tau = noisy_torque(tau, self.sig_tau * self.normals[:, self.k_step, 0], self.limit)
-        return tau / self.limit
+            noise = self.sig_tau * self.normals[:, self.k_step, 0]
+        return self.actuator.step(cmd, noise) / self.limit
 
     def observe(self, obs: np.ndarray, x_start: np.ndarray | None = None, ua: np.ndarray | None = None,
                 uu: np.ndarray | None = None) -> np.ndarray:

@@ -53,6 +53,7 @@ __all__ = [
     "ActuationDelay",
     "respond",
     "noisy_torque",
+    "Actuator",
     "validate_pulses",
     "pulse_torques",
     "DEFAULT_COMPENSATION_BOUND",
@@ -264,6 +265,74 @@ def noisy_torque(tau: np.ndarray, noise: np.ndarray | float | None, limit: float
     if isinstance(tau, float):
         return min(max(tau, -limit), limit)
     return np.clip(tau, -limit, limit)
+
+
+class Actuator:
+    """A motor between a command and its joint, per row: the first-order response, additive
+    noise and the torque limit, in the order the env applies them (torques in N m).
+
+    * ``k``: the response gain, ``tau <- tau + k (command - tau)`` per control step
+      (:func:`respond`), one value or one per row; ``None``: no response, the command itself.
+    * ``memory``: what the response starts from, ``"command"`` (the response's own output: noise
+      is added after it and forgotten; the env, the comparison) or ``"applied"`` (the torque
+      applied last, noise included and whatever the caller adds after :meth:`step` and stores
+      with :meth:`applied`: RealAIGym's simulator).
+    * ``exact_at_one``: rows with ``k == 1`` get the command exactly (``tau + 1 (command - tau)``
+      can be off by one rounding), as with ``k = None``.
+    * ``clip``: ``"noise"``: the limit bounds noisy torques only, a response's overshoot passes
+      (the env); ``"always"``: every torque is clipped (RealAIGym).
+
+    ``limit`` is one value or one per row; :meth:`reset` starts rows at zero torque.
+    """
+
+    def __init__(self, shape: tuple[int, ...], limit: float | np.ndarray, k: float | np.ndarray | None = None,
+                 memory: str = "command", exact_at_one: bool = False, clip: str = "noise") -> None:
+        if memory not in ("command", "applied"):
+            raise ValueError(f"memory must be 'command' or 'applied', got {memory!r}")
+        if clip not in ("noise", "always"):
+            raise ValueError(f"clip must be 'noise' or 'always', got {clip!r}")
+        self.k = k
+        self.limit = limit
+        self.memory = memory
+        self.clip_always = clip == "always"
+        self._one = None if k is None or not exact_at_one else np.asarray(k) == 1.0
+        self.tau = np.zeros(shape)  # the response's state (memory "command") or the last applied torque
+
+    def reset(self, rows: Any = None) -> None:
+        """Rows ``rows`` (default all) start at zero torque."""
+        if rows is None:
+            self.tau[...] = 0.0
+        else:
+            self.tau[rows] = 0.0
+
+    def step(self, command: np.ndarray, noise: np.ndarray | None = None, rows: Any = None) -> np.ndarray:
+        """The torque applied this step for ``command`` (a new array): response, then ``noise``
+        (scaled, N m; ``None``: none) on ``rows`` only (default all), then the limit."""
+        if self.k is None:
+            tau = np.array(command, dtype=np.float64)
+        else:
+            tau = respond(self.tau, command, self.k)
+            if self._one is not None:
+                tau = np.where(self._one, command, tau)
+        if self.memory == "command":
+            self.tau[...] = tau
+        if noise is not None:
+            sel = slice(None) if rows is None else rows
+            if self.clip_always:
+                tau[sel] = tau[sel] + noise
+            else:
+                limit = self.limit if np.ndim(self.limit) == 0 else np.asarray(self.limit)[sel]
+                tau[sel] = noisy_torque(tau[sel], noise, limit)
+        if self.clip_always:
+            tau = noisy_torque(tau, None, self.limit)
+        if self.memory == "applied":
+            self.tau[...] = tau
+        return tau
+
+    def applied(self, tau: np.ndarray) -> None:
+        """With ``memory="applied"``: the torque that was finally applied (e.g. with a
+        perturbation added after :meth:`step`), the next response's start."""
+        self.tau[...] = tau
 
 
 def validate_pulses(pulses: Sequence[Any] | np.ndarray | None) -> np.ndarray:

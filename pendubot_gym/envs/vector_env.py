@@ -55,14 +55,7 @@ from pendubot_gym.envs.env import (
     step_outcome,
     task_vector,
 )
-from pendubot_gym.envs.realism import (
-    ActuationDelay,
-    DelayLine,
-    compensation_torques,
-    noisy_torque,
-    pulse_torques,
-    respond,
-)
+from pendubot_gym.envs.realism import ActuationDelay, Actuator, DelayLine, compensation_torques, pulse_torques
 from pendubot_gym.envs.render import PendubotRenderer
 from pendubot_gym.envs.settings import EnvConfig
 from pendubot_gym.envs.task import REWARD_INFO_KEYS
@@ -247,7 +240,8 @@ class PendubotVectorEnv(VectorEnv):
         self._x = np.zeros((n, 4))
         self._time = np.zeros(n)
         self._steps = np.zeros(n, dtype=np.int64)
-        self._torque = np.zeros(n)
+        self._actuator = Actuator((n,), cfg.torque_limit, cfg.torque_response)
+        self._torque = self._actuator.tau  # the response's state (the commanded torque), N m
         self._applied = np.zeros(n)
         self._ext = np.zeros((n, 2))
         self._compensation = np.zeros(n)  # the elbow motor's torque (elbow_compensation), N m
@@ -357,18 +351,10 @@ class PendubotVectorEnv(VectorEnv):
         restart = np.flatnonzero(self._autoreset) if self._autoreset.any() else None
         stepping = None if restart is None else np.flatnonzero(~self._autoreset)
 
-        lim = cfg.torque_limit
-        tau_cmd = a * lim
-        if cfg.torque_response is None:
-            self._torque[:] = tau_cmd
-        else:
-            self._torque[:] = respond(self._torque, tau_cmd, cfg.torque_response)
+        # the motor: response, noise (restarting sub-envs draw none), limit
+        noise = cfg.torque_noise * self._streams.take(stepping, 1)[:, 0] if cfg.torque_noise > 0.0 else None
         tau = self._applied
-        tau[:] = self._torque
-        if cfg.torque_noise > 0.0:
-            noise = self._streams.take(stepping, 1)[:, 0]
-            rows = slice(None) if stepping is None else stepping
-            tau[rows] = noisy_torque(tau[rows], cfg.torque_noise * noise, lim)
+        tau[:] = self._actuator.step(a * cfg.torque_limit, noise, stepping)
         early = None
         if self._act is not None:  # the torques sent before reach the joints now (see ActuationDelay)
             early, late = self._act.push(tau)

@@ -64,7 +64,7 @@ from pendubot_gym.benchmarks.comparison import PLANTS, load_compare_policy
 from pendubot_gym.benchmarks.realaigym import scoring
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.realaigym_params import DT, LEADERBOARD, RealAIGymParams, to_theirs
-from pendubot_gym.envs.realism import DelayLine, noisy_torque, respond
+from pendubot_gym.envs.realism import Actuator, DelayLine
 from pendubot_gym.policies.controller_folder import load_controller
 from pendubot_gym.rollout.loop import run_batch
 
@@ -324,7 +324,11 @@ class Stepper:
         self.x = np.empty((B, 4))
         # the true states after each step (the start state before), read d_steps back
         self.hist = DelayLine(np.zeros(B, dtype=np.int64), (B, 4), depth=self.depth)
-        self.u_last = np.zeros((B, 2))
+        # the two motors (the elbow's commanded torque is 0, its limit 0 on the pendubot): their
+        # response starts from the torque applied last, noise and perturbation included, and
+        # every torque is clipped
+        self.shoulder = Actuator((B,), self.tl1, self.k_resp, memory="applied", clip="always")
+        self.elbow = Actuator((B,), self.tl2, self.k_resp, memory="applied", clip="always")
         self.k = np.zeros(B, dtype=np.int64)
         self.diverged = np.zeros(B, dtype=bool)
         self.runs: list[Run] = list(runs)
@@ -379,7 +383,8 @@ class Stepper:
         self.x[rows] = x0
         self.hist.set_delay(rows, self.d_steps[rows])
         self.hist.fill_rows(rows, x0)
-        self.u_last[rows] = 0.0
+        self.shoulder.reset(rows)
+        self.elbow.reset(rows)
         self.k[rows] = 0
         self.diverged[rows] = False
 
@@ -403,13 +408,8 @@ class Stepper:
         ``(B, 2)`` (response, noise, limits, perturbation); every row advances one step."""
         if np.any(self.k >= self.n_steps):
             raise ValueError(f"a row is past its {self.n_steps} steps")
-        # their response acts on the torque applied last (noise and perturbation included) and
-        # every torque is clipped, with or without noise
-        u0 = respond(self.u_last[:, 0], cmd0, self.k_resp)
-        u1 = respond(self.u_last[:, 1], 0.0, self.k_resp)
-        u0 = noisy_torque(u0, None if self._noise_u is None else self.sig_u * self._noise_u[self._rows, self.k],
-                          self.tl1)
-        u1 = noisy_torque(u1, None, self.tl2)
+        u0 = self.shoulder.step(cmd0, None if self._noise_u is None else self.sig_u * self._noise_u[self._rows, self.k])
+        u1 = self.elbow.step(0.0)
         if self._pert_rows.size:
             j = self._pert_index[self.k[self._pert_rows]]
             on = j < self._pert_stack.shape[-1]
@@ -421,8 +421,8 @@ class Stepper:
         uu = np.where(self.tl2 == 0.0, 0.0, u1)
         self._integrate(self.x, ua, uu, self.p, self._h, self._ones, np.inf, self._status)
         self.diverged |= self._status != kernel.STATUS_OK
-        self.u_last[:, 0] = u0
-        self.u_last[:, 1] = u1
+        self.shoulder.applied(u0)
+        self.elbow.applied(u1)
         self.k += 1
         self.hist.write(self.x)
         return np.column_stack([u0, u1])

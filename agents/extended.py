@@ -5,7 +5,7 @@ the paper's controller fails there: its energy law cannot see what the elbow dis
 observer's estimate does not enter the elbow's row, and a linear balance limit-cycles against a
 Coulomb elbow. :class:`ExtendedReferencePolicy` keeps the paper's parts (the robust energy law
 (18a)-(18b) with the hold prediction, the LQR, the switching region: a ``base_design`` of
-``configs/reference.yaml``) and adds, per row and per control step (``docs/extended-reference.md`` has
+the shipped ``reference.yaml``) and adds, per row and per control step (``docs/extended-reference.md`` has
 the equations):
 
 1. **Both rows observed** (:class:`agents.elbow_observer.JointObserver`): ``Omega_hat`` on the
@@ -106,7 +106,7 @@ class ExtendedReferencePolicy(ControllerPolicy):
     ----------
     model: the nominal model (``NominalModel.from_env(env)``).
     design: a block under ``extended.designs`` of the configuration (default: its ``default_design``).
-    config: a configuration mapping or YAML path (default ``configs/reference.yaml``).
+    config: a configuration mapping or YAML path (default the shipped ``reference.yaml``).
     overrides: a mapping deep-merged into the chosen block, e.g. ``{"stuck": {"kp": 30.0}}``.
     swing_up_policy: a policy (anything with SB3-style ``predict``) that replaces (18a) in the
         ``energy`` mode: the hybrid's hook, as in :class:`agents.reference.ReferencePolicy`. The

@@ -19,7 +19,7 @@ Per control step and per row (all rows at once, numpy only):
 
 The policy is built from the env's *nominal* description only (preset, torque limit, control
 period): :meth:`ReferencePolicy.from_env` never reads the friction or the per-episode draw.
-Gains come from ``configs/reference.yaml``.
+Gains come from the shipped ``reference.yaml`` (package data, :mod:`pendubot_gym.data`).
 """
 
 from __future__ import annotations
@@ -37,12 +37,14 @@ from agents.model import NominalModel
 from agents.observer import DisturbanceObserver
 from agents.policy import ControllerPolicy, as_policy
 from agents.swing_up import EnergySwingUp
+from pendubot_gym.data import reference_config
 from pendubot_gym.dynamics.angles import wrap
 from pendubot_gym.envs.realism import DerivativeFilter
 
 __all__ = ["ReferencePolicy", "load_reference_config", "DEFAULT_CONFIG_PATH", "STATE_COLUMNS"]
 
-DEFAULT_CONFIG_PATH = Path(__file__).resolve().parents[1] / "configs" / "reference.yaml"
+#: The shipped configuration (package data, :func:`pendubot_gym.data.reference_config`).
+DEFAULT_CONFIG_PATH = reference_config()
 
 #: Columns of the per-row controller state returned by :meth:`ReferencePolicy.predict`.
 STATE_COLUMNS = (
@@ -79,7 +81,7 @@ def _deep_merge(base: dict, changes: Mapping) -> dict:
 
 
 def load_reference_config(path: str | Path | None = None) -> dict:
-    """The YAML configuration of the reference policy (default ``configs/reference.yaml``)."""
+    """The YAML configuration of the reference policy (default: the shipped one, :data:`DEFAULT_CONFIG_PATH`)."""
     path = DEFAULT_CONFIG_PATH if path is None else Path(path)
     if not path.exists():
         raise FileNotFoundError(f"reference-policy configuration not found: {path}")
@@ -97,7 +99,7 @@ class ReferencePolicy(ControllerPolicy):
     robust_swing_up: (18a)-(18b) with the adaptive term; ``False`` is the plain law of [11].
     measured_angles: ignore the observed velocities; estimate them from the angles by (50).
     design: name of a block under ``designs`` in the configuration (default: its ``default_design``).
-    config: a configuration mapping or YAML path (default ``configs/reference.yaml``).
+    config: a configuration mapping or YAML path (default: the shipped one, :data:`DEFAULT_CONFIG_PATH`).
     overrides: a mapping deep-merged into the chosen design block and top-level settings, e.g.
         ``{"swing_up": {"KP": 2.0}, "supervisor": {"fallback": None}}``.
     """

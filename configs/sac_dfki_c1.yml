@@ -5,7 +5,7 @@
 #   python scripts/train.py --algo sac --env pendubot_gym/PendubotSwingUp-v0 \
 #     --config configs/sac_dfki_c1.yml --seed 0 --out runs/sac_dfki_c1 --vec-env adapter \
 #     --eval-env-kwargs '<the plant kwargs, init_noise 0.0, max_episode_steps 5000>' ...
-# configs/sac.yml's swing-up recipe (16 envs through the adapter, 4 gradient steps per 16
+# the shipped sac config's swing-up recipe (16 envs through the adapter, 4 gradient steps per 16
 # transitions, 128x128, observations normalised, whole-circle starts, 2 s training episodes) on
 # the plant's parameters, torque limit, RK4 step, friction and box, but TRAINED AT 10 ms CONTROL
 # (control_dt 0.01, 5 RK4 steps of 2 ms, torque held; 200 steps = 2 s; gamma 0.99 = a 1 s

@@ -1,9 +1,15 @@
-"""Shared test setup: headless SDL so render checks run without a display; shared fixtures."""
+"""Shared test setup: headless SDL so render checks run without a display; the checkout under test
+first on every subprocess's path; shared fixtures."""
 
 import os
+from pathlib import Path
 
 import pytest
 
+# `python scripts/x.py` and `python -m ...` in a subprocess import this checkout's package (not
+# another install of it), as `python -m pytest` from the checkout does in this process.
+_ROOT = str(Path(__file__).resolve().parents[1])
+os.environ["PYTHONPATH"] = os.pathsep.join([_ROOT, *filter(None, [os.environ.get("PYTHONPATH")])])
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")

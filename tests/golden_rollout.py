@@ -52,7 +52,6 @@ def _load_script(root: Path, name: str) -> Any:
 
 def layout(old: bool) -> SimpleNamespace:
     """The modules of the old layout (commit d2c80a8) or of today's."""
-    root = Path(__file__).resolve().parents[1]
     if old:
         import agents.loader as loader
         import agents.rollout as rollout_loop
@@ -70,14 +69,8 @@ def layout(old: bool) -> SimpleNamespace:
     from pendubot_gym.policies.spec import load_policy
     from pendubot_gym.rollout import loop
 
-    try:
-        evaluate = importlib.import_module("pendubot_gym.cli.evaluate")
-    except ImportError:
-        evaluate = _load_script(root, "evaluate")
-    try:
-        rollout = importlib.import_module("pendubot_gym.cli.rollout")
-    except ImportError:
-        rollout = _load_script(root, "rollout")
+    evaluate = importlib.import_module("pendubot_gym.benchmarks.evaluation")
+    rollout = importlib.import_module("pendubot_gym.cli.rollout")
     return SimpleNamespace(load_policy=load_policy, loop=loop, elbow=elbow_study, comparison=comparison,
                            realaigym=realaigym, evaluate=evaluate, rollout=rollout)
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,10 +11,9 @@ from agents.balance import LQRBalancer
 from agents.model import NominalModel
 from pendubot_gym.benchmarks.elbow_study import damping_margin, run_study, score, sweep
 from pendubot_gym.cli import common as cli
+from pendubot_gym.cli import elbow_friction
 from pendubot_gym.reporting.elbow import make_figures
 from pendubot_gym.rollout.loop import Rollout
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "elbow_friction.py"
 
 
 def _rollout(amplitude: float) -> Rollout:
@@ -63,11 +60,6 @@ def test_sweep_gives_one_fraction_per_level():
 @pytest.mark.parametrize("args, word", [(["--coulomb", "0,x"], "--coulomb"), (["--episodes", "0"], "--episodes"),
                                         (["--viscous", "-1"], "--viscous")])
 def test_script_refuses_bad_input_in_one_line(tmp_path, capsys, args, word):
-    sys.path.insert(0, str(SCRIPT.parent))
-    try:
-        import elbow_friction
-    finally:
-        sys.path.pop(0)
     with pytest.raises(SystemExit) as exc:
         elbow_friction.main(["--out", str(tmp_path), *args])
     assert exc.value.code == 2
@@ -77,11 +69,6 @@ def test_script_refuses_bad_input_in_one_line(tmp_path, capsys, args, word):
 
 
 def test_script_refuses_an_out_that_is_a_file(tmp_path, capsys):
-    sys.path.insert(0, str(SCRIPT.parent))
-    try:
-        import elbow_friction
-    finally:
-        sys.path.pop(0)
     target = tmp_path / "file"
     target.write_text("x")
     assert cli.run(elbow_friction.main, ["--out", str(target)], prog="elbow_friction.py") == 2

@@ -1,14 +1,13 @@
 """The command lines: one line and exit code 2 for a user's mistake, before any work; readable help.
 
-Most cases call ``pendubot_gym.cli.common.run(script.main, argv)`` in this process (what each script's
-``__main__`` does); a few run the real commands in a subprocess, with a package made unimportable
-where the case is a missing extra.
+Most cases call ``pendubot_gym.cli.common.run(command.main, argv)`` in this process (what ``pendubot
+<command>`` and each script do); a few run the real commands in a subprocess, with a package made
+unimportable where the case is a missing extra.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import re
 import shutil
@@ -16,26 +15,24 @@ import subprocess
 import sys
 import zipfile
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
+from pendubot_gym.cli import benchmark, compare, evaluate, reproduce_paper, rollout, train
 from pendubot_gym.cli import common as cli
-from pendubot_gym.cli import compare
 
 ROOT = Path(__file__).resolve().parents[1]
 SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
 MODEL = ROOT / "models" / "ppo_PendubotSwingUp-v0"
 
 
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(f"_cli_script_{name}", ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-SCRIPTS = {name: load_script(name) for name in ("train", "evaluate", "rollout", "reproduce_paper", "benchmark_env")}
-PARSERS = {**{name: m.build_parser() for name, m in SCRIPTS.items()}, "compare": compare.build_parser()}
+#: The commands behind scripts/<name>.py (benchmark_env.py: ``pendubot benchmark env``).
+SCRIPTS = {"train": train, "evaluate": evaluate, "rollout": rollout, "reproduce_paper": reproduce_paper,
+           "benchmark_env": SimpleNamespace(main=lambda argv: benchmark.main(["env", *argv]),
+                                            build_parser=benchmark.build_env_parser)}
+PARSERS = {**{name: m.build_parser() for name, m in SCRIPTS.items()}, "compare": compare.build_parser(),
+           "benchmark_startup": benchmark.build_startup_parser()}
 
 
 def run_main(main, argv, capsys) -> tuple[int, str]:

@@ -1,19 +1,19 @@
-"""scripts/evaluate.py: the success definition, the report, JSON output, any policy spec."""
+"""pendubot evaluate (scripts/evaluate.py): the success definition, the report, JSON output, any policy spec."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 
 from agents.policy import Policy
+from pendubot_gym import data
+from pendubot_gym.benchmarks import evaluation as evaluate
+from pendubot_gym.cli import common as cli
+from pendubot_gym.cli import evaluate as evaluate_cli
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("_script_evaluate", ROOT / "scripts" / "evaluate.py")
-evaluate = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(evaluate)
 
 
 class Constant(Policy):
@@ -59,8 +59,11 @@ def test_success_needs_the_last_two_seconds_upright():
 
 def test_main_writes_json_and_reads_the_model_record(tmp_path):
     out = tmp_path / "report.json"
-    report = evaluate.main(["reference", "--env", "pendubot_gym/PendubotBalance-v0", "--episodes", "2",
-                            "--json", str(out)])
+    argv = ["reference", "--env", "pendubot_gym/PendubotBalance-v0", "--episodes", "2", "--json", str(out)]
+    report = evaluate_cli.main(argv)  # `pendubot evaluate`
+    assert json.loads(out.read_text())["command"] == "pendubot evaluate " + " ".join(argv)
+    # as `python scripts/evaluate.py` runs it (the invocation its report names)
+    assert cli.run(evaluate_cli.main, argv, prog="evaluate.py", invocation=("python", "scripts/evaluate.py")) == 0
     saved = json.loads(out.read_text())
     assert saved["success_rate"] == report["success_rate"] and saved["policy"] == "reference"
     assert saved["command"].startswith("python scripts/evaluate.py reference")
@@ -68,7 +71,7 @@ def test_main_writes_json_and_reads_the_model_record(tmp_path):
         assert key in saved
 
 
-IDENTIFIED = ROOT / "configs" / "models" / "dfki_c1_identified.yaml"
+IDENTIFIED = data.model_file("dfki_c1_identified")
 C1_RIG = {"model": str(IDENTIFIED), "control_dt": 0.002, "torque_limit": 6.0, "max_episode_steps": 5000}
 
 

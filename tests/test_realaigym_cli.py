@@ -1,12 +1,15 @@
-"""scripts/realaigym.py: the scorer and the benchmark from the command line."""
+"""pendubot realaigym (scripts/realaigym.py): the scorer and the benchmark from the command line."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
 import pytest
+
+from pendubot_gym.benchmarks.realaigym import scoring as sc
+from pendubot_gym.cli import realaigym, realaigym_optimize
+from pendubot_gym.training import trajopt
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "realaigym"
@@ -14,10 +17,7 @@ DATA = ROOT / "tests" / "data" / "realaigym"
 
 @pytest.fixture(scope="module")
 def cli():
-    spec = importlib.util.spec_from_file_location("realaigym_cli", ROOT / "scripts" / "realaigym.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return realaigym
 
 
 def test_score_writes_the_published_scores(cli, tmp_path, capsys):
@@ -56,10 +56,7 @@ def test_user_mistakes_exit_2_with_one_line(cli, argv, needle, capsys):
 
 @pytest.fixture(scope="module")
 def optimize():
-    spec = importlib.util.spec_from_file_location("realaigym_optimize_cli", ROOT / "scripts" / "realaigym_optimize.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return realaigym_optimize
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -75,7 +72,7 @@ def test_optimize_refuses_bad_input_before_optimising(optimize, argv, needle, ca
     def refuse(*args, **kwargs):
         raise AssertionError("optimised before the input was checked")
 
-    monkeypatch.setattr(optimize.to, "optimize", refuse)
+    monkeypatch.setattr(trajopt, "optimize", refuse)
     code, err = _run(optimize.main, [a.replace("{tmp}", str(tmp_path / "o")) for a in argv], capsys)
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err and needle in err, err
     assert not (tmp_path / "o").exists()
@@ -86,8 +83,8 @@ def test_benchmark_simulation_writes_their_layout(cli, tmp_path):
     out = tmp_path / "b.json"
     cli.main(["benchmark", "reference", "--skip-robustness", "--trajectory-csv", str(csv), "--json", str(out)])
     res = json.loads(out.read_text())["simulation_v2"]
-    again = cli.sc.score_csv(csv)
-    t, x, u = cli.sc.read_trajectory_csv(csv)
+    again = sc.score_csv(csv)
+    t, x, u = sc.read_trajectory_csv(csv)
     assert t.shape == (5000,) and x.shape == (5000, 4) and u.shape == (5000, 2)
     assert again["score_v2_simulation"] == res["score_v2"] and again["energy"] == res["energy"]
     assert res["success"] == 1.0 and "robustness_v2" not in json.loads(out.read_text())

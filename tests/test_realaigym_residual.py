@@ -137,19 +137,22 @@ def test_sampler_draws_within_the_benchmark_ranges_reproducibly():
 
 
 def _load_script():
-    import importlib.util
+    from pendubot_gym.cli import realaigym_residual
 
-    spec = importlib.util.spec_from_file_location("realaigym_residual_cli", ROOT / "scripts" / "realaigym_residual.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return realaigym_residual
 
 
 def test_training_command_saves_a_controller_the_protocol_loads(tmp_path):
+    from pendubot_gym.cli import common as cli
+
     script = _load_script()
     out = tmp_path / "res"
-    evaluation = script.main(["--out", str(out), "--timesteps", "256", "--n-envs", "2", "--n-steps", "128",
-                              "--batch-size", "64", "--eval-seeds"])
+    argv = ["--out", str(out), "--timesteps", "256", "--n-envs", "2", "--n-steps", "128", "--batch-size", "64",
+            "--eval-seeds", "--debug"]
+    # as `python scripts/realaigym_residual.py` runs it (the invocation its record names)
+    assert cli.run(script.main, argv, prog="realaigym_residual.py",
+                   invocation=("python", "scripts/realaigym_residual.py")) == 0
+    evaluation = json.loads((out / "evaluation.json").read_text())
     for name in ("residual.zip", "vecnormalize.pkl", "controller.yaml", "record.json", "evaluation.json"):
         assert (out / name).is_file(), name
     record = json.loads((out / "record.json").read_text())

@@ -1,19 +1,15 @@
-"""End-to-end smoke test of scripts/reproduce_paper.py in its quick mode (one short episode per task)."""
+"""End-to-end smoke test of pendubot reproduce-paper (scripts/reproduce_paper.py) in its quick mode (one short
+episode per task)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from pendubot_gym.cli import reproduce_paper
 
 
 def _load_script():
-    spec = importlib.util.spec_from_file_location("reproduce_paper", ROOT / "scripts" / "reproduce_paper.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return reproduce_paper
 
 
 def test_quick_run_writes_the_figures_and_results(tmp_path, capsys):

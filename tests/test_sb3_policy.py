@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -14,6 +13,9 @@ import pytest
 
 import pendubot_gym  # noqa: F401
 from agents.policy import Policy
+from pendubot_gym import data
+from pendubot_gym.benchmarks import evaluation as ev
+from pendubot_gym.cli import train as train_cli
 from pendubot_gym.policies.sb3 import (
     ModelLoadError,
     SB3ModelPolicy,
@@ -78,18 +80,11 @@ def pickled_packages(folder: Path) -> set[str]:
     return {n.split(".")[0] for n in names}
 
 
-def _train_module():
-    spec = importlib.util.spec_from_file_location("_script_train_p", ROOT / "scripts" / "train.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def tiny_model(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("tiny") / "ppo_tiny"
-    _train_module().main(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
-                          "--config", str(ROOT / "configs" / "ppo.yml"),
+    train_cli.main(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
+                          "--config", str(data.zoo_config("ppo")),
                           "--hyperparams", "{n_envs: 2, n_steps: 64, batch_size: 64, n_epochs: 1}",
                           "--total-steps", "256", "--out", str(out), "--eval-freq", "0", "--checkpoint-freq", "0",
                           "--final-eval-episodes", "0", "--no-progress"])
@@ -292,16 +287,9 @@ SWING_UP_ALGOS = ("ppo", "sac", "td3")
 SWING_UP_ID = "pendubot_gym/PendubotSwingUp-v0"
 
 
-def _evaluate_module():
-    spec = importlib.util.spec_from_file_location("_script_evaluate_p", ROOT / "scripts" / "evaluate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.mark.parametrize("algo", SWING_UP_ALGOS)
 def test_every_configured_algorithm_ships_a_swing_up_model_of_at_least_80_percent(algo):
-    assert (ROOT / "configs" / f"{algo}.yml").exists()
+    assert data.zoo_config(algo) is not None and data.zoo_config(algo).exists()
     folder = ROOT / "models" / f"{algo}_PendubotSwingUp-v0"
     record = json.loads((folder / "record.json").read_text())
     evaluation = json.loads((folder / "evaluation.json").read_text())
@@ -323,7 +311,7 @@ def test_shipped_swing_up_models_reproduce_their_evaluation_on_the_first_seeds(a
     failed = recorded["failed_seeds"]
     known_up_to = failed[-1] if len(failed) == 20 else recorded["seeds"][1]
     seeds = [s for s in range(6) if s <= known_up_to]
-    report = _evaluate_module().evaluate(str(folder), SWING_UP_ID, episodes=len(seeds), seed=0)
+    report = ev.evaluate(str(folder), SWING_UP_ID, episodes=len(seeds), seed=0)
     assert report["failed_seeds"] == [s for s in failed if s in seeds]
     assert report["successes"] == len(seeds) - len(report["failed_seeds"])
 
@@ -357,7 +345,7 @@ def test_the_dfki_c1_model_reproduces_its_evaluation_on_the_first_seeds():
     recorded = json.loads((C1_FOLDER / "evaluation.json").read_text())
     failed = recorded["failed_seeds"]
     seeds = [s for s in range(3) if len(failed) < 20 or s <= failed[-1]]
-    report = _evaluate_module().evaluate(str(C1_FOLDER), SWING_UP_ID, episodes=len(seeds), seed=0,
+    report = ev.evaluate(str(C1_FOLDER), SWING_UP_ID, episodes=len(seeds), seed=0,
                                          env_kwargs=recorded["env_kwargs"], hold=recorded["hold_s"])
     assert report["failed_seeds"] == [s for s in failed if s in seeds]
     assert report["successes"] == len(seeds) - len(report["failed_seeds"])

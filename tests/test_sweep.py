@@ -15,8 +15,9 @@ import optuna
 import pytest
 import yaml
 
+from pendubot_gym import data
 from pendubot_gym.cli import common as cli
-from pendubot_gym.cli.sweep import main
+from pendubot_gym.cli.sweep import cell_options, main
 from pendubot_gym.reporting import stats
 from pendubot_gym.reporting.sweep import write_report
 from pendubot_gym.training.sweep import worker as wk
@@ -192,7 +193,7 @@ def test_journal_storage_runs_the_same_worker_and_fail_running_requeues(tmp_path
     assert wk.fail_running(study) == [dead.number]
     states = [t.state.name for t in study.trials]
     assert states == ["FAIL", "WAITING"] and study.trials[1].system_attrs["failed_trial"] == dead.number
-    result = wk.run_worker(study, grid, tmp_path / "cells", poll=0.1, log=lambda m: None)
+    result = wk.run_worker(study, grid, tmp_path / "cells", cell_options(grid), poll=0.1, log=lambda m: None)
     assert result["complete"] and len(result["ran"]) == 1
     (done,) = [t for t in study.trials if t.state.name == "COMPLETE"]
     assert done.number == 1 and Path(done.user_attrs["artefacts"], "model.zip").exists()
@@ -253,7 +254,7 @@ def test_rl_zoo_optimize_on_our_env_id_with_an_optuna_storage(tmp_path):
     """docs/sweeps.md's tuning command on a tiny budget: two trials in an SQLite study."""
     db = tmp_path / "tune.db"
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "pendubot_gym/PendubotSwingUp-v0",
-           "--gym-packages", "pendubot_gym", "-conf", str(ROOT / "configs" / "ppo.yml"), "-optimize",
+           "--gym-packages", "pendubot_gym", "-conf", str(data.zoo_config("ppo")), "-optimize",
            "--n-trials", "2", "--n-timesteps", "512", "--n-evaluations", "1", "--eval-episodes", "1",
            "--n-eval-envs", "1", "--sampler", "random", "--pruner", "none", "--n-jobs", "1", "--seed", "0",
            "--storage", f"sqlite:///{db}", "--study-name", "tune", "--no-optim-plots", "-f", str(tmp_path / "logs"),

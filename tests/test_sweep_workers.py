@@ -101,7 +101,8 @@ def _check_every_cell_once(url: str, grid: Path, out: Path) -> dict[str, object]
         folder = Path(t.user_attrs["artefacts"])
         assert folder.parent == (out / key).resolve()
         assert (folder / "model.zip").exists() and (folder / "sweep_cell.json").exists()
-        assert t.user_attrs["train"]["command"].startswith("python scripts/train.py --algo ppo")
+        # the cell's training command as a user runs it (`pendubot train`, the same as scripts/train.py)
+        assert t.user_attrs["train"]["command"].startswith("pendubot train --algo ppo")
         ev = t.user_attrs["evaluation"]
         assert ev["nominal"]["runs"] == 2 and ev["shoulder_friction"]["runs"] == 6
         assert [lv["level"] for lv in ev["shoulder_friction"]["levels"]] == [0.0, 1.0, 2.0]

@@ -10,6 +10,7 @@ import pytest
 
 import pendubot_gym  # noqa: F401
 from agents import ReferencePolicy
+from pendubot_gym import data
 from pendubot_gym.dynamics.friction import (
     atan_law_coefficients,
     atan_law_torque,
@@ -20,8 +21,8 @@ from pendubot_gym.dynamics.model_file import ModelFile, load_model, model_from_d
 from pendubot_gym.dynamics.params import PRESETS
 
 ROOT = Path(__file__).resolve().parents[1]
-DFKI_FILE = ROOT / "configs" / "models" / "dfki_c1_model_1.0.yaml"
-IDENTIFIED_FILE = ROOT / "configs" / "models" / "dfki_c1_identified.yaml"
+DFKI_FILE = data.model_file("dfki_c1_model_1.0")
+IDENTIFIED_FILE = data.model_file("dfki_c1_identified")
 
 
 def test_round_trip_is_exact(tmp_path):

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
+from pendubot_gym import data
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.params import PRESETS, PendubotParams, resolve_params
 
@@ -101,7 +101,7 @@ def test_rotor_fields_round_trip_through_a_mapping():
 
 # -- the actuation delay and the model file in the envs -------------------------------------------
 
-MODEL = Path(__file__).resolve().parents[1] / "configs" / "models" / "dfki_c1_model_1.0.yaml"
+MODEL = data.model_file("dfki_c1_model_1.0")
 
 
 def _episode(env, actions, state=(-1.2, 0.3, 0.0, 0.0)):

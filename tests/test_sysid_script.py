@@ -1,10 +1,9 @@
-"""scripts/identify.py: errors before work, the whole workflow on the real excerpt, the benchmark."""
+"""pendubot identify (scripts/identify.py): errors before work, the whole workflow on the real excerpt, the
+benchmark."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -12,19 +11,32 @@ import numpy as np
 import pytest
 
 import pendubot_gym  # noqa: F401
+from pendubot_gym import data
+from pendubot_gym.cli import common as cli
+from pendubot_gym.cli import identify
 from pendubot_gym.dynamics.model_file import load_model
 from pendubot_gym.sysid import load_recording, write_recording
+from pendubot_gym.sysid.benchmark import replay_benchmark
 
 ROOT = Path(__file__).resolve().parents[1]
 EXCERPT = ROOT / "tests" / "data" / "dfki_c1_excerpt" / "20230629-143601_rows1500-2099.csv"
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("identify_script", ROOT / "scripts" / "identify.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["identify_script"] = mod
-    spec.loader.exec_module(mod)
-    return mod
+class _Command:
+    """``pendubot identify`` as its command runs it: ``main(argv)`` gives the exit code."""
+
+    @staticmethod
+    def main(argv: list[str]) -> int:
+        try:
+            return cli.run(identify.main, argv, prog="identify.py")
+        except SystemExit as exc:  # argparse's own exit on a parse error
+            return exc.code
+
+    benchmark = staticmethod(replay_benchmark)
+
+
+def _script() -> type[_Command]:
+    return _Command
 
 
 @pytest.mark.parametrize(
@@ -54,7 +66,7 @@ def test_whole_workflow_on_the_excerpt(tmp_path, capsys):
     parts = [write_recording(rec.slice(200 * i, 200 * i + 200), tmp_path / f"part{i}.csv") for i in range(3)]
     out = tmp_path / "out"
     code = _script().main([*map(str, parts), "--splits", "--fix", "M11", "M12", "dM22", "m2lc2", "th4",
-                           "--compare", str(ROOT / "configs" / "models" / "dfki_c1_model_1.0.yaml"),
+                           "--compare", str(data.model_file("dfki_c1_model_1.0")),
                            "--horizons", "0.1", "0.2", "--eval-stride", "0.05", "--refine-horizon", "0.2",
                            "--max-nfev", "3", "--bootstrap", "5", "--out", str(out)])
     assert code == 0, capsys.readouterr().err

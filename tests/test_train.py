@@ -1,8 +1,7 @@
-"""scripts/train.py: smoke trainings per algorithm, the zoo-format configs, the record, rl_zoo3."""
+"""pendubot train (scripts/train.py): smoke trainings per algorithm, the zoo-format configs, the record, rl_zoo3."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -12,6 +11,12 @@ import numpy as np
 import pytest
 import yaml
 from test_sb3_policy import ALLOWED_PICKLED, load_without, pickled_packages
+
+from pendubot_gym import data
+from pendubot_gym.cli import common as cli
+from pendubot_gym.cli import train as train_cli
+from pendubot_gym.training import zoo
+from pendubot_gym.training.train import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 IDS = ("pendubot_gym/PendubotSwingUp-v0", "pendubot_gym/PendubotBalance-v0",
@@ -24,23 +29,14 @@ SMOKE = {
 }
 
 
-def load_script(name: str):
-    spec = importlib.util.spec_from_file_location(f"_script_{name}", ROOT / "scripts" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-train = load_script("train")
-
-
 def smoke_train(tmp_path: Path, algo: str, vec_env: str = "dummy", steps: int = 256) -> Path:
+    """A short training as ``python scripts/train.py`` runs it (the invocation its record names)."""
     out = tmp_path / f"{algo}_{vec_env}"
-    train.main(["--algo", algo, "--env", "pendubot_gym/PendubotBalance-v0",
-                "--config", str(ROOT / "configs" / f"{algo}.yml"),
-                "--hyperparams", SMOKE[algo], "--total-steps", str(steps), "--seed", "3", "--out", str(out),
-                "--vec-env", vec_env, "--eval-freq", "128", "--eval-episodes", "1", "--checkpoint-freq", "128",
-                "--final-eval-episodes", "2", "--no-progress"])
+    argv = ["--algo", algo, "--env", "pendubot_gym/PendubotBalance-v0", "--config", str(data.zoo_config(algo)),
+            "--hyperparams", SMOKE[algo], "--total-steps", str(steps), "--seed", "3", "--out", str(out),
+            "--vec-env", vec_env, "--eval-freq", "128", "--eval-episodes", "1", "--checkpoint-freq", "128",
+            "--final-eval-episodes", "2", "--no-progress", "--debug"]
+    assert cli.run(train_cli.main, argv, prog="train.py", invocation=("python", "scripts/train.py")) == 0
     return out
 
 
@@ -85,8 +81,8 @@ def test_linear_schedule_gives_the_rl_zoo_floats():
     # the progress values of the shipped balance training (16 x 512 steps a rollout, 1.5M) and random ones
     progress = [1.0 - k * 8192 / 1.5e6 for k in range(185)] + list(rng.uniform(-0.1, 1.0, 10_000))
     for initial in (3e-4, 0.2, 7.3e-5):
-        ours, zoo = train.linear_schedule(initial), linear_schedule(initial)
-        assert all(ours(p) == zoo(p) for p in progress)
+        ours, theirs = zoo.linear_schedule(initial), linear_schedule(initial)
+        assert all(ours(p) == theirs(p) for p in progress)
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
@@ -99,13 +95,13 @@ def test_smoke_training_on_the_batched_adapter(tmp_path, algo):
 
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_configs_are_zoo_format_with_every_id(algo):
-    entries = yaml.safe_load((ROOT / "configs" / f"{algo}.yml").read_text())
+    entries = yaml.safe_load(data.zoo_config(algo).read_text())
     assert set(IDS) <= set(entries)
     for env_id in IDS:
-        settings, kwargs = train.split_hyperparams(entries[env_id])
+        settings, kwargs = zoo.split_hyperparams(entries[env_id])
         assert settings["n_timesteps"] > 0 and settings["policy"] == "MlpPolicy"
         assert "net_arch" in kwargs["policy_kwargs"]
-        cls = train.algo_class(algo)
+        cls = zoo.algo_class(algo)
         # every remaining key is an argument of the algorithm
         import inspect
 
@@ -114,12 +110,12 @@ def test_configs_are_zoo_format_with_every_id(algo):
 
 
 def test_env_kwargs_merge_and_reach_the_env(tmp_path):
-    settings, _ = train.split_hyperparams({"env_kwargs": {"reward_weights": {"upright": 2.0}}})
+    settings, _ = zoo.split_hyperparams({"env_kwargs": {"reward_weights": {"upright": 2.0}}})
     assert settings["env_kwargs"] == {"reward_weights": {"upright": 2.0}}
-    args = train.build_parser().parse_args(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
+    args = train_cli.build_parser().parse_args(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
                                             "--env-kwargs", '{"reward_weights": {"upright": 3}}'])
     assert args.env_kwargs == {"reward_weights": {"upright": 3}}
-    venv, kind = train.make_env("pendubot_gym/PendubotBalance-v0", 2, 0, {"reward_weights": {"upright": 7.0}}, "dummy")
+    venv, kind = make_env("pendubot_gym/PendubotBalance-v0", 2, 0, {"reward_weights": {"upright": 7.0}}, "dummy")
     assert kind == "dummy" and venv.num_envs == 2
     assert venv.envs[0].unwrapped.config.reward_weights[3] == 7.0
     venv.close()
@@ -130,17 +126,18 @@ def test_missing_entry_is_an_error(tmp_path):
 
     cfg = tmp_path / "c.yml"
     cfg.write_text("other/Env-v0: {n_timesteps: 10}\n")
-    with pytest.raises(UsageError, match="has no entry for 'pendubot_gym/PendubotBalance-v0'; it has other/Env-v0"):
-        train.load_zoo_entry(cfg, "pendubot_gym/PendubotBalance-v0")
+    missing = "has no entry for 'pendubot_gym/PendubotBalance-v0'; it has other/Env-v0"
+    with pytest.raises(zoo.ConfigError, match=missing):
+        zoo.load_zoo_entry(cfg, "pendubot_gym/PendubotBalance-v0")
     cfg.write_text("pendubot_gym/PendubotBalance-v0: {n_timesteps: 10, n_envs: 0}\n")
     with pytest.raises(UsageError, match="n_envs 0"):
-        train.main(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0", "--config", str(cfg),
+        train_cli.main(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0", "--config", str(cfg),
                     "--out", str(tmp_path / "run")])
 
 
 def test_rl_zoo_trains_from_our_config(tmp_path):
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
-           "--gym-packages", "pendubot_gym", "-conf", str(ROOT / "configs" / "ppo.yml"), "-n", "300",
+           "--gym-packages", "pendubot_gym", "-conf", str(data.zoo_config("ppo")), "-n", "300",
            "-f", str(tmp_path / "zoo"), "--eval-freq", "-1", "--n-eval-envs", "1"]
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-2000:]

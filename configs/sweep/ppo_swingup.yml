@@ -1,5 +1,5 @@
 # The PPO swing-up sweep (reports/sweep_ppo_swingup): 5 seeds of the shipped swing-up's recipe
-# (configs/ppo.yml's PendubotSwingUp-v0 entry, 1.5M steps, random starts over the whole circle,
+# (the shipped ppo config's PendubotSwingUp-v0 entry, 1.5M steps, random starts over the whole circle,
 # evaluated on the plain task), trained on the nominal shoulder friction and with every shoulder
 # coefficient scaled log-uniformly in [0.5, 2] per episode (the Randomized ids' draw). Run with
 # two workers (two shells, the same command):
@@ -9,7 +9,7 @@ study: ppo_swingup
 algos: [ppo]
 envs: [pendubot_gym/PendubotSwingUp-v0]
 seeds: [0, 1, 2, 3, 4]
-configs: {ppo: configs/ppo.yml}
+configs: {ppo: ppo}                 # the shipped RL Zoo file (pendubot train --config ppo)
 train:
   nominal: {}
   shoulder_0.5-2: {randomize: {friction: {actuated: [0.5, 2.0]}, distribution: log-uniform}}

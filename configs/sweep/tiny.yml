@@ -4,7 +4,7 @@ study: tiny
 algos: [ppo]
 envs: [pendubot_gym/PendubotSwingUp-v0, pendubot_gym/PendubotSwingUpRandomized-v0]
 seeds: [0, 1]
-configs: {ppo: configs/ppo.yml}
+configs: {ppo: ppo}                 # the shipped RL Zoo file (pendubot train --config ppo)
 train:
   nominal: {}
   shoulder_0.5-2: {randomize: {friction: {actuated: [0.5, 2.0]}, distribution: log-uniform}}

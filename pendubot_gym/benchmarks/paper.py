@@ -17,7 +17,9 @@ measured-angles option.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import gymnasium as gym
@@ -41,6 +43,7 @@ __all__ = [
     "pulse_recovery",
     "plan",
     "summarize",
+    "reproduce",
 ]
 
 SWING_UP_ID = "pendubot_gym/PendubotSwingUp-v0"
@@ -329,3 +332,36 @@ def summarize(results: dict[str, dict[str, Any]], periods: Sequence[float]) -> d
             for wc in FILTER_WC if f"measured_balance_wc={wc:g}" in r
         },
     }
+
+
+#: Control periods of the sweep (s).
+PERIODS = (0.001, 0.002, 0.005, 0.01)
+#: Episodes per experiment: the full run and the smoke test.
+FULL_COUNTS = {"n_main": 100, "n_variants": 100, "n_sweep": 100, "n_elbow": 40, "n_pulses": 20}
+QUICK_COUNTS = {"n_main": 2, "n_variants": 1, "n_sweep": 1, "n_elbow": 1, "n_pulses": 1}
+QUICK_SECONDS = 5.0
+
+
+def _cost(task: dict) -> float:
+    return len(task["seeds"]) * task["seconds"] / task["dt"]
+
+
+def reproduce(quick: bool = False, workers: int = 1) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+    """Every experiment of section V (:data:`FULL_COUNTS` episodes, or :data:`QUICK_COUNTS` of
+    :data:`QUICK_SECONDS` with ``quick``) over ``workers`` processes, the largest first. Returns
+    the raw results by task name (the figures' input, :mod:`pendubot_gym.reporting.paper`) and
+    the report (``results.json``'s content, numpy scalars in it; its ``meta`` has the wall time)."""
+    counts, seconds = (QUICK_COUNTS, QUICK_SECONDS) if quick else (FULL_COUNTS, EPISODE_SECONDS)
+    tasks = plan(periods=PERIODS, quick=quick, seconds=seconds, **counts)
+    tasks.sort(key=_cost, reverse=True)
+    t0 = time.perf_counter()
+    if workers > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            outputs = list(pool.map(run_task, tasks))
+    else:
+        outputs = [run_task(t) for t in tasks]
+    results = {o["name"]: o for o in outputs}
+    report = summarize(results, PERIODS)
+    report["meta"] = {"quick": quick, "episodes": dict(counts), "episode_seconds": seconds,
+                      "wall_seconds": round(time.perf_counter() - t0, 1), "workers": workers}
+    return results, report

@@ -1,4 +1,4 @@
-"""What every command line of the project shares (scripts/*.py and pendubot-compare).
+"""What every command line of the project shares (``pendubot <command>`` and ``scripts/*.py``).
 
 * :class:`ArgumentParser`: argparse with each option's default in its help, descriptions printed
   as written, a ``--debug`` switch, and parse errors as one line (``prog: error: ...``), exit 2.
@@ -9,10 +9,18 @@
   that installs it), :func:`output_dir` / :func:`output_file` (can be written), :func:`check_env`
   (the env builds with these kwargs), :func:`user_errors` (turns given exception types raised by a
   step into a :class:`UsageError`).
-* :func:`run`: calls a script's ``main(argv)``; a :class:`UsageError` becomes one line on stderr
+* The options several commands take, each declared once here with one type and default:
+  :func:`add_seed`, :func:`add_episodes`, :func:`add_json`, :func:`add_out`.
+* :func:`run`: calls a command's ``main(argv)``; a :class:`UsageError` becomes one line on stderr
   and exit code 2; ``--debug`` or ``PENDUBOT_DEBUG=1`` shows the traceback instead.
+  :func:`command_line` gives the command as it was typed, for the records a command writes.
 
 A user's mistake raises :class:`UsageError`; any other exception is a bug and keeps its traceback.
+
+Start-up cost: a command checks its arguments before the layers below load (they import scipy,
+numba, python-control, torch: seconds), so the command modules import the modules that do the
+work inside ``main``, after the checks (the one place in the package that imports project modules
+inside functions; import-linter reads these imports as well).
 """
 
 from __future__ import annotations
@@ -23,18 +31,21 @@ import importlib
 import importlib.util
 import math
 import os
+import shlex
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 __all__ = [
-    "DEBUG_ENV", "EXTRAS", "ArgumentParser", "HelpFormatter", "UsageError", "check_env", "env_id", "finite_float",
-    "float_above", "install_hint", "int_at_least", "json_default", "nonnegative_int", "one_line", "output_dir",
-    "output_file", "positive_float", "positive_int", "require", "run", "user_errors", "yaml_mapping",
+    "DEBUG_ENV", "EXTRAS", "add_episodes", "add_json", "add_out", "add_seed", "ArgumentParser", "available",
+    "check_env", "command_line", "env_id", "finite_float", "float_above", "HelpFormatter", "install_hint",
+    "installed", "int_at_least", "json_default", "nonnegative_int", "one_line", "output_dir", "output_file",
+    "positive_float", "positive_int", "quoted", "require", "run", "UsageError", "user_errors", "yaml_mapping",
 ]
 
 #: Environment variable that shows tracebacks of usage errors (like ``--debug``).
@@ -48,6 +59,13 @@ EXTRAS = {
     "optuna": "sweep", "sqlalchemy": "sweep", "psycopg": "sweep", "pandas": "sweep",
     "pytest": "dev", "hypothesis": "dev",
 }
+
+
+#: The command as typed before its arguments (``pendubot train``, ``python scripts/train.py``),
+#: set by :func:`run` for :func:`command_line`.
+_INVOCATION: ContextVar[tuple[str, ...] | None] = ContextVar("pendubot_invocation", default=None)
+#: The name :func:`run` runs a command as (``train.py``, ``pendubot train``), for the parsers' messages.
+_PROG: ContextVar[str | None] = ContextVar("pendubot_prog", default=None)
 
 
 class UsageError(Exception):
@@ -78,6 +96,10 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
+        prog, running = kwargs.get("prog"), _PROG.get()
+        if running and isinstance(prog, str) and prog.startswith("pendubot "):
+            # run as another name (a script, an alias): `pendubot train` -> `train.py`
+            kwargs["prog"] = " ".join([running, *prog.split(" ")[2:]])
         super().__init__(*args, **kwargs)
         self.add_argument("--debug", action="store_true",
                           help=f"show the full traceback of an error (also {DEBUG_ENV}=1)")
@@ -169,17 +191,27 @@ def env_id(text: str) -> str:
 # -- checks before the work -------------------------------------------------------------------------
 
 
-def require(module: str, purpose: str = "") -> ModuleType:
-    """Import ``module``, or raise :class:`UsageError` naming the extra that installs it."""
-    top = module.split(".")[0]
+def installed(module: str) -> bool:
+    """Whether the top-level package of ``module`` is installed (nothing is imported)."""
     try:
-        found = importlib.util.find_spec(top) is not None
+        return importlib.util.find_spec(module.split(".")[0]) is not None
     except (ImportError, ValueError):
-        found = False
-    if not found:
+        return False
+
+
+def available(module: str, purpose: str = "") -> None:
+    """Raise :class:`UsageError` naming the extra that installs ``module`` when it is not
+    installed; nothing is imported (a check that costs milliseconds, before the work)."""
+    top = module.split(".")[0]
+    if not installed(top):
         extra = EXTRAS.get(top)
         hint = f": {install_hint(extra)}" if extra else ""
         raise UsageError(f"{top} is needed{' ' + purpose if purpose else ''}{hint}")
+
+
+def require(module: str, purpose: str = "") -> ModuleType:
+    """Import ``module``, or raise :class:`UsageError` naming the extra that installs it."""
+    available(module, purpose)
     return importlib.import_module(module)
 
 
@@ -236,18 +268,63 @@ def user_errors(*types: type[BaseException], prefix: str = "") -> Iterator[None]
         raise UsageError(f"{prefix}{one_line(exc)}") from exc
 
 
+# -- the shared options -----------------------------------------------------------------------------
+
+
+def add_seed(parser: argparse.ArgumentParser, help: str = "seed of the first episode (episode i uses seed + i)"
+             ) -> None:
+    """``--seed``: an integer >= 0, default 0."""
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help=help)
+
+
+def add_episodes(parser: argparse.ArgumentParser, help: str = "seeded episodes") -> None:
+    """``--episodes``: an integer >= 1, default 100."""
+    parser.add_argument("--episodes", type=positive_int, default=100, help=help)
+
+
+def add_json(parser: argparse.ArgumentParser, help: str = "also write the results to this JSON file") -> None:
+    """``--json FILE``: a path, default none (check it with :func:`output_file` before the work)."""
+    parser.add_argument("--json", type=Path, default=None, help=f"{help} (default: print only)")
+
+
+def add_out(parser: argparse.ArgumentParser, default: str | None, help: str = "output folder (created)",
+            required: bool = False) -> None:
+    """``--out``: a path (a folder unless the command says otherwise), the command's default
+    results folder (check it with :func:`output_dir` or :func:`output_file` before the work)."""
+    if required:
+        parser.add_argument("--out", type=Path, required=True, help=help)
+    else:
+        parser.add_argument("--out", type=Path, default=None if default is None else Path(default), help=help)
+
+
 # -- running ----------------------------------------------------------------------------------------
+
+
+
+def command_line(name: str, argv: Sequence[str]) -> list[str]:
+    """The command that was run: its invocation (``pendubot <name>`` unless :func:`run` was told
+    another, e.g. ``python scripts/train.py`` by a script) and ``argv``, as a list of words."""
+    return [*(_INVOCATION.get() or ("pendubot", name)), *argv]
+
+
+def quoted(words: Sequence[str]) -> str:
+    """``words`` as one shell command line."""
+    return " ".join(shlex.quote(w) for w in words)
 
 
 def debug_requested(argv: list[str]) -> bool:
     return "--debug" in argv or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
-def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: str | None = None) -> int:
+def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: str | None = None,
+        invocation: Sequence[str] | None = None) -> int:
     """``main(argv)`` as a command: 0 when it returns, 2 and one line on stderr for a
-    :class:`UsageError` (the traceback with ``--debug`` or ``PENDUBOT_DEBUG=1``), 130 on Ctrl-C."""
+    :class:`UsageError` (the traceback with ``--debug`` or ``PENDUBOT_DEBUG=1``), 130 on Ctrl-C.
+    ``invocation``: the words that ran it (for :func:`command_line`; default ``pendubot <name>``)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     prog = prog or Path(sys.argv[0]).name
+    token = _INVOCATION.set(tuple(invocation) if invocation else None)
+    prog_token = _PROG.set(prog)
     try:
         main(argv)
     except UsageError as exc:
@@ -260,6 +337,9 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
             raise
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        _INVOCATION.reset(token)
+        _PROG.reset(prog_token)
     return 0
 
 

@@ -1,9 +1,9 @@
-"""The comparison command (``scripts/compare.py``, console script ``pendubot-compare``).
+"""The comparison command (``pendubot compare``, also ``scripts/compare.py`` and ``pendubot-compare``).
 
-    python scripts/compare.py --out results/compare            # defaults: all policies, eom2015
-    python scripts/compare.py --plant dfki_c1 --out results/compare_dfki
-    python scripts/compare.py --quick --out /tmp/cmp          # a tiny budget (tests)
-    python scripts/compare.py --protocol realaigym-v2 --out results/realaigym   # RealAIGym's leaderboards
+    pendubot compare --out results/compare            # defaults: all policies, eom2015
+    pendubot compare --plant dfki_c1 --out results/compare_dfki
+    pendubot compare --quick --out /tmp/cmp          # a tiny budget (tests)
+    pendubot compare --protocol realaigym-v2 --out results/realaigym   # RealAIGym's leaderboards
 
 Writes ``report.md``, ``results.json``, ``summary.csv``, ``robustness.csv``,
 ``robustness_success.csv``, ``levels.csv`` and PNG plots into ``--out``. The protocol is
@@ -17,8 +17,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
-import shlex
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -182,8 +180,8 @@ benchmark runs a sample of each category (marked: not the leaderboard's scores).
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``pendubot-compare`` / ``scripts/compare.py``."""
-    p = pcli.ArgumentParser(prog="compare.py", description=DESCRIPTION)
-    p.add_argument("--out", default="results/compare", help="output folder (created)")
+    p = pcli.ArgumentParser(prog="pendubot compare", description=DESCRIPTION)
+    pcli.add_out(p, "results/compare")
     p.add_argument("--protocol", choices=PROTOCOLS, default=PROTOCOLS[0],
                    help="project: this project's protocol on --plant; realaigym-v2: RealAIGym's simulation and "
                         "robustness leaderboards v2 as published (their C.1 plant), beside their published rows")
@@ -193,12 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="policy specs (default: reference, reference:lqr, reference:plain, every models/* folder "
                         "and hybrid:models/ppo_PendubotSwingUp-v0; the learners on eom2015 only; realaigym-v2: "
                         "reference, models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo)")
-    p.add_argument("--episodes", type=pcli.positive_int, default=100,
-                   help="episodes of the nominal and of the randomised-friction swing-up")
+    pcli.add_episodes(p, help="episodes of the nominal and of the randomised-friction swing-up")
     p.add_argument("--levels", type=pcli.int_at_least(2), default=21, help="levels per robustness sweep")
     p.add_argument("--repeats", type=pcli.positive_int, default=10, help="runs per noise level")
     p.add_argument("--pulse-runs", type=pcli.positive_int, default=50, help="runs with random torque pulses")
-    p.add_argument("--seed", type=pcli.nonnegative_int, default=0, help="seed of the first run of each category")
+    pcli.add_seed(p, help="seed of the first run of each category")
     p.add_argument("--duration", type=pcli.positive_float, default=None,
                    help="episode length in s (default: the plant's, 10 s)")
     p.add_argument("--loop-runs", type=pcli.positive_int, default=14,
@@ -301,7 +298,7 @@ def _main_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str] 
         overall = e.get("robustness", {}).get("overall", float("nan"))
         print(f"{spec}: simulation v2 {e['simulation']['score_v2']:.3f}, robustness v2 {overall:.3f}"
               f"{' (sample)' if e.get('sampled') else ''} ({e['wall_s']:.1f} s)", flush=True)
-    command = "python scripts/compare.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    command = pcli.quoted(pcli.command_line("compare", argv or []))
     path = rr.write_report(data, args.out, command=command)
     print(f"wrote {path} ({data['timing']['total_s']:.1f} s)")
     return data
@@ -395,7 +392,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     data = {
         "plant": plant.name,
         "config": {
-            "command": "python scripts/compare.py " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:])),
+            "command": pcli.quoted(pcli.command_line("compare", argv or [])),
             "protocol": plant.describe(duration),
             "env_id": plant.env_id, "env_kwargs": plant.env_kwargs, "duration": duration,
             "control_dt": plant.control_dt, "sim_dt": plant.sim_dt,
@@ -416,12 +413,3 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     path = write_report(data, args.out)
     print(f"wrote {path} ({total:.1f} s)")
     return data
-
-
-def cli() -> None:
-    """The console script ``pendubot-compare``: one line and exit code 2 for a user's mistake."""
-    sys.exit(pcli.run(main, prog="pendubot-compare"))
-
-
-if __name__ == "__main__":
-    cli()

@@ -1,10 +1,9 @@
-r"""Sweeps of seeds x algorithms x training randomisation x env ids on Optuna (scripts/sweep.py,
-console script pendubot-sweep).
+r"""Sweeps of seeds x algorithms x training randomisation x env ids on Optuna (pendubot sweep).
 
-  python scripts/sweep.py run configs/sweep/ppo_swingup.yml                  # a worker (repeat in more shells)
-  python scripts/sweep.py run GRID --storage postgresql://user@db-host/sweeps --out /shared/sweeps
-  python scripts/sweep.py status GRID                                        # the cells' table
-  python scripts/sweep.py report GRID --report-out reports/sweep_ppo_swingup # tables, plots, CSV
+  pendubot sweep run configs/sweep/ppo_swingup.yml                  # a worker (repeat in more shells)
+  pendubot sweep run GRID --storage postgresql://user@db-host/sweeps --out /shared/sweeps
+  pendubot sweep status GRID                                        # the cells' table
+  pendubot sweep report GRID --report-out reports/sweep_ppo_swingup # tables, plots, CSV
 
 Every worker runs the same command: it enqueues the grid's cells once (as Optuna trials of the
 study named in the grid), then pulls cells until every cell is complete. A worker killed mid-cell
@@ -22,17 +21,14 @@ from pathlib import Path
 from typing import Any
 
 from pendubot_gym.cli import common as cli
-from pendubot_gym.reporting.sweep import sweep_table, write_report
-from pendubot_gym.training.sweep import worker as wk
-from pendubot_gym.training.sweep.grid import load_grid
-from pendubot_gym.training.sweep.storage import describe_url, make_storage, supports_heartbeat
-from pendubot_gym.training.sweep.worker import train_module
+from pendubot_gym.cli import train as train_cli
+from pendubot_gym.training import zoo
 
-__all__ = ["main", "build_parser", "console"]
+__all__ = ["main", "build_parser", "cell_options"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = cli.ArgumentParser(prog="sweep.py", description=__doc__)
+    p = cli.ArgumentParser(prog="pendubot sweep", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True, metavar="{run,status,report}")
 
     def common(sp: argparse.ArgumentParser) -> None:
@@ -72,49 +68,66 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def check_grid(grid: Any) -> None:
-    """Every cell's train.py command is accepted by train.py's own checks (algo, env id, config
-    entry, hyperparameters, env kwargs), else a :class:`pendubot_gym.cli.common.UsageError`."""
+def cell_options(grid: Any) -> Any:
+    """The sweep worker's ``options``: a cell's :class:`pendubot_gym.training.train.TrainOptions`
+    from its ``pendubot train`` command line (:meth:`Grid.train_argv`), that command recorded."""
 
-    train = train_module()
+    def options(cell: Any, folder: Path) -> Any:
+        argv = grid.train_argv(cell, folder)
+        return train_cli.parse_options(argv, command=["pendubot", "train", *argv])
+
+    return options
+
+
+def check_grid(grid: Any) -> None:
+    """Every cell's ``pendubot train`` command is accepted by its own checks (algo, env id, config
+    entry, hyperparameters, env kwargs), else a :class:`pendubot_gym.cli.common.UsageError`."""
+    # after the argument checks (cli.common: start-up cost)
+    from pendubot_gym.training.train import prepare
+
+    cli.available("stable_baselines3", "to train")
+    cli.available("torch", "to train")
     for algo in grid.algos:
-        if algo not in train.ALGOS:
-            raise cli.UsageError(f"grid: unknown algorithm {algo!r}; train.py's are {', '.join(train.ALGOS)}")
+        if algo not in zoo.ALGOS:
+            raise cli.UsageError(f"grid: unknown algorithm {algo!r}; pendubot train's are {', '.join(zoo.ALGOS)}")
     for env in grid.envs:
         try:
             cli.env_id(env)
         except argparse.ArgumentTypeError as exc:
             raise cli.UsageError(f"grid: envs: {exc}") from None
     for name, path in grid.configs.items():
-        if not Path(path).is_file():
-            raise cli.UsageError(f"grid: configs.{name}: no file {path}")
+        resolved = zoo.resolve_config(path, name)
+        if resolved is None or not resolved.is_file():
+            raise cli.UsageError(f"grid: configs.{name}: no file {path} (nor a shipped config of that name)")
     seen = set()
+    options = cell_options(grid)
     with tempfile.TemporaryDirectory() as tmp:
         for cell in grid.cells():
             if (cell.algo, cell.env, cell.train) in seen:
                 continue
             seen.add((cell.algo, cell.env, cell.train))
-            parser = train.build_parser()
-
-            def refuse(message: str, cell: Any = cell) -> None:
-                raise cli.UsageError(f"grid: train.py refuses the command of cell {cell.key()}: "
-                                     f"{cli.one_line(message)}")
-
-            parser.error = refuse  # type: ignore[method-assign]
-            args = parser.parse_args(grid.train_argv(cell, Path(tmp) / cell.key()))
             try:
-                train._prepare(args)
+                opts = options(cell, Path(tmp) / cell.key())
             except cli.UsageError as exc:
-                raise cli.UsageError(f"grid: cell {cell.key()}: {exc}") from None
+                raise cli.UsageError(f"grid: scripts/train.py refuses (so does pendubot train) the command of cell "
+                                     f"{cell.key()}: {exc}"
+                                     ) from None
+            try:
+                prepare(opts)
+            except zoo.ConfigError as exc:
+                raise cli.UsageError(f"grid: cell {cell.key()}: {cli.one_line(exc)}") from None
 
 
 def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3,
            check: bool = False):
     """The grid (checked by :func:`check_grid` with ``check``), the artefact folder, the storage URL
     and the storage, in that order: a bad grid is refused before the database is touched."""
+    # after the argument checks (cli.common: start-up cost)
+    from pendubot_gym.training.sweep.grid import load_grid
+    from pendubot_gym.training.sweep.storage import make_storage
 
-    cli.require("optuna", "for sweeps")
-    cli.require("sqlalchemy", "for sweeps")
+    cli.available("optuna", "for sweeps")
+    cli.available("sqlalchemy", "for sweeps")
     with cli.user_errors(ValueError):
         grid = load_grid(args.grid)
     if check:
@@ -129,6 +142,7 @@ def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
+    from pendubot_gym.reporting.sweep import sweep_table  # after the checks (cli.common: start-up cost)
 
     print(sweep_table(rows))
 
@@ -136,6 +150,9 @@ def print_table(rows: list[dict[str, Any]]) -> None:
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
+    # after the argument checks (cli.common: start-up cost)
+    from pendubot_gym.training.sweep import worker as wk
+    from pendubot_gym.training.sweep.storage import describe_url, supports_heartbeat
 
     if args.command == "run":
         if args.grace <= args.heartbeat:
@@ -157,7 +174,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
               else "no heartbeat on this storage: a killed worker's cell needs --fail-running")
         print(f"sweep {grid.study} on {describe_url(url)}: {len(rows)} cells, {len(added)} enqueued now; {hb}",
               flush=True)
-        result = wk.run_worker(study, grid, out, poll=args.poll, max_cells=args.max_cells,
+        result = wk.run_worker(study, grid, out, cell_options(grid), poll=args.poll, max_cells=args.max_cells,
                                log=lambda m: print(m, flush=True))
         rows = wk.cell_status(study, grid)
         print_table(rows)
@@ -174,35 +191,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print_table(rows)
         return {"rows": rows}
 
-    cli.require("matplotlib", "for the report's plots")
+    cli.available("matplotlib", "for the report's plots")
     report_out = cli.output_dir(args.report_out, "--report-out")
+    from pendubot_gym.reporting.sweep import write_report  # after the checks (cli.common: start-up cost)
+
     path = write_report(study, grid, report_out, resamples=args.resamples, level=args.ci, seed=args.bootstrap_seed,
                         storage=describe_url(url))
     print(f"wrote {path}")
     return {"rows": rows, "report": str(path)}
-
-
-def single_threaded() -> None:
-    """One CPU thread per worker (run more workers for more cores): OpenMP (torch's libgomp, read
-    when torch loads it) and numba. On shared cores a second thread makes things far slower, not
-    faster: torch's and numba's parallel regions wait for a descheduled thread at every barrier
-    (PPO on the swing-up, 2 cores busy with 4 trainings: 350 env steps/s with the default
-    threads, 4,800 with one)."""
-    import os
-
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # read when numba is first imported
-    if "numba" in sys.modules:
-        import numba
-
-        numba.set_num_threads(1)
-
-
-def console() -> int:
-    """Entry point of the ``pendubot-sweep`` console script."""
-    single_threaded()
-    return cli.run(main, prog="sweep.py")
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(console())

@@ -1,4 +1,5 @@
-"""The model file: one YAML that describes a rig for the env (``gym.make(id, model=path)``).
+"""The model file: one YAML that describes a rig for the env (``gym.make(id, model=path)``, or
+``model=<name>`` for a model shipped in :mod:`pendubot_gym.data`, e.g. ``"dfki_c1_identified"``).
 
 Layout (keys other than ``params`` and ``friction`` are optional)::
 
@@ -34,6 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from pendubot_gym import data
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.friction import (
     JOINTS,
@@ -44,7 +46,7 @@ from pendubot_gym.dynamics.friction import (
 )
 from pendubot_gym.dynamics.params import PendubotParams, resolve_params
 
-__all__ = ["ModelFile", "load_model", "save_model", "model_from_dfki_yaml", "FORMAT"]
+__all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_dfki_yaml", "FORMAT"]
 
 FORMAT = "pendubot_gym.model/1"
 _KEYS = {"format", "name", "params", "friction", "actuation_delay", "torque_lag", "torque_input", "identification",
@@ -82,9 +84,22 @@ class ModelFile:
         return kernel.model_vector(self.params.theta, self.friction, self.params.rotor)
 
 
+def model_path(spec: str | Path) -> Path:
+    """The file of a model spec: a path, or the name of a shipped model (``dfki_c1_identified``)
+    when no such file exists; ``ValueError`` naming the shipped models otherwise."""
+    path = Path(spec)
+    if path.exists():
+        return path
+    shipped = data.model_file(str(spec)) if path.name == str(spec) else None
+    if shipped is not None:
+        return shipped
+    raise ValueError(f"model file {path} does not exist (the shipped models are {', '.join(data.model_names())})")
+
+
 def load_model(path: str | Path) -> ModelFile:
-    """Read a model file; ``ValueError`` naming the file and the field for anything wrong."""
-    path = Path(path)
+    """Read a model file (a path or a shipped model's name, :func:`model_path`); ``ValueError``
+    naming the file and the field for anything wrong."""
+    path = model_path(path)
     try:
         data = yaml.safe_load(path.read_text())
     except FileNotFoundError:

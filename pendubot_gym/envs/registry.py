@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from pendubot_gym.dynamics.friction import atan_law_coefficients
-
-__all__ = ["ENV_IDS", "register"]
+__all__ = ["ENV_IDS", "register", "C1_FRICTION_LAW"]
 
 #: DFKI's identified friction of RealAIGym's pendubot C.1 rig, ``b v + cf atan(100 v)`` with
-#: ``cf = (0.16, 0.12) N m``, ``b = 1e-3 N m s`` (shoulder, elbow), on eq. (7) by
-#: :func:`pendubot_gym.dynamics.friction.atan_law_coefficients`.
+#: ``b = 1e-3 N m s`` and ``cf = (0.16, 0.12) N m`` (shoulder, elbow).
+C1_FRICTION_LAW = {"actuated": (1e-3, 0.16), "unactuated": (1e-3, 0.12)}
+#: That law on eq. (7): ``pendubot_gym.dynamics.friction.atan_law_coefficients(b, cf)`` per joint,
+#: written out so that registering the ids runs no fit (the fit imports scipy.optimize; a test
+#: checks that these are its floats, bit for bit).
 _C1_FRICTION = {
-    joint: tuple(float(v) for v in atan_law_coefficients(1e-3, cf))
-    for joint, cf in (("actuated", 0.16), ("unactuated", 0.12))
+    "actuated": (0.1762085751285835, 80.93104793063492, 12.206729551970609, 0.24923627296600281,
+                 12.206714773513596, 0.001),
+    "unactuated": (0.13215643134643762, 80.93104793063492, 12.206729551970609, 0.18692720472450208,
+                   12.206714773513596, 0.001),
 }
 
 #: Registered ids and the keyword arguments they pass to :class:`PendubotEnv`.

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from pendubot_gym.dynamics.model_file import ModelFile, load_model, model_from_dfki_yaml, save_model
+from pendubot_gym.dynamics.model_file import ModelFile, load_model, model_from_dfki_yaml, model_path, save_model
 from pendubot_gym.dynamics.params import PRESETS, PendubotParams, resolve_params
 from pendubot_gym.sysid.derivatives import smooth
 from pendubot_gym.sysid.evaluate import HORIZONS, rollout_errors, torque_residuals
@@ -61,12 +61,16 @@ def _recording_name(path: Path) -> str:
 
 
 def load_compare_model(spec: str) -> ModelFile:
-    """A model to compare with: ``preset:NAME`` (frictionless, no rotors), a model file, or a
-    RealAIGym ``model_parameters.yml``."""
+    """A model to compare with: ``preset:NAME`` (frictionless, no rotors), a model file (or a
+    shipped model's name, :func:`pendubot_gym.dynamics.model_file.model_path`), or a RealAIGym
+    ``model_parameters.yml``."""
     if spec.startswith("preset:"):
         name = spec.split(":", 1)[1]
         return ModelFile(resolve_params(name), np.zeros((2, 6)), 0.0, f"{name} (frictionless)")
-    path = Path(spec)
+    try:
+        path = model_path(spec)
+    except ValueError:
+        path = Path(spec)
     if not path.is_file():
         raise ValueError(f"compare model {spec!r}: no such file (or use preset:NAME)")
     data = yaml.safe_load(path.read_text()) or {}

@@ -14,7 +14,9 @@ The protocol (every worker runs the same code on the same study, in any process 
 3. A popped trial is skipped (state PRUNED, user attr ``skipped``, printed) when its cell already
    has a COMPLETE trial or a WAITING / RUNNING trial of a lower number: of several live copies of a
    cell only the lowest-numbered runs, so no cell runs twice to completion.
-4. The cell trains through scripts/train.py's ``main`` (its recorded command and record.json)
+4. The cell trains through :func:`pendubot_gym.training.train.train` (the options of its
+   ``pendubot train`` command line, the grid's :meth:`~pendubot_gym.training.sweep.grid.Grid.train_argv`,
+   given by the caller's ``options``; that command and record.json recorded)
    into ``<out>/<cell key>/trial-<number>/`` (one folder per attempt: a worker declared stale
    while still alive cannot overwrite its successor's files), then is evaluated on the grid's
    fixed evaluation set. Its results go to the trial's user attrs (``train``, ``evaluation``,
@@ -26,41 +28,27 @@ A cell whose training raises is FAIL (the worker goes on with other cells and re
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import socket
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import pendubot_gym
 from pendubot_gym.training.sweep.evaluation import LADDER, evaluate_model
 from pendubot_gym.training.sweep.grid import Cell, Grid
 from pendubot_gym.training.sweep.storage import _quiet
+from pendubot_gym.training.train import TrainOptions, train
 
 __all__ = ["open_study", "enqueue_missing", "cell_trials", "cell_status", "run_worker", "fail_running",
-           "train_module", "GRID_ATTR"]
+           "GRID_ATTR", "CellOptions"]
 
 #: study user attr holding the grid's canonical JSON
 GRID_ATTR = "sweep_grid"
-
-
-def train_module() -> Any:
-    """scripts/train.py of this checkout as a module (the sweep trains through its ``main``)."""
-    path = Path(pendubot_gym.__file__).resolve().parents[1] / "scripts" / "train.py"
-    if not path.exists():
-        raise FileNotFoundError(f"{path} not found: sweeps run from a source checkout of pendubot-gym")
-    name = "pendubot_sweep_train_script"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
-    sys.modules[name] = module
-    spec.loader.exec_module(module)  # type: ignore[union-attr]
-    return module
+#: The training options of a cell writing into a folder (``pendubot sweep`` parses the cell's
+#: ``pendubot train`` command line, :meth:`Grid.train_argv`).
+CellOptions = Callable[[Cell, Path], TrainOptions]
 
 
 def open_study(storage: Any, grid: Grid) -> Any:
@@ -159,13 +147,12 @@ def _skip_reason(study: Any, trial: Any, key: str) -> str | None:
     return None
 
 
-def _objective(study: Any, grid: Grid, out_root: Path, log: Callable[[str], None], seen: list[int]
-               ) -> Callable[[Any], float]:
+def _objective(study: Any, grid: Grid, out_root: Path, log: Callable[[str], None], seen: list[int],
+               options: CellOptions) -> Callable[[Any], float]:
     """The objective of one cell; appends each trial's number to ``seen``."""
     import optuna
 
     cells = {c.key(): c for c in grid.cells()}
-    train = train_module()
 
     def objective(trial: Any) -> float:
         seen.append(trial.number)
@@ -197,7 +184,7 @@ def _objective(study: Any, grid: Grid, out_root: Path, log: Callable[[str], None
 
     def _train_and_evaluate(trial: Any, cell: Cell, folder: Path, worker: str, t0: float) -> float:
         key = cell.key()
-        record = train.main(grid.train_argv(cell, folder))
+        record = train(options(cell, folder))
         trial.set_user_attr("train", {k: record.get(k) for k in ("command", "wall_time_s", "steps_per_s",
                                                                  "total_timesteps", "n_envs", "env_kwargs")})
         trial.set_user_attr("phase", "evaluating")
@@ -216,18 +203,19 @@ def _objective(study: Any, grid: Grid, out_root: Path, log: Callable[[str], None
     return objective
 
 
-def run_worker(study: Any, grid: Grid, out_root: str | Path, poll: float = 5.0, max_cells: int | None = None,
-               log: Callable[[str], None] = print) -> dict[str, Any]:
+def run_worker(study: Any, grid: Grid, out_root: str | Path, options: CellOptions, poll: float = 5.0,
+               max_cells: int | None = None, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Pull cells until every cell of ``grid`` is complete (or nothing is left that this worker
-    can run, or ``max_cells`` cells ran here). Returns ``{"ran": [...], "skipped": n, "failed":
-    [...], "complete": bool}`` (``failed``: cells with no COMPLETE trial and nothing live left)."""
+    can run, or ``max_cells`` cells ran here), each trained with ``options(cell, folder)``.
+    Returns ``{"ran": [...], "skipped": n, "failed": [...], "complete": bool}`` (``failed``: cells
+    with no COMPLETE trial and nothing live left)."""
     import optuna
     from optuna.trial import TrialState
 
 
     out_root = Path(out_root)
     seen: list[int] = []
-    objective = _objective(study, grid, out_root, log, seen)
+    objective = _objective(study, grid, out_root, log, seen, options)
     ran: list[int] = []
     skipped = 0
     waited = False

@@ -1,6 +1,6 @@
 # TD3 hyperparameters in the RL Zoo format (one top-level key per env id); drives both
-# scripts/train.py --algo td3 and python -m rl_zoo3.train --algo td3 -conf configs/td3.yml.
-# Same speed levers as configs/sac.yml: several envs, gradient_steps per train_freq, small nets (the
+# scripts/train.py --algo td3 and python -m rl_zoo3.train --algo td3 -conf <this file>.
+# Same speed levers as sac.yml: several envs, gradient_steps per train_freq, small nets (the
 # balance entries, 4 envs x train_freq 4 per gradient_steps 4 and 64x64, are only smoke-tested).
 pendubot_gym/PendubotBalance-v0: &balance
   n_timesteps: !!float 1e5

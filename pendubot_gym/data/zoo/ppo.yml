@@ -1,6 +1,6 @@
 # PPO hyperparameters in the RL Zoo format: one top-level key per env id. The same file drives
-#   python scripts/train.py --algo ppo --env <id> --config configs/ppo.yml
-#   python -m rl_zoo3.train --algo ppo --env <id> --gym-packages pendubot_gym -conf configs/ppo.yml
+#   python scripts/train.py --algo ppo --env <id> (the default --config)
+#   python -m rl_zoo3.train --algo ppo --env <id> --gym-packages pendubot_gym -conf <this file>
 # Tuned for 2 shared CPU cores: 8-16 envs, small nets; PPO runs at ~1,000-9,000 env-steps/s here
 # depending on the load (batched adapter or DummyVecEnv).
 pendubot_gym/PendubotBalance-v0: &balance

@@ -3,7 +3,7 @@
 # type at both joints (Ir, gear ratio 6), and their friction b v + cf atan(100 v) mapped to eq. (7)
 # by pendubot_gym.dynamics.friction.atan_law_coefficients (g6 = b; max error 3.2 % of cf over |v| <= 20 rad/s).
 # Source: DFKI RIC Underactuated Lab, double_pendulum, BSD-3-Clause.
-# Load: gym.make(env_id, model='configs/models/dfki_c1_model_1.0.yaml')
+# Load: gym.make(env_id, model='dfki_c1_model_1.0')
 format: pendubot_gym.model/1
 name: dfki_c1_model_1.0
 params: {m1: 0.5234602302310271, m2: 0.6255677234174437, l1: 0.2, lc1: 0.2, lc2: 0.25569305436052964, I1: 0.010948790382272026,

@@ -1,7 +1,7 @@
 # RealAIGym C.1 rig identified by pendubot_gym.sysid (commanded torque, the env's action) from the three
 # shared recordings 20230629-143339, -143601, -154220 (DFKI double_pendulum, BSD-3-Clause):
-#   python scripts/identify.py ../shared/data/dfki_c1_sysid/*.csv --splits --compare configs/models/dfki_c1_model_1.0.yaml
-# Load: gym.make(env_id, model="configs/models/dfki_c1_identified.yaml", control_dt=0.002, torque_limit=6.0)
+#   python scripts/identify.py ../shared/data/dfki_c1_sysid/*.csv --splits --compare dfki_c1_model_1.0
+# Load: gym.make(env_id, model="dfki_c1_identified", control_dt=0.002, torque_limit=6.0)
 format: pendubot_gym.model/1
 name: dfki_c1_identified
 params: {m1: 0.5234602302310271, m2: 0.6255677234174437, l1: 0.2, lc1: 0.14745106312638218, lc2: 0.2579392931174286,

@@ -1,5 +1,5 @@
 # SAC hyperparameters in the RL Zoo format (one top-level key per env id); drives both
-# scripts/train.py --algo sac and python -m rl_zoo3.train --algo sac -conf configs/sac.yml.
+# scripts/train.py --algo sac and python -m rl_zoo3.train --algo sac -conf <this file>.
 # On 2 cores SAC's defaults (one 256x256 gradient step per env step) run at ~60 env-steps/s; the
 # levers here: several envs, one gradient step per 4 transitions, small nets. The balance entries
 # (4 envs, train_freq 4 per env x 4 envs = 16 transitions, gradient_steps 4, 64x64) are only

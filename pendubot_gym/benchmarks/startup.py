@@ -1,0 +1,105 @@
+"""Start-up cost (``pendubot benchmark startup``): ``import pendubot_gym`` against ``import
+gymnasium``, and the time a command takes to answer a user's mistake.
+
+Every figure comes from a fresh interpreter (``python -c`` / ``python -m pendubot_gym``), so no
+module is cached in the process; the operating system's file cache is warm after the first run,
+as it is for a user's second command. Import times are measured inside the interpreter (from just
+before the ``import`` statement to just after it: the interpreter's own start is the same for both
+and left out); the imports alternate, so both see the same load of the machine, and the median of
+the repeats counts. A mistake's time is the wall time of the whole command, interpreter included,
+until it exits.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+__all__ = ["MISTAKES", "Mistake", "MistakeResult", "import_seconds", "compare_imports", "time_mistakes"]
+
+_IMPORT = "import time; t = time.perf_counter(); import {module}; print(time.perf_counter() - t)"
+_SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
+
+
+@dataclass(frozen=True)
+class Mistake:
+    """A command line with one user's mistake of the kind ``kind``, answered by exit code 2 and one line."""
+
+    kind: str
+    argv: tuple[str, ...]
+
+
+#: The mistakes timed: one of each kind for the commands that do long work.
+MISTAKES: tuple[Mistake, ...] = (
+    Mistake("bad option value", ("compare", "--episodes", "0")),
+    Mistake("bad option value", ("rollout", "--seconds", "-1")),
+    Mistake("bad option value", ("identify", "data.csv", "--cutoff", "x")),
+    Mistake("unknown algo", ("train", "--algo", "nope", "--env", _SWING_UP)),
+    Mistake("unknown command", ("evalute", "reference")),
+    Mistake("missing model path", ("evaluate", "models/no_such_model", "--env", _SWING_UP)),
+    Mistake("missing model path", ("realaigym", "benchmark", "no_such_model")),
+    Mistake("bad env kwargs", ("evaluate", "reference", "--env", _SWING_UP, "--env-kwargs", "{delay: -2}")),
+    Mistake("bad env kwargs", ("train", "--algo", "ppo", "--env", _SWING_UP, "--env-kwargs", "{torque_limit: -1}")),
+    Mistake("bad output path", ("train", "--algo", "ppo", "--env", _SWING_UP, "--out", "/proc/x")),
+    Mistake("bad output path", ("reproduce-paper", "--out", "/proc/x")),
+    Mistake("bad output path", ("compare", "--out", "/proc/x")),
+)
+
+
+@dataclass(frozen=True)
+class MistakeResult:
+    """How a command answered a :class:`Mistake`: exit code, wall seconds, stderr."""
+
+    mistake: Mistake
+    code: int
+    seconds: float
+    stderr: str
+
+    @property
+    def one_line(self) -> bool:
+        """Exit code 2 and exactly one line on stderr, no traceback."""
+        return self.code == 2 and self.stderr.count("\n") == 1 and "Traceback" not in self.stderr
+
+
+def import_seconds(module: str, python: str = sys.executable) -> float:
+    """Seconds ``import module`` takes in a fresh interpreter."""
+    out = subprocess.run([python, "-c", _IMPORT.format(module=module)], capture_output=True, text=True, check=True)
+    return float(out.stdout.strip())
+
+
+def compare_imports(modules: Sequence[str] = ("gymnasium", "pendubot_gym"), repeats: int = 7,
+                    python: str = sys.executable) -> dict[str, list[float]]:
+    """``{module: seconds of each repeat}``, the modules imported in turn in each repeat (one
+    untimed round first: the file cache)."""
+    for module in modules:
+        import_seconds(module, python)
+    times: dict[str, list[float]] = {m: [] for m in modules}
+    for _ in range(repeats):
+        for module in modules:
+            times[module].append(import_seconds(module, python))
+    return times
+
+
+def median(values: Sequence[float]) -> float:
+    """The median of ``values``."""
+    return statistics.median(values)
+
+
+def time_mistakes(mistakes: Sequence[Mistake] = MISTAKES, python: str = sys.executable, timeout: float = 120.0
+                  ) -> list[MistakeResult]:
+    """Run each mistake as ``python -m pendubot_gym ARGS`` in an empty temporary folder."""
+    results = []
+    env = {**os.environ, "PENDUBOT_DEBUG": ""}
+    with tempfile.TemporaryDirectory() as folder:
+        for mistake in mistakes:
+            t0 = time.perf_counter()
+            out = subprocess.run([python, "-m", "pendubot_gym", *mistake.argv], capture_output=True, text=True,
+                                 cwd=folder, env=env, timeout=timeout)
+            results.append(MistakeResult(mistake, out.returncode, time.perf_counter() - t0, out.stderr))
+    return results

@@ -1,0 +1,88 @@
+"""Reproduce the paper's section V on our env: five figures and results.json.
+
+  pendubot reproduce-paper --out results/paper          # full run, a few minutes on 2 cores
+  pendubot reproduce-paper --out /tmp/paper --quick     # smoke test, a few episodes
+
+Claims (figures 1-4), the headline success rate of the reference policy on
+PendubotSwingUpRandomized-v0 at 1 ms (100 seeded episodes), the control-period sweep, the
+elbow-friction report and the measured-angles option (figure 5 summarises the sweep and the elbow
+report). The experiments live in pendubot_gym.benchmarks.paper, the figures in
+pendubot_gym.reporting.paper; this command runs them and prints the numbers. The figures need the
+render extra (matplotlib).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+from pendubot_gym.cli import common as cli
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = cli.ArgumentParser(prog="pendubot reproduce-paper", description=__doc__)
+    cli.add_out(parser, None, required=True)
+    parser.add_argument("--quick", action="store_true", help="a few episodes per experiment (smoke test)")
+    parser.add_argument("--workers", type=cli.positive_int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes (at most 2, the CPU cores if fewer)")
+    return parser
+
+
+def main(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
+    cli.available("matplotlib", "for the figures")
+    cli.output_dir(args.out)
+    # after the checks (cli.common: start-up cost)
+    import time
+
+    from pendubot_gym.benchmarks import paper
+    from pendubot_gym.reporting.paper import make_figures
+
+    t0 = time.perf_counter()
+    results, report = paper.reproduce(quick=args.quick, workers=args.workers)
+    figures = make_figures(results, report, args.out)
+    report["meta"]["figures"] = figures
+    report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    with open(args.out / "results.json", "w") as fh:
+        json.dump(report, fh, indent=2, default=cli.json_default)
+
+    h = report["headline"]
+    print(f"headline: {h['successes']}/{h['n']} episodes of {paper.RANDOMIZED_ID} at 1 ms succeed "
+          f"({100 * h['success_rate']:.0f} %); median time to balance {h['median_time_to_balance']} s, "
+          f"median time to the switch {h['median_time_to_switch']} s")
+    a1 = report["claim1_lqr_limit_cycle"]["amplitude_rad"]
+    c2 = report["claim2_observer_balancing"]
+    print(f"claim 1: LQR alone limit cycle amplitude qa {a1['qa']:.2e} rad, qu {a1['qu']:.2e} rad")
+    print(f"claim 2: observer-based amplitude qa {c2['amplitude_rad']['qa']:.2e}, qu {c2['amplitude_rad']['qu']:.2e}"
+          f" rad; ratio {c2['ratio_max']:.2e} (<= 0.1: {c2['meets_one_tenth']})")
+    print("claim 3: swing-up variants (randomised friction):")
+    for k, v in report["claim3_swing_up"]["randomized_100"].items():
+        print(f"  {k:26s} success {100 * v['success_rate']:5.1f} % of {v['n']}, median switch "
+              f"{v['median_time_to_switch']} s, reached region {100 * v['reached_region_rate']:.0f} %, "
+              f"diverged {v['diverged']}")
+    for k, v in report["claim3_swing_up"]["nominal_friction_seed0"].items():
+        print(f"  {k:26s} success {v['success']}, switch at {v['time_to_switch']} s, final Dhat {v['dhat_final']:.3f}")
+    for k, v in report["claim4_pulses"].items():
+        if k == "pulses":
+            continue
+        rec = [p["recovery_time"] for p in v["per_pulse"]]
+        print(f"claim 4: {k:10s} nominal success {v['nominal_success']}, recovery times {rec} s; "
+              f"randomised {100 * v['randomized_success_rate']:.0f} % of {v['randomized_n']}")
+    print("control-period sweep (success %, median time to balance s):")
+    for design, row in report["control_period_sweep"].items():
+        cells = "  ".join(f"{k}: {100 * v['success_rate']:5.1f} % / {v['median_time_to_balance']}"
+                          for k, v in row.items())
+        print(f"  {design:10s} {cells}")
+    print("elbow friction (success %):")
+    for kind, row in report["elbow_friction"].items():
+        print(f"  {kind:8s} " + "  ".join(f"{k}: {100 * v['success_rate']:.0f} %" for k, v in row.items()))
+    print("measured angles only (velocities from the derivative filter (50), zeta = 0.7):")
+    for k, v in report["measured_angles"].items():
+        print(f"  {k:9s} balance from the paper's start {'ok' if v['balance_from_paper_start_success'] else 'fails'}"
+              f"{' (diverged)' if v['balance_diverged'] else ''}; swing-up success "
+              f"{100 * v['swing_up_success_rate']:.0f} % of {v['swing_up_n']}")
+    print(f"wrote {args.out / 'results.json'} and {', '.join(figures)} in {report['meta']['wall_seconds']} s")
+    return 0

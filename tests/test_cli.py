@@ -19,6 +19,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from pendubot_gym.benchmarks import comparison
 from pendubot_gym.cli import benchmark, compare, evaluate, reproduce_paper, rollout, train
 from pendubot_gym.cli import common as cli
 
@@ -256,7 +257,7 @@ def no_policy_runs(monkeypatch):
         raise AssertionError("a policy ran before the input was checked")
 
     monkeypatch.setattr(compare, "warm_up", refuse)
-    monkeypatch.setattr(compare.proto, "evaluate_policy", refuse)
+    monkeypatch.setattr(comparison, "evaluate_policy", refuse)
 
 
 def test_compare_refuses_bad_input_before_any_policy_runs(capsys, tmp_path, broken_models, no_policy_runs):
@@ -317,6 +318,7 @@ def command(script: str, *argv: str, blocked: tuple[str, ...] = ("no_such_module
     return result.returncode, result.stderr
 
 
+@pytest.mark.slow
 def test_commands_name_the_missing_extra(tmp_path):
     hint = "-c constraints.txt"
     assert_one_line(*command("compare", "--quick", "--out", str(tmp_path / "c"), blocked=("matplotlib",)),
@@ -338,3 +340,7 @@ def test_commands_exit_2_with_one_line():
     assert_one_line(*command("benchmark_env", "--steps", "0"), "--steps: must be >= 1")
     code, err = command("compare", "--policies", "bogus", "--debug")
     assert code == 1 and "Traceback" in err and "UsageError: unknown policy 'bogus'" in err
+
+
+def test_compare_plant_choices_are_the_protocols_plants():
+    assert sorted(compare.PLANT_NAMES) == sorted(comparison.PLANTS)

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from pendubot_gym.benchmarks import comparison
 from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 from pendubot_gym.benchmarks.realaigym import protocol as rp
 from pendubot_gym.cli import common as cli
@@ -31,7 +32,7 @@ def no_runs(monkeypatch):
 
     monkeypatch.setattr(rr, "evaluate", refuse)
     monkeypatch.setattr(compare, "warm_up", refuse)
-    monkeypatch.setattr(compare.proto, "evaluate_policy", refuse)
+    monkeypatch.setattr(comparison, "evaluate_policy", refuse)
 
 
 @pytest.mark.parametrize("argv, needle", [

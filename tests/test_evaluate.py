@@ -100,6 +100,7 @@ def test_reference_design_by_spec_on_a_model_file_plant():
         load_policy(f"hybrid:{learner}@", env)
 
 
+@pytest.mark.slow
 def test_extended_reference_swings_up_the_identified_c1_rig():
     """The rig identified from the shared C.1 recordings (rotors, friction on both joints with an
     elbow Stribeck hump, 8 ms actuation delay): the extended reference with C.1's design swings up

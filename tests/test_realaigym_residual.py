@@ -142,6 +142,7 @@ def _load_script():
     return realaigym_residual
 
 
+@pytest.mark.slow
 def test_training_command_saves_a_controller_the_protocol_loads(tmp_path):
     from pendubot_gym.cli import common as cli
 
@@ -183,6 +184,7 @@ def test_training_command_refuses_bad_input(argv, needle, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_shipped_residual_beats_both_leaderboards_as_recorded():
     """models/realaigym_residual_ppo (PPO residual on the shipped tracker): the exact protocol gives
     the numbers of its evaluation.json, above History SAC's 0.682 and AR-EAPO's 0.913 (seed 0)."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from pendubot_gym.cli import reproduce_paper
 
 
@@ -12,6 +14,7 @@ def _load_script():
     return reproduce_paper
 
 
+@pytest.mark.slow
 def test_quick_run_writes_the_figures_and_results(tmp_path, capsys):
     script = _load_script()
     assert script.main(["--out", str(tmp_path), "--quick", "--workers", "1"]) == 0

@@ -302,6 +302,7 @@ def test_every_configured_algorithm_ships_a_swing_up_model_of_at_least_80_percen
     assert evaluation["command"].startswith(f"python scripts/evaluate.py models/{algo}_PendubotSwingUp-v0 ")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", SWING_UP_ALGOS)
 def test_shipped_swing_up_models_reproduce_their_evaluation_on_the_first_seeds(algo):
     """Seeds 0-5 of evaluation.json, re-run: the same seeds succeed and fail (its ``failed_seeds``
@@ -341,6 +342,7 @@ def test_the_dfki_c1_model_records_its_plant_and_at_least_80_percent():
     assert not any(C1_FOLDER.name in spec for spec in default_policies("eom2015"))
 
 
+@pytest.mark.slow
 def test_the_dfki_c1_model_reproduces_its_evaluation_on_the_first_seeds():
     recorded = json.loads((C1_FOLDER / "evaluation.json").read_text())
     failed = recorded["failed_seeds"]

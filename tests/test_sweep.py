@@ -180,6 +180,7 @@ def test_enqueue_is_idempotent_and_only_the_lowest_live_copy_of_a_cell_runs(tmp_
         wk.open_study(make_storage(f"sqlite:///{tmp_path / 's.db'}"), other)
 
 
+@pytest.mark.slow
 def test_journal_storage_runs_the_same_worker_and_fail_running_requeues(tmp_path, capsys):
     data = tiny(envs=["pendubot_gym/PendubotSwingUp-v0"], seeds=[0], train={"nominal": {}})
     grid = grid_from_mapping(data)
@@ -250,6 +251,7 @@ def test_report_aggregates_over_seeds_with_intervals_and_defines_every_column(tm
 # -- RL Zoo's tuning on our ids ---------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_rl_zoo_optimize_on_our_env_id_with_an_optuna_storage(tmp_path):
     """docs/sweeps.md's tuning command on a tiny budget: two trials in an SQLite study."""
     db = tmp_path / "tune.db"

@@ -21,6 +21,9 @@ from pathlib import Path
 import pytest
 import yaml
 
+#: Workers that train every cell of the tiny grid, twice over: minutes.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "sweep" / "tiny.yml"
 POSTGRES_ENV = "PENDUBOT_TEST_POSTGRES_URL"

@@ -57,6 +57,7 @@ def test_bad_arguments_one_line_exit_2(capsys, args, match):
     assert len(err.splitlines()) == 1 and match in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_whole_workflow_on_the_excerpt(tmp_path, capsys):
     """The excerpt cut into three recordings of 0.4 s, the workflow of the shared-data run
     (--splits, both torque inputs, DFKI's model compared) with the rigid body fixed (too little
@@ -92,6 +93,7 @@ def test_whole_workflow_on_the_excerpt(tmp_path, capsys):
     assert load_model(out / "identified_measured.yaml").torque_input == "measured"
 
 
+@pytest.mark.slow
 def test_halves_fit_on_one_half_and_score_the_other(tmp_path, capsys):
     """--halves: two more splits, fitted on the first (second) half of every recording and scored
     on the other halves, labelled so; the fit beats the frictionless plant on both."""
@@ -112,6 +114,7 @@ def test_halves_fit_on_one_half_and_score_the_other(tmp_path, capsys):
     assert "second halves (fit on the first)" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_prior_from_a_realaigym_yml(tmp_path, capsys):
     """--prior takes a RealAIGym model_parameters.yml (or a model file): its geometry, rotors and
     gear ratios (here 8, not the preset's 6) carry into the identified model; a prior that is

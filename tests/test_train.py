@@ -40,6 +40,7 @@ def smoke_train(tmp_path: Path, algo: str, vec_env: str = "dummy", steps: int = 
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_smoke_training_writes_everything(tmp_path, algo):
     out = smoke_train(tmp_path, algo)
@@ -62,6 +63,7 @@ def test_smoke_training_writes_everything(tmp_path, algo):
     assert "stable_baselines3" in packages and packages <= ALLOWED_PICKLED, packages - ALLOWED_PICKLED
 
 
+@pytest.mark.slow
 def test_saved_models_load_where_rl_zoo3_cannot_be_imported(tmp_path):
     out = smoke_train(tmp_path, "ppo")  # lin_ schedules for the learning rate and the clip range
     from stable_baselines3 import PPO
@@ -85,6 +87,7 @@ def test_linear_schedule_gives_the_rl_zoo_floats():
         assert all(ours(p) == theirs(p) for p in progress)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3"])
 def test_smoke_training_on_the_batched_adapter(tmp_path, algo):
     out = smoke_train(tmp_path, algo, vec_env="adapter")
@@ -135,6 +138,7 @@ def test_missing_entry_is_an_error(tmp_path):
                     "--out", str(tmp_path / "run")])
 
 
+@pytest.mark.slow
 def test_rl_zoo_trains_from_our_config(tmp_path):
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
            "--gym-packages", "pendubot_gym", "-conf", str(data.zoo_config("ppo")), "-n", "300",

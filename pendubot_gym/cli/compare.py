@@ -23,15 +23,15 @@ from typing import Any
 
 import numpy as np
 
-from pendubot_gym.benchmarks import comparison as proto
 from pendubot_gym.cli import common as pcli
-from pendubot_gym.reporting import realaigym as rr
-from pendubot_gym.reporting.comparison import write_report
 
 #: The repository (model folders are looked up here when not found from the working directory).
 ROOT = Path(__file__).resolve().parents[2]
 
 REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
+#: ``--plant`` choices: the names of ``pendubot_gym.benchmarks.comparison.PLANTS`` (a test keeps them
+#: equal), written out so that the arguments are checked before that module loads.
+PLANT_NAMES = ("dfki_c1", "eom2015")
 #: ``--protocol`` choices, the default first.
 PROTOCOLS = ("project", "realaigym-v2")
 #: Options fixed by ``--protocol realaigym-v2`` (their levels, repeats, plant and run length).
@@ -79,12 +79,14 @@ def _resolve(spec: str) -> str:
     return spec
 
 
-def warm_up(spec: str, plant: proto.Plant, categories: list[proto.Category]) -> None:
+def warm_up(spec: str, plant: Any, categories: list[Any]) -> None:
     """Compile (or load from numba's on-disk cache) everything the protocol and the speed-up's loop
     run, untimed: the first and last run of every category for a few steps, batched serially and
     threaded, and one run one env at a time. On a fresh machine this takes the compile time out of
     the timed batches and the timed loop."""
     import gymnasium as gym
+
+    from pendubot_gym.benchmarks import comparison as proto  # after the checks (cli.common: start-up cost)
 
     mini = [proto.Category(c.name, c.label, c.runs[:1] + c.runs[-1:], c.randomize) for c in categories]
     for parallel in (False, True):
@@ -112,7 +114,7 @@ def machine() -> dict[str, Any]:
             "torch_threads": int(torch.get_num_threads())}
 
 
-def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Category], results: dict[str, Any],
+def measure_speedup(spec: str, plant: Any, categories: list[Any], results: dict[str, Any],
                     loop_runs: int, n_steps: int | None, threads: str = "auto") -> dict[str, Any]:
     """Batched time of the whole robustness benchmark (measured in the run) against the same runs
     stepped one env at a time: ``loop_runs`` of them, spread over the categories and over each
@@ -120,6 +122,8 @@ def measure_speedup(spec: str, plant: proto.Plant, categories: list[proto.Catego
     (its mean loop time per run x its number of runs), since the categories differ in size and in
     cost per run."""
     import gymnasium as gym
+
+    from pendubot_gym.benchmarks import comparison as proto  # after the checks (cli.common: start-up cost)
 
     rob = [c for c in categories if c.name in proto.ROBUSTNESS]
     total_runs = sum(len(c.runs) for c in rob)
@@ -185,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--protocol", choices=PROTOCOLS, default=PROTOCOLS[0],
                    help="project: this project's protocol on --plant; realaigym-v2: RealAIGym's simulation and "
                         "robustness leaderboards v2 as published (their C.1 plant), beside their published rows")
-    p.add_argument("--plant", choices=sorted(proto.PLANTS), default="eom2015",
+    p.add_argument("--plant", choices=PLANT_NAMES, default="eom2015",
                    help="the plant and success rule of the protocol")
     p.add_argument("--policies", nargs="+", default=None, metavar="SPEC",
                    help="policy specs (default: reference, reference:lqr, reference:plain, every models/* folder "
@@ -232,7 +236,6 @@ def validate(args: argparse.Namespace) -> list[str]:
     raises :class:`pendubot_gym.cli.common.UsageError` with one line naming the problem."""
     if args.protocol == "realaigym-v2":
         return _validate_realaigym(args)
-    plant = proto.PLANTS[args.plant]
     specs = list(args.policies) if args.policies else default_policies(args.plant)
     found = sorted({s for pl in ("eom2015", "dfki_c1") for s in default_policies(pl)
                     if s not in REFERENCE_SPECS and s != "reference:extended"})
@@ -250,12 +253,16 @@ def validate(args: argparse.Namespace) -> list[str]:
                 f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
                 f"{', '.join(found) or 'none'}")
         learned.append(spec)
+    pcli.available("matplotlib", "for the report's plots")
+    if learned:
+        pcli.available("stable_baselines3", f"to run {learned[0]}")
+    from pendubot_gym.benchmarks import comparison as proto  # after the checks (cli.common: start-up cost)
+
+    plant = proto.PLANTS[args.plant]
     if args.duration is not None and args.duration <= max(plant.hold, 0.3):
         raise pcli.UsageError(f"--duration must be longer than {max(plant.hold, 0.3):g} s (the success rule holds "
                              f"the last {plant.hold:g} s), got {args.duration:g}")
-    pcli.require("matplotlib", "for the report's plots")
     if learned:
-        pcli.require("stable_baselines3", f"to run {learned[0]}")
         import gymnasium as gym
 
         env = gym.make(plant.env_id, **plant.env_kwargs)
@@ -277,8 +284,10 @@ def _validate_realaigym(args: argparse.Namespace) -> list[str]:
         if getattr(args, name) != parser.get_default(name) and not (name == "plant" and args.plant == "dfki_c1"):
             raise pcli.UsageError(f"--{name.replace('_', '-')} does not apply to --protocol realaigym-v2 (its plant, "
                                   "levels, repeats and run length are RealAIGym's)")
+    pcli.available("matplotlib", "for the report's plots")
+    from pendubot_gym.reporting import realaigym as rr  # after the checks (cli.common: start-up cost)
+
     specs = list(args.policies) if args.policies else list(rr.DEFAULT_POLICIES)
-    pcli.require("matplotlib", "for the report's plots")
     with pcli.user_errors(FileNotFoundError, ValueError):
         args.built_policies = rr.build_policies(specs)
     pcli.output_dir(args.out)
@@ -288,6 +297,7 @@ def _validate_realaigym(args: argparse.Namespace) -> list[str]:
 def _main_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str] | None) -> dict[str, Any]:
     """``--protocol realaigym-v2``: both leaderboards v2 on every policy, one report beside the
     published rows (``pendubot_gym.reporting.realaigym``)."""
+    from pendubot_gym.reporting import realaigym as rr  # after the checks (cli.common: start-up cost)
 
     t0 = time.perf_counter()
     data = rr.evaluate(args.built_policies, seed=args.seed, parallel=False, progress=not args.no_progress,
@@ -318,6 +328,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         args.duration = args.duration or 5.0
         args.loop_runs = min(args.loop_runs, 7)
     specs = validate(args)
+    # after the checks (cli.common: start-up cost)
+    from pendubot_gym.benchmarks import comparison as proto
+    from pendubot_gym.reporting.comparison import write_report
 
     if importlib.util.find_spec("torch") is not None:
         import torch

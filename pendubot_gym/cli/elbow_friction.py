@@ -34,9 +34,6 @@ def _levels(text: str) -> tuple[float, ...]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    # the levels' defaults for the help (cli.common: start-up cost)
-    from pendubot_gym.benchmarks.elbow_study import COULOMB_LEVELS, VISCOUS_LEVELS
-
     parser = cli.ArgumentParser(prog="pendubot elbow-friction", description=__doc__)
     cli.add_out(parser, "results/elbow")
     cli.add_episodes(parser, help="seeded episodes of the C.1 friction scenario per policy (seeds SEED..)")
@@ -44,10 +41,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--held-out-seed", type=cli.nonnegative_int, default=1000,
                         help="first seed of the held-out repetition")
     parser.add_argument("--sweep-episodes", type=cli.positive_int, default=20, help="episodes per sweep level")
-    parser.add_argument("--coulomb", type=_levels, default=",".join(f"{v:g}" for v in COULOMB_LEVELS),
-                        help="elbow Coulomb levels g4 (N m), comma-separated")
-    parser.add_argument("--viscous", type=_levels, default=",".join(f"{v:g}" for v in VISCOUS_LEVELS),
-                        help="elbow viscous levels g6 (N m s/rad), comma-separated")
+    parser.add_argument("--coulomb", type=_levels, default=None,
+                        help="elbow Coulomb levels g4 (N m), comma-separated (default: the study's, "
+                             "pendubot_gym.benchmarks.elbow_study.COULOMB_LEVELS)")
+    parser.add_argument("--viscous", type=_levels, default=None,
+                        help="elbow viscous levels g6 (N m s/rad), comma-separated (default: the study's, "
+                             "pendubot_gym.benchmarks.elbow_study.VISCOUS_LEVELS)")
     parser.add_argument("--quick", action="store_true", help="4 episodes and 2 per sweep level (smoke test)")
     return parser
 
@@ -68,10 +67,12 @@ def main(argv: list[str]) -> int:
     if args.quick:
         args.episodes, args.sweep_episodes = 4, 2
         args.coulomb, args.viscous = (0.0, 0.01, 0.1, 0.2), (1e-3,)
+    coulomb = fs.COULOMB_LEVELS if args.coulomb is None else args.coulomb
+    viscous = fs.VISCOUS_LEVELS if args.viscous is None else args.viscous
 
     t0 = time.perf_counter()
     report, traces = fs.run_study(episodes=args.episodes, seed=args.seed, held_out_seed=args.held_out_seed,
-                                  sweep_episodes=args.sweep_episodes, coulomb=args.coulomb, viscous=args.viscous,
+                                  sweep_episodes=args.sweep_episodes, coulomb=coulomb, viscous=viscous,
                                   balance_episodes=2 if args.quick else 10,
                                   progress=lambda msg: print(f"[{time.perf_counter() - t0:5.0f} s] {msg}",
                                                              flush=True))

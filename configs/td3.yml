@@ -1,0 +1,1 @@
+../pendubot_gym/data/zoo/td3.yml

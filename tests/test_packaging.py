@@ -1,0 +1,106 @@
+"""Installable anywhere: the data the code reads is package data, the `pendubot` command and its
+subcommands, cheap imports (what a module loads, not how long: the timing is
+``pendubot benchmark startup``), thin scripts."""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pendubot_gym import data
+from pendubot_gym.cli import main as cli_main
+from pendubot_gym.dynamics.friction import atan_law_coefficients
+from pendubot_gym.dynamics.model_file import load_model, model_path
+from pendubot_gym.envs import registry
+from pendubot_gym.training import zoo
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Modules that take seconds to import: none may load before a command has checked its arguments.
+HEAVY = ("scipy", "numba", "torch", "stable_baselines3", "matplotlib", "control", "optuna", "pandas")
+
+
+def loaded_after(statement: str) -> list[str]:
+    """The heavy modules a fresh interpreter has loaded after ``statement``."""
+    code = f"import sys, json; {statement}; print(json.dumps(sorted(m for m in sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    return sorted({m.split(".")[0] for m in json.loads(out.stdout)} & set(HEAVY))
+
+
+def test_the_c1_friction_of_the_registry_is_the_fit_bit_for_bit():
+    for joint, (b, cf) in registry.C1_FRICTION_LAW.items():
+        fitted = tuple(float(v) for v in atan_law_coefficients(b, cf))
+        assert registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]["friction"][joint] == fitted
+
+
+def test_import_pendubot_gym_loads_nothing_heavy():
+    assert loaded_after("import pendubot_gym") == []
+
+
+@pytest.mark.parametrize("name", sorted(cli_main.COMMANDS))
+def test_every_command_module_loads_nothing_heavy_before_its_checks(name):
+    module = cli_main.COMMANDS[name].module
+    assert loaded_after(f"import pendubot_gym.cli.{module}; pendubot_gym.cli.{module}.build_parser()") == []
+
+
+def test_the_data_is_package_data():
+    package = Path(data.__file__).parent
+    for path in (data.reference_config(), data.zoo_config("ppo"), data.model_file("dfki_c1_identified")):
+        assert path.is_file() and package in path.parents
+    assert data.zoo_algos() == ["ppo", "sac", "td3"]
+    assert data.model_names() == ["dfki_c1_identified", "dfki_c1_model_1.0"]
+    assert data.zoo_config("nope") is None and data.model_file("nope") is None
+    from agents.reference import DEFAULT_CONFIG_PATH
+
+    assert DEFAULT_CONFIG_PATH == data.reference_config()
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    assert '"pendubot_gym.data" = ["*.yaml", "models/*.yaml", "zoo/*.yml"]' in pyproject
+
+
+def test_shipped_models_and_configs_are_found_by_name():
+    assert model_path("dfki_c1_identified") == data.model_file("dfki_c1_identified")
+    assert load_model("dfki_c1_identified").name == "dfki_c1_identified"
+    with pytest.raises(ValueError, match="does not exist .*the shipped models are dfki_c1_identified"):
+        model_path("dfki_c1_nope")
+    assert zoo.resolve_config(None, "sac") == data.zoo_config("sac")
+    assert zoo.resolve_config("td3", "ppo") == data.zoo_config("td3")
+    assert zoo.resolve_config("x/td3", "ppo") == Path("x/td3")
+    assert zoo.resolve_config(None, "a2c") is None
+
+
+def test_the_pendubot_command_lists_its_subcommands_and_refuses_an_unknown_one(capsys):
+    assert cli_main.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for name in ("compare", "evaluate", "train", "identify", "sweep", "realaigym", "rollout", "reproduce-paper",
+                 "benchmark", "elbow-friction", "realaigym-optimize", "realaigym-residual"):
+        assert f"  {name} " in out, name
+    assert cli_main.main(["evalute", "reference"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "unknown command 'evalute'; did you mean evaluate?" in err
+
+
+def test_python_m_pendubot_gym_is_the_command():
+    res = subprocess.run([sys.executable, "-m", "pendubot_gym", "train", "--algo", "nope", "--env", "x"],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 2 and res.stderr.startswith("pendubot train: error: argument --algo: invalid choice")
+
+
+def test_pyproject_installs_the_command_and_its_aliases():
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    assert 'pendubot = "pendubot_gym.cli.main:main"' in pyproject
+    assert 'pendubot-compare = "pendubot_gym.cli.main:compare_alias"' in pyproject
+    assert 'pendubot-sweep = "pendubot_gym.cli.main:sweep_alias"' in pyproject
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "scripts").glob("*.py")))
+def test_scripts_are_thin_shims(script):
+    """A script runs its subcommand: no logic, no sys.path edit (the package is installed)."""
+    text = (ROOT / "scripts" / script).read_text()
+    tree = ast.parse(text)
+    assert "sys.path" not in text
+    assert [type(n).__name__ for n in tree.body] == ["Expr", "Import", "ImportFrom", "If"], script
+    assert "from pendubot_gym.cli.main import script" in text

@@ -49,6 +49,7 @@ def test_damping_margin_is_the_stability_boundary():
     assert max_re(0.95 * b) < 0 < max_re(1.05 * b)
 
 
+@pytest.mark.slow
 def test_sweep_gives_one_fraction_per_level():
     out = sweep("extended", coulomb=(0.0, 0.2), viscous=(1e-4,), episodes=2)
     assert out["coulomb"]["levels"] == [0.0, 0.2] and out["viscous"]["levels"] == [1e-4]
@@ -75,6 +76,7 @@ def test_script_refuses_an_out_that_is_a_file(tmp_path, capsys):
     assert "--out" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_figures_of_a_tiny_study(tmp_path):
     report, traces = run_study(episodes=3, sweep_episodes=1, coulomb=(0.0, 0.1), viscous=(1e-3,), balance_episodes=1)
     report["meta"] = {"sweep_episodes": 1}

@@ -61,6 +61,7 @@ def test_dfki_plant_is_allowed_and_defaults_are_the_shipped_ones(tmp_path):
     assert compare.build_parser().parse_args([]).protocol == "project"  # the default stays the project's
 
 
+@pytest.mark.slow
 def test_quick_report_puts_ours_beside_the_published_rows(tmp_path, capsys):
     out = tmp_path / "rep"
     code, err = run_main(["--protocol", "realaigym-v2", "--quick", "--no-progress", "--policies", SHIPPED,

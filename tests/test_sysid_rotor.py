@@ -113,6 +113,7 @@ def _episode(env, actions, state=(-1.2, 0.3, 0.0, 0.0)):
     return np.array(out), info
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("delay", "control_dt"), [(0.004, 0.002), (0.0035, 0.01), (0.02, 0.01), (0.0055, 0.002)])
 def test_actuation_delay_is_the_replays_delayed_command(delay, control_dt):
     """The env with actuation_delay: the torque of step k acts from t_k + delay (zero before the

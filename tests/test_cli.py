@@ -344,3 +344,16 @@ def test_commands_exit_2_with_one_line():
 
 def test_compare_plant_choices_are_the_protocols_plants():
     assert sorted(compare.PLANT_NAMES) == sorted(comparison.PLANTS)
+
+
+def test_probe_output_dir_checks_and_leaves_nothing(tmp_path):
+    cli.probe_output_dir(tmp_path / "a" / "b")
+    assert not (tmp_path / "a").exists()
+    with pytest.raises(cli.UsageError, match="--out /proc/x: cannot create"):
+        cli.probe_output_dir("/proc/x")
+    afile = tmp_path / "f"
+    afile.write_text("x")
+    with pytest.raises(cli.UsageError, match="is a file"):
+        cli.probe_output_dir(afile)
+    cli.probe_output_dir(tmp_path)
+    assert tmp_path.is_dir()

@@ -45,7 +45,8 @@ __all__ = [
     "DEBUG_ENV", "EXTRAS", "add_episodes", "add_json", "add_out", "add_seed", "ArgumentParser", "available",
     "check_env", "command_line", "env_id", "finite_float", "float_above", "HelpFormatter", "install_hint",
     "installed", "int_at_least", "json_default", "nonnegative_int", "one_line", "output_dir", "output_file",
-    "positive_float", "positive_int", "quoted", "require", "run", "UsageError", "user_errors", "yaml_mapping",
+    "probe_output_dir", "positive_float", "positive_int", "quoted", "require", "run", "UsageError", "user_errors",
+    "yaml_mapping",
 ]
 
 #: Environment variable that shows tracebacks of usage errors (like ``--debug``).
@@ -228,6 +229,20 @@ def output_dir(path: str | Path, flag: str = "--out") -> Path:
         raise UsageError(f"{flag} {path}: cannot create or write this folder ({exc.strerror or one_line(exc)})"
                          ) from exc
     return path
+
+
+def probe_output_dir(path: str | Path, flag: str = "--out") -> None:
+    """:func:`output_dir`'s check of ``path``, leaving nothing behind (the folders it had to make
+    are removed again): a bad output path is refused before a long validation, and a refusal after
+    it leaves no empty folder."""
+    path = Path(path)
+    made, folder = [], path
+    while not folder.exists() and folder != folder.parent:
+        made.append(folder)
+        folder = folder.parent
+    output_dir(path, flag)
+    for folder in made:  # the deepest first
+        folder.rmdir()
 
 
 def output_file(path: str | Path, flag: str) -> Path:

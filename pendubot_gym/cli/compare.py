@@ -253,6 +253,7 @@ def validate(args: argparse.Namespace) -> list[str]:
                 f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
                 f"{', '.join(found) or 'none'}")
         learned.append(spec)
+    pcli.probe_output_dir(args.out)
     pcli.available("matplotlib", "for the report's plots")
     if learned:
         pcli.available("stable_baselines3", f"to run {learned[0]}")

@@ -13,7 +13,6 @@ from typing import Any
 
 import numba as nb
 import numpy as np
-from scipy import signal
 
 from pendubot_gym.dynamics import checks, kernel
 from pendubot_gym.dynamics.friction import validate_coefficients
@@ -81,6 +80,10 @@ class DerivativeFilter:
             raise ValueError(f"velocity_filter.wc must be > 0 rad/s, got {self.wc!r}")
         if not (np.isfinite(self.zeta) and self.zeta > 0):
             raise ValueError(f"velocity_filter.zeta must be > 0, got {self.zeta!r}")
+        # scipy.signal loads in about a second (scipy.stats with it): imported when a filter is
+        # discretised, not with every env, so a command checks an env's arguments in well under 2 s
+        from scipy import signal
+
         wc, zeta = self.wc, self.zeta
         problem = None
         with np.errstate(all="ignore"):

@@ -20,7 +20,17 @@ from types import SimpleNamespace
 import pytest
 
 from pendubot_gym.benchmarks import comparison
-from pendubot_gym.cli import benchmark, compare, evaluate, reproduce_paper, rollout, train
+from pendubot_gym.cli import (
+    benchmark,
+    compare,
+    elbow_friction,
+    evaluate,
+    identify,
+    realaigym_residual,
+    reproduce_paper,
+    rollout,
+    train,
+)
 from pendubot_gym.cli import common as cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,7 +43,8 @@ SCRIPTS = {"train": train, "evaluate": evaluate, "rollout": rollout, "reproduce_
            "benchmark_env": SimpleNamespace(main=lambda argv: benchmark.main(["env", *argv]),
                                             build_parser=benchmark.build_env_parser)}
 PARSERS = {**{name: m.build_parser() for name, m in SCRIPTS.items()}, "compare": compare.build_parser(),
-           "benchmark_startup": benchmark.build_startup_parser()}
+           "benchmark_startup": benchmark.build_startup_parser(), "identify": identify.build_parser(),
+           "elbow_friction": elbow_friction.build_parser(), "realaigym_residual": realaigym_residual.build_parser()}
 
 
 def run_main(main, argv, capsys) -> tuple[int, str]:

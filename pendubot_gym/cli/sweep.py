@@ -36,8 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--storage", default=None,
                         help="Optuna storage: an SQLAlchemy URL (sqlite:///f.db, postgresql://user@host:port/db) "
                              "or journal:<file> (default: sqlite:///<out>/study.db)")
-        sp.add_argument("--out", default=None,
-                        help="artefact folder, one sub-folder per cell (default: runs/sweeps/<study>)")
+        cli.add_out(sp, None, help="artefact folder, one sub-folder per cell (default: runs/sweeps/<study>)")
 
     run = sub.add_parser("run", help="be a worker: enqueue the grid once, pull cells until it is done",
                          formatter_class=cli.HelpFormatter, description="Be a worker of the sweep.")

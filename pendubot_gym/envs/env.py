@@ -396,6 +396,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         # 2 pi an angle past ANGLE_WRAP lost, so that the filter follows (see _measure).
         self._shift = np.zeros(2)
         self._terms = np.zeros(len(REWARD_INFO_KEYS))  # the last step's reward terms (REWARD_KEYS)
+        self._compensating = cfg.elbow_compensation is not None
         self._outcome = _step_outcome_wrap
         if cfg.velocity_filter is not None:
             self._outcome = functools.partial(_step_outcome_wrap_shift, shift=self._shift)
@@ -553,10 +554,11 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
             "friction": self.episode.friction.copy(),
             "params": self.episode.params,
         }
-        if self.config.elbow_compensation is not None:
+        if self._compensating:
             info["elbow_compensation"] = self._compensation
-        if reward_terms:  # a step's: the terms the compiled step wrote
-            info.update(zip(REWARD_INFO_KEYS, self._terms.tolist(), strict=True))
+        if reward_terms:  # a step's: the terms the compiled step wrote (the keys: REWARD_INFO_KEYS, tested)
+            (info["reward_height"], info["reward_velocity"], info["reward_torque"], info["reward_upright"],
+             info["reward_diverged"], info["reward_fallen"]) = self._terms.tolist()
         return info
 
 

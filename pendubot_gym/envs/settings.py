@@ -31,12 +31,11 @@ generator in a fixed order, so an env reset with seed ``s`` and a batched env's 
 from __future__ import annotations
 
 import difflib
-import functools
 import inspect
 import math
 import os
 from collections.abc import Callable, Collection, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -415,15 +414,14 @@ def _unknown_arguments(names: Sequence[str], known: Collection[str]) -> UnknownA
     )
 
 
-def _alias(group: str, name: str) -> functools.cached_property:
-    """``EnvConfig.<argument>``: the group's setting read under its argument's name (looked up
-    once, then an ordinary attribute: the step reads these)."""
+#: The fields of a group that read back under another name than their argument's.
+_RENAMED = {"reward_weights": "weights"}
 
-    def read(self: EnvConfig) -> Any:
-        return getattr(getattr(self, group), name)
 
-    read.__doc__ = f"``{group}.{name}``."
-    return functools.cached_property(read)
+def _view() -> Any:
+    """A field of :class:`EnvConfig` that repeats a group's setting under its argument's name, set
+    from the group at construction (a plain attribute: the step reads these)."""
+    return field(init=False, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
@@ -451,28 +449,34 @@ class EnvConfig:
     actuator: ActuatorSettings
     randomization: Randomization | None = None
 
-    # each setting under its argument's name
-    params = _alias("plant", "params")
-    friction = _alias("plant", "friction")
-    control_dt = _alias("plant", "control_dt")
-    sim_dt = _alias("plant", "sim_dt")
-    max_velocity = _alias("plant", "max_velocity")
-    initial_state = _alias("task", "initial_state")
-    init_noise = _alias("task", "init_noise")
-    upright_region = _alias("task", "upright_region")
-    fall_limits = _alias("task", "fall_limits")
-    terminate_on_fall = _alias("task", "terminate_on_fall")
-    reward_weights = _alias("reward", "weights")
-    measurement_noise = _alias("sensors", "measurement_noise")
-    velocity_filter = _alias("sensors", "velocity_filter")
-    delay = _alias("sensors", "delay")
-    observe_friction = _alias("sensors", "observe_friction")
-    torque_limit = _alias("actuator", "torque_limit")
-    torque_noise = _alias("actuator", "torque_noise")
-    torque_response = _alias("actuator", "torque_response")
-    actuation_delay = _alias("actuator", "actuation_delay")
-    torque_pulses = _alias("actuator", "torque_pulses")
-    elbow_compensation = _alias("actuator", "elbow_compensation")
+    # each setting under its argument's name (config.torque_limit is config.actuator.torque_limit)
+    params: PendubotParams = _view()
+    friction: np.ndarray = _view()
+    control_dt: float = _view()
+    sim_dt: float = _view()
+    max_velocity: float = _view()
+    initial_state: np.ndarray = _view()
+    init_noise: np.ndarray = _view()
+    upright_region: np.ndarray = _view()
+    fall_limits: np.ndarray = _view()
+    terminate_on_fall: bool = _view()
+    reward_weights: np.ndarray = _view()
+    measurement_noise: np.ndarray = _view()
+    velocity_filter: DerivativeFilter | None = _view()
+    delay: int = _view()
+    observe_friction: bool = _view()
+    torque_limit: float = _view()
+    torque_noise: float = _view()
+    torque_response: float | None = _view()
+    actuation_delay: float = _view()
+    torque_pulses: np.ndarray = _view()
+    elbow_compensation: tuple[np.ndarray, bool] | None = _view()
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if not f.init:
+                group = getattr(self, ARGUMENTS[f.name])
+                object.__setattr__(self, f.name, getattr(group, _RENAMED.get(f.name, f.name)))
 
     @classmethod
     def from_kwargs(cls, env_arguments: Collection[str] = (), /, **kwargs: Any) -> EnvConfig:
@@ -515,16 +519,16 @@ class EnvConfig:
         hint = ("soften the friction (smaller g1 g2 + g4 g5 + g6), use larger inertias or a shorter control_dt "
                 f"(at most kernel.MAX_SUBSTEPS = {kernel.MAX_SUBSTEPS} substeps)")
         if self.randomization is None:
-            plants, field = [(plant.params, plant.friction)], "friction and params"
+            plants, what = [(plant.params, plant.friction)], "friction and params"
         else:
             plants = self.randomization.check(plant.params, plant.friction)
-            field = "randomize (at the ends of its ranges)"
+            what = "randomize (at the ends of its ranges)"
         for params, friction in plants:
             p = _model(params, friction, "params" if self.randomization is None else "randomize.params")
             try:
                 kernel.substeps_for(p, plant.control_dt, plant.sim_dt, limit=kernel.MAX_SUBSTEPS)
             except ValueError as exc:
-                raise ValueError(f"{field}: {exc}: {hint}") from None
+                raise ValueError(f"{what}: {exc}: {hint}") from None
 
     def sample_episode(self, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> Episode:
         """Draw one episode. Order of draws: randomisation (unless ``options`` fix both friction
@@ -595,7 +599,7 @@ class EnvConfig:
 MIN_MASS_MATRIX_CONDITION = 1e-9
 
 
-def _model(params: PendubotParams, friction: np.ndarray, field: str) -> np.ndarray:
+def _model(params: PendubotParams, friction: np.ndarray, name: str) -> np.ndarray:
     """The kernel's model vector of a plant, checked: ``th1..th5`` finite and > 0, the mass matrix
     well enough conditioned (:data:`MIN_MASS_MATRIX_CONDITION`) and the height's normaliser finite."""
     try:
@@ -608,7 +612,7 @@ def _model(params: PendubotParams, friction: np.ndarray, field: str) -> np.ndarr
               and math.isfinite(theta[3] + theta[4]) and ratio >= MIN_MASS_MATRIX_CONDITION)
     if not ok:
         raise ValueError(
-            f"{field}: the lumped parameters th1..th5 = {theta.tolist()} are not a usable plant (each must be finite "
+            f"{name}: the lumped parameters th1..th5 = {theta.tolist()} are not a usable plant (each must be finite "
             f"and > 0, th1 th2 and th4 + th5 finite, 1 - th3^2 / (th1 th2) >= {MIN_MASS_MATRIX_CONDITION:g})"
         )
     return kernel.model_vector(theta, friction, params.rotor)  # rotors only add a PSD part to M

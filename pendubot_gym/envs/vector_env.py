@@ -696,14 +696,13 @@ class PendubotVectorEnv(VectorEnv):
         }
         if self.config.elbow_compensation is not None:
             infos["elbow_compensation"] = self._compensation.copy()
-        for key in list(infos):
-            infos[f"_{key}"] = np.ones(n, dtype=bool)
         if restart is not None:  # restarted sub-envs: reward 0, so every term 0
             terms[restart] = 0.0
-        masks = np.ones((len(REWARD_INFO_KEYS), n), dtype=bool)
-        for j, key in enumerate(REWARD_INFO_KEYS):
-            infos[key] = terms[:, j]
-            infos[f"_{key}"] = masks[j]
+        infos.update(zip(REWARD_INFO_KEYS, terms.T, strict=True))
+        # every key's mask a row of one block, filled in C (np.ones costs a Python call per array)
+        masks = np.empty((len(infos), n), dtype=bool)
+        masks.fill(True)
+        infos.update(zip([f"_{key}" for key in infos], masks, strict=True))
         if any_diverged:
             divergence = np.full(n, None, dtype=object)
             for i in np.flatnonzero(diverged):

@@ -50,7 +50,7 @@ COMMANDS: dict[str, Command] = {
                      _ONE_THREAD),
     "identify": Command("identify", "identify a rig from recordings: a model file and a report"),
     "rollout": Command("rollout", "one episode of a policy: what happened, and a picture of it"),
-    "reproduce-paper": Command("reproduce_paper", "the seed paper's section V on the env: figures, results.json"),
+    "reproduce-paper": Command("reproduce_paper", "the paper's section V on the env: figures, results.json"),
     "elbow-friction": Command("elbow_friction", "friction on the passive joint: the study, results.json, figures"),
     "realaigym": Command("realaigym", "RealAIGym's pendubot protocols: score their CSVs, benchmark a policy"),
     "realaigym-optimize": Command("realaigym_optimize", "optimise a swing-up for RealAIGym's leaderboard, "

@@ -1,4 +1,4 @@
-"""The figures of ``scripts/reproduce_paper.py``: the seed paper's four claims on our env
+"""The figures of ``scripts/reproduce_paper.py``: the paper's four claims on our env
 (:mod:`pendubot_gym.benchmarks.paper`) and the summary of the control-period sweep and the
 elbow friction."""
 

@@ -298,6 +298,7 @@ class Actuator:
         self.limit = limit
         self.memory = memory
         self.clip_always = clip == "always"
+        self._scalar_limit = np.ndim(limit) == 0
         self._one = None if k is None or not exact_at_one else np.asarray(k) == 1.0
         self.tau = np.zeros(shape)  # the response's state (memory "command") or the last applied torque
 
@@ -308,29 +309,36 @@ class Actuator:
         else:
             self.tau[rows] = 0.0
 
-    def step(self, command: np.ndarray, noise: np.ndarray | None = None, rows: Any = None) -> np.ndarray:
-        """The torque applied this step for ``command`` (a new array): response, then ``noise``
-        (scaled, N m; ``None``: none) on ``rows`` only (default all), then the limit."""
+    def step(self, command: np.ndarray, noise: np.ndarray | None = None, rows: Any = None,
+             out: np.ndarray | None = None) -> np.ndarray:
+        """The torque applied this step for ``command``: response, then ``noise`` (scaled, N m;
+        ``None``: none) on ``rows`` only (default all), then the limit; written to ``out`` when
+        given (the batched env's buffer: no array beyond the formulas'), else a new array."""
         if self.k is None:
-            tau = np.array(command, dtype=np.float64)
+            tau = command
         else:
             tau = respond(self.tau, command, self.k)
             if self._one is not None:
                 tau = np.where(self._one, command, tau)
         if self.memory == "command":
             self.tau[...] = tau
+            tau = self.tau
+        if out is None:
+            out = np.array(tau, dtype=np.float64)
+        else:
+            out[...] = tau
         if noise is not None:
             sel = slice(None) if rows is None else rows
             if self.clip_always:
-                tau[sel] = tau[sel] + noise
+                out[sel] = out[sel] + noise
             else:
-                limit = self.limit if np.ndim(self.limit) == 0 else np.asarray(self.limit)[sel]
-                tau[sel] = noisy_torque(tau[sel], noise, limit)
+                limit = self.limit if self._scalar_limit else self.limit[sel]
+                out[sel] = noisy_torque(out[sel], noise, limit)
         if self.clip_always:
-            tau = noisy_torque(tau, None, self.limit)
+            out[...] = noisy_torque(out, None, self.limit)
         if self.memory == "applied":
-            self.tau[...] = tau
-        return tau
+            self.tau[...] = out
+        return out
 
     def applied(self, tau: np.ndarray) -> None:
         """With ``memory="applied"``: the torque that was finally applied (e.g. with a

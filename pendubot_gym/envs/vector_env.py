@@ -353,8 +353,7 @@ class PendubotVectorEnv(VectorEnv):
 
         # the motor: response, noise (restarting sub-envs draw none), limit
         noise = cfg.torque_noise * self._streams.take(stepping, 1)[:, 0] if cfg.torque_noise > 0.0 else None
-        tau = self._applied
-        tau[:] = self._actuator.step(a * cfg.torque_limit, noise, stepping)
+        tau = self._actuator.step(a * cfg.torque_limit, noise, stepping, out=self._applied)
         early = None
         if self._act is not None:  # the torques sent before reach the joints now (see ActuationDelay)
             early, late = self._act.push(tau)

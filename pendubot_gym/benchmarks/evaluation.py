@@ -18,7 +18,8 @@ import gymnasium as gym
 import numpy as np
 
 from pendubot_gym.policies.spec import load_policy
-from pendubot_gym.rollout.loop import Rollout, run_lockstep, success_and_time
+from pendubot_gym.rollout.batch import LockstepEnvs
+from pendubot_gym.rollout.loop import Rollout, run_batch, run_lockstep, success_and_time
 
 __all__ = ["evaluate", "run_episodes", "record_video", "load_for_env"]
 
@@ -83,15 +84,11 @@ def record_video(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[st
     env = RecordVideo(gym.make(env_id, render_mode="rgb_array", **env_kwargs), folder,
                       episode_trigger=lambda _: True, name_prefix=env_id.split("/")[-1], disable_logger=True)
     try:
-        for s in seeds:
-            obs, _ = env.reset(seed=s)
-            policy.reset()
-            state, start, done = None, np.ones(1, dtype=bool), False
-            while not done:
-                action, state = policy.predict(obs[None], state=state, episode_start=start, deterministic=True)
-                start = np.zeros(1, dtype=bool)
-                obs, _, terminated, truncated, _ = env.step(np.asarray(action, dtype=np.float32).reshape(1))
-                done = terminated or truncated
+        n_steps = env.spec.max_episode_steps if env.spec is not None else None
+        if n_steps is None:
+            raise ValueError(f"{env_id}: a video needs episodes of a bounded length (max_episode_steps)")
+        for s in seeds:  # one episode after the other on the recording env, each to its end
+            run_batch(LockstepEnvs(lambda: env, [s], [None]), policy, int(n_steps))
     finally:
         env.close()
     return folder

@@ -55,6 +55,6 @@ as_db_user "$bin/initdb" -D "$dir/data" -A trust -U postgres --no-sync >"$dir/in
     || { cat "$dir/initdb.log" >&2; exit 1; }
 # the socket in DIR, TCP on the loopback only, fsync off (a test database: speed over durability)
 as_db_user "$bin/pg_ctl" -D "$dir/data" -l "$dir/server.log" -w -t 60 \
-    -o "-p $port -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=50" start >/dev/null \
+    -o "-p $port -k $dir -c listen_addresses=127.0.0.1 -c fsync=off -c max_connections=300" start >/dev/null \
     || { cat "$dir/server.log" >&2; exit 1; }
 echo "postgresql://postgres@127.0.0.1:$port/postgres"

@@ -77,6 +77,10 @@ def make_storage(url: str, heartbeat: int = 30, grace: int = 120, max_retry: int
         engine_kwargs["connect_args"] = {"timeout": 60}
     else:
         engine_kwargs["pool_pre_ping"] = True  # a long cell outlives idle connections
+        # a worker needs one connection at a time, plus Optuna's heartbeat thread: a small bounded
+        # pool keeps many workers (and the dead connections of killed ones) under the server's limit
+        engine_kwargs["pool_size"] = 2
+        engine_kwargs["max_overflow"] = 2
     for attempt in range(6):
         try:
             with _quiet(optuna):

@@ -192,7 +192,12 @@ def test_shipped_residual_beats_both_leaderboards_as_recorded():
     recorded = json.loads((folder / "evaluation.json").read_text())
     policy = rp.make_policy("models/realaigym_residual_ppo")
     sim = rp.simulation_benchmark(policy)
-    assert sim["score_v2"] == pytest.approx(recorded["simulation_v2"]["score_v2"], abs=1e-9) and sim["score_v2"] > 0.682
+    # The score is a continuous function of a 10 s swing-up driven by a float32 network: torch picks
+    # its matrix kernels by CPU (AVX2, AVX-512), so on another machine than the recording's the
+    # actions differ in their last bits and the score by ~1e-9 relative (seen: 2.5e-9). 1e-6 still
+    # pins the recorded number far below the leaderboard's three digits; the success counts below
+    # are exact on any machine.
+    assert sim["score_v2"] == pytest.approx(recorded["simulation_v2"]["score_v2"], rel=1e-6) and sim["score_v2"] > 0.682
     rob = rp.robustness_benchmark(policy, seed=0)
     assert len(rob.runs) == 722
     assert rob.scores() == pytest.approx(recorded["robustness_v2"]["seed_0"]["scores"], abs=1e-12)

@@ -8,9 +8,10 @@ measurement and actuation delay, pulses, the elbow's compensation, autoreset), t
 comparison's categories (every perturbation, both plants) and its one-env-at-a-time loop, and
 RealAIGym's simulator (every robustness category, its scalar loop, the stepper's restarts). The
 SHA-256 of each result's bytes is stored in ``tests/data/golden_rollout.json``; that file was
-written by ``PYTHONPATH=/work/baseline python tests/golden_rollout.py --old`` on the checkout of
-commit d2c80a8 (the layout before the redesign), and ``tests/test_golden_rollout.py`` recomputes
-the outputs with today's code and compares them bit for bit.
+written by ``PYTHONPATH=<a checkout of commit d2c80a8> python tests/golden_rollout.py --old`` (the
+layout before the redesign), and ``tests/test_golden_rollout.py`` recomputes the outputs with
+today's code and compares them bit for bit. The few digests a fix changed (records of a run after
+it diverged) are in ``tests/data/golden_rollout_fixed.json`` with the reason.
 
 Bit for bit holds because both runs are on the same machine with the same compiled code (numba's
 kernels, numpy, torch): the new loop and pipeline make the same floating-point operations in the
@@ -221,6 +222,8 @@ def _elbow_outputs(m: SimpleNamespace) -> dict[str, str]:
     r = e.run_episodes(lambda env: e.make_policy("paper", env), e.scenario_kwargs(), [2, 3], duration=1.0,
                        options=[{"state": (math.pi / 2, 0.01, 0.0, 0.0)}, None])
     _add(out, "elbow/paper_options", _rollout_fields(r))
+    r = e.run_episodes(Constant(1.0), {**e.scenario_kwargs(), "max_velocity": 4.0}, [0, 1], duration=1.0)
+    _add(out, "elbow/diverging", _rollout_fields(r))
     return out
 
 
@@ -280,6 +283,23 @@ def _comparison_outputs(m: SimpleNamespace) -> dict[str, str]:
             rows = [0, len(cat.runs) - 1]
             success, _ = c.run_loop(policy, cat, plant, rows, n_steps=steps)
             out[f"comparison/{plant_name}/{cat.name}/run_loop"] = digest(np.asarray(success))
+    # whole episodes (successes and their times), and runs that diverge (the records after it)
+    plant = c.PLANTS["eom2015"]
+    env = gym.make(plant.env_id, **plant.env_kwargs)
+    policy = c.load_compare_policy("reference", env, plant.reference_overrides)
+    env.close()
+    cats = c.build_categories(plant, episodes=2, levels=2, repeats=1, only=("nominal", "torque_noise", "balance"))
+    for name, res in c.run_categories(policy, cats, plant, keep=10 ** 6).items():
+        _add(out, f"comparison/eom2015_full/{name}", _category_fields(res))
+    fast = {"max_velocity": 6.0}
+    cats = [c.Category("nominal", "", [c.Run(0.0, 5, env_kwargs=fast), c.Run(0.0, 6)]),
+            c.Category("torque_noise", "", [c.Run(0.5, 7, env_kwargs=fast, perturb={"torque_noise": 0.5})]),
+            c.Category("balance", "", [c.Run(0.0, 8, env_kwargs={**c.BALANCE_KWARGS, **fast})], task="balance")]
+    for name, res in c.run_categories(Constant(1.0), cats, plant, n_steps=300, keep=10 ** 6).items():
+        _add(out, f"comparison/diverging/{name}", _category_fields(res))
+        success, _ = c.run_loop(Constant(1.0), [cat for cat in cats if cat.name == name][0], plant,
+                                range(len(res.runs)), n_steps=300)
+        out[f"comparison/diverging/{name}/run_loop"] = digest(np.asarray(success))
     return out
 
 

@@ -15,12 +15,18 @@ import json
 import golden_rollout as golden
 import pytest
 
-GROUPS = ("env", "lockstep", "elbow", "evaluate", "comparison", "realaigym")
+GROUPS = ("env", "lockstep", "elbow", "evaluate", pytest.param("comparison", marks=pytest.mark.slow),
+          pytest.param("realaigym", marks=pytest.mark.slow))
 
 
 @pytest.fixture(scope="module")
 def stored() -> dict[str, str]:
-    return json.loads(golden.GOLDEN.read_text())
+    """The old code's digests, with the few a fix changed replaced by the new code's (each of
+    them listed with the reason in ``tests/data/golden_rollout_fixed.json``)."""
+    old = json.loads(golden.GOLDEN.read_text())
+    fixed = json.loads((golden.GOLDEN.parent / "golden_rollout_fixed.json").read_text())
+    assert set(fixed["digests"]) <= set(old) and fixed["why"]
+    return {**old, **fixed["digests"]}
 
 
 @pytest.mark.parametrize("group", GROUPS)

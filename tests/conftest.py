@@ -16,14 +16,20 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 
 class _NoFriction:
-    """A config whose friction, randomisation and episode draw must not be touched."""
+    """A config whose friction, randomisation and episode draw must not be touched (neither
+    under their own names nor in the plant's group of settings)."""
 
-    def __init__(self, config):
+    def __init__(self, config, where="env.config", forbidden=(
+            "friction", "randomization", "sample_episode", "friction_observation")):
         self._config = config
+        self._where = where
+        self._forbidden = forbidden
 
     def __getattr__(self, name):
-        if name in ("friction", "randomization", "sample_episode", "friction_observation"):
-            raise AssertionError(f"the policy read env.config.{name}")
+        if name in self._forbidden:
+            raise AssertionError(f"the policy read {self._where}.{name}")
+        if name == "plant":
+            return _NoFriction(self._config.plant, "env.config.plant", ("friction", "model"))
         return getattr(self._config, name)
 
 

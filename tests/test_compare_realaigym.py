@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
+from golden_json import without_keys
 
 from pendubot_gym.benchmarks import comparison
+from pendubot_gym.benchmarks.realaigym import evaluation
 from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 from pendubot_gym.benchmarks.realaigym import protocol as rp
+from pendubot_gym.benchmarks.realaigym.evaluation import DEFAULT_POLICIES
+from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli import compare
-from pendubot_gym.reporting import realaigym as rr
 
 SHIPPED = "models/realaigym_trajopt_tvlqr"
 
@@ -30,7 +34,7 @@ def no_runs(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("a benchmark ran before the input was checked")
 
-    monkeypatch.setattr(rr, "evaluate", refuse)
+    monkeypatch.setattr(evaluation, "evaluate", refuse)
     monkeypatch.setattr(compare, "warm_up", refuse)
     monkeypatch.setattr(comparison, "evaluate_policy", refuse)
 
@@ -56,17 +60,23 @@ def test_unknown_protocol_names_the_choices(capsys, no_runs):
 def test_dfki_plant_is_allowed_and_defaults_are_the_shipped_ones(tmp_path):
     args = compare.build_parser().parse_args(["--protocol", "realaigym-v2", "--plant", "dfki_c1",
                                               "--out", str(tmp_path)])
-    assert compare.validate(args) == list(rr.DEFAULT_POLICIES)
-    assert set(args.built_policies) == set(rr.DEFAULT_POLICIES)
+    assert compare.validate(args) == list(DEFAULT_POLICIES)
+    assert set(args.built_policies) == set(DEFAULT_POLICIES)
     assert compare.build_parser().parse_args([]).protocol == "project"  # the default stays the project's
 
 
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """The folder ``compare --protocol realaigym-v2 --quick`` wrote for the shipped tracker."""
+    out = tmp_path_factory.mktemp("realaigym") / "rep"
+    assert cli.run(compare.main, ["--protocol", "realaigym-v2", "--quick", "--no-progress", "--policies", SHIPPED,
+                                  "--out", str(out)], prog="compare.py") == 0
+    return out
+
+
 @pytest.mark.slow
-def test_quick_report_puts_ours_beside_the_published_rows(tmp_path, capsys):
-    out = tmp_path / "rep"
-    code, err = run_main(["--protocol", "realaigym-v2", "--quick", "--no-progress", "--policies", SHIPPED,
-                          "--out", str(out)], capsys)
-    assert code == 0, err
+def test_quick_report_puts_ours_beside_the_published_rows(quick_run):
+    out = quick_run
     md = (out / "report.md").read_text()
     js = json.loads((out / "results.json").read_text())
     ours = js["policies"][SHIPPED]
@@ -82,6 +92,24 @@ def test_quick_report_puts_ours_beside_the_published_rows(tmp_path, capsys):
     assert lc["policy"] == SHIPPED and lc["loop_runs"] == len(rp.CATEGORIES) and lc["same_success"] is True
     assert "the same successes as the batch" in md
     assert "--protocol realaigym-v2 --quick" in md  # the command that made it
+
+
+#: The results.json of the quick run above, as the command writes it (numbers, layout, key order).
+GOLDEN = Path(__file__).parent / "data" / "realaigym_quick_results.json"
+#: What moves from run to run: wall times, the --out path in the command.
+_TIMING_KEYS = {"wall_s", "robustness_wall_s", "loop_s", "loop_per_run_ms", "batched_s", "batched_per_run_ms",
+                "loop_estimate_full_s", "ratio", "command"}
+
+
+@pytest.mark.slow
+def test_quick_results_json_is_the_golden_file_but_for_timings(quick_run):
+    text = (quick_run / "results.json").read_text()
+    ours, golden = (without_keys(json.loads(t), _TIMING_KEYS) for t in (text, GOLDEN.read_text()))
+    assert ours == golden and json.dumps(ours) == json.dumps(golden)  # the numbers and the layout
+    for raw in (text, GOLDEN.read_text()):  # and the typed results read back to the same bytes
+        back = RealAIGymResults.from_json(json.loads(raw))
+        assert json.dumps(back.to_json(), indent=2, default=float) + "\n" == raw
+    assert back.policies[SHIPPED].robustness_levels["u_noise"][0].runs >= 1
 
 
 def test_loop_check_detects_a_different_success():

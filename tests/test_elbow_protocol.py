@@ -8,6 +8,7 @@ import argparse
 import gymnasium as gym
 import numpy as np
 import pytest
+from comparison_fakes import category, level, policy, results
 
 import pendubot_gym  # noqa: F401
 from agents.dfki_friction import HARDWARE
@@ -65,11 +66,11 @@ def test_the_extended_reference_and_its_hybrid_run_on_dfki_c1_only():
 def _fake_data():
     levels = []
     for sub in ("shoulder (all)", "viscous g6"):
-        levels += [{"sub": sub, "level": s, "runs": 1, "success": float(s < 1)} for s in (0.0, 1.0, 2.0)]
+        levels += [level(sub, s, 1, float(s < 1)) for s in (0.0, 1.0, 2.0)]
     for sub, top, _ in proto.ELBOW_SWEEPS:
-        levels += [{"sub": sub, "level": s, "runs": 5, "success": 1.0 - s / top} for s in np.linspace(0, top, 4)]
-    pol = {"tasks": ["swing_up"], "categories": {"nominal": {"success": 1.0}, "friction": {"levels": levels}}}
-    return {"plant": "dfki_c1", "policies": {"reference": pol, "reference:extended": pol}, "labels": {}}
+        levels += [level(sub, float(s), 5, 1.0 - s / top) for s in np.linspace(0, top, 4)]
+    pol = policy({"nominal": category(1, 1), "friction": category(levels=levels)}, tasks=["swing_up"])
+    return results({"reference": pol, "reference:extended": pol}, plant="dfki_c1")
 
 
 def test_report_draws_the_friction_category_per_sub_parameter_and_the_elbow_figure():
@@ -83,8 +84,7 @@ def test_report_draws_the_friction_category_per_sub_parameter_and_the_elbow_figu
     assert [ln.get_label() for ln in lines] == ["reference", "reference:extended"]
     assert np.allclose(lines[0].get_xdata(), np.linspace(0, 0.3, 4))
     assert "0-0.3 N m" in caption2
-    assert report.elbow_coulomb_figure({"plant": "x", "policies": {}, "labels": {}}) is None
-    row = report.summary_rows({"plant": "x", "labels": {}, "policies": {"p": {
-        "tasks": ["swing_up"], "categories": {"nominal": {"success": 1.0, "runs": 2, "successes": 2},
-                                              "hardware_friction": {"success": 0.5, "runs": 2, "successes": 1}}}}})[0]
+    assert report.elbow_coulomb_figure(results({}, plant="x")) is None
+    row = report.summary_rows(results({"p": policy({"nominal": category(2, 2), "hardware_friction": category(1, 2)},
+                                                   tasks=["swing_up"])}, plant="x"))[0]
     assert row["hardware_success"] == 0.5 and row["hardware_count"] == "1/2"

@@ -11,6 +11,7 @@ import pytest
 
 import pendubot_gym  # noqa: F401
 from pendubot_gym.benchmarks import comparison as proto
+from pendubot_gym.benchmarks.records import to_json_dict
 
 PLANT = proto.PLANTS["eom2015"]
 STEPS = 150
@@ -165,11 +166,11 @@ def test_policy_tasks_reads_the_training_id(tmp_path):
 
 def test_describe_category_counts_runs_and_levels():
     cats = {c.name: proto.describe_category(c) for c in _categories()}
-    assert cats["velocity_noise"]["levels"] == "3" and cats["velocity_noise"]["runs_per_level"] == "2"
-    assert cats["model"]["levels"] == "5 × 3" and cats["model"]["runs"] == 15 and cats["model"]["one_run_per_level"]
-    assert cats["nominal"]["levels"] == "1" and cats["nominal"]["runs_per_level"] == "3"
-    assert cats["pulses"]["levels"] == "2 random draws"
-    assert "more than 50 %" in cats["torque_noise"]["score"]
+    assert cats["velocity_noise"].levels == "3" and cats["velocity_noise"].runs_per_level == "2"
+    assert cats["model"].levels == "5 × 3" and cats["model"].runs == 15 and cats["model"].one_run_per_level
+    assert cats["nominal"].levels == "1" and cats["nominal"].runs_per_level == "3"
+    assert cats["pulses"].levels == "2 random draws"
+    assert "more than 50 %" in cats["torque_noise"].score
     assert "{" not in PLANT.describe() and "10 ms" in PLANT.describe()
 
 
@@ -187,6 +188,7 @@ def test_same_seed_same_table_and_seed_matters():
     for name in only:
         np.testing.assert_array_equal(a[name].states, b[name].states)
         np.testing.assert_array_equal(a[name].metrics["energy"], b[name].metrics["energy"])
+    sa, sb = to_json_dict(sa), to_json_dict(sb)
     strip = [("categories", c, k) for c in only for k in ("wall_time_s",)]
     for _, c, k in strip:
         sa["categories"][c].pop(k)
@@ -255,8 +257,7 @@ def test_paper_vs_learner_sentences_follow_the_numbers():
     rows = {"reference": row(0.9, 2.0, 1.0), "models/a": row(1.0, 1.2, 9.0), "models/b": row(0.5, 1.0, 9.0)}
     cats = {"reference": {"model": 0.5, "pulses": 0.1, "delay": 0.2}, "models/a": {"model": 0.7, "pulses": 0.1,
                                                                                    "delay": 0.0}}
-    pols = {p: {"categories": {c: {"score": v} for c, v in cs.items()}} for p, cs in cats.items()}
-    out = " ".join(_paper_vs_learner(rows, pols, {"pure learner": ["models/a", "models/b"]},
+    out = " ".join(_paper_vs_learner(rows, cats, {"pure learner": ["models/a", "models/b"]},
                                      {"models/a": 0.4, "models/b": 0.9}))
     assert "best pure learner (`models/a`)" in out  # highest nominal success wins over robustness
     assert "nominal success 90 % vs 100 %" in out and "limit cycle at the top 1 vs 9 mrad" in out
@@ -275,4 +276,4 @@ def test_held_marks_failures_on_a_speed_bound_only():
     assert np.abs(res.states[0, -200:, 3]).max() > 1.0  # a speed out of the box
     rows = res.level_table(0.5)
     assert rows[0]["held"] == 1.0 and rows[0]["success"] == 0.0
-    assert proto.summarize({"torque_noise": res})["categories"]["torque_noise"]["held"] == 2
+    assert proto.summarize({"torque_noise": res}).categories["torque_noise"].held == 2

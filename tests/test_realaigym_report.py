@@ -2,22 +2,26 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 from pendubot_gym.benchmarks.realaigym import leaderboard as lb
+from pendubot_gym.benchmarks.realaigym.evaluation import evaluate
+from pendubot_gym.benchmarks.realaigym.results import RobustnessScores
 from pendubot_gym.reporting import realaigym as rr
 
 
 def test_report_puts_ours_beside_the_published_rows(tmp_path):
-    data = rr.evaluate(["models/realaigym_trajopt_tvlqr"], robustness=False)
+    data = evaluate(["models/realaigym_trajopt_tvlqr"], robustness=False)
     # a robustness entry as RobustnessResult.scores() gives it, to check the second table
-    data["policies"]["models/realaigym_trajopt_tvlqr"].update(
-        robustness={"model": 0.5, "measurement_noise": 0.25, "u_noise": 1.0, "u_responsiveness": 1.0,
-                    "delay": 0.75, "perturbation": 0.5, "overall": 0.6666}, complete=False, robustness_runs=701,
-        robustness_wall_s=5.0)
+    entry = data.policies["models/realaigym_trajopt_tvlqr"]
+    data.policies["models/realaigym_trajopt_tvlqr"] = dataclasses.replace(
+        entry, robustness=RobustnessScores(model=0.5, measurement_noise=0.25, u_noise=1.0, u_responsiveness=1.0,
+                                           delay=0.75, perturbation=0.5, overall=0.6666),
+        complete=False, robustness_runs=701, robustness_wall_s=5.0)
     path = rr.write_report(data, tmp_path / "rep", command="python scripts/compare.py --protocol realaigym-v2")
     md = path.read_text()
-    sim_v2 = data["policies"]["models/realaigym_trajopt_tvlqr"]["simulation"]["score_v2"]
+    sim_v2 = data.policies["models/realaigym_trajopt_tvlqr"].simulation.score_v2
     assert f"| `models/realaigym_trajopt_tvlqr` | ours | **{sim_v2:.3f}** |" in md
     for name, row in lb.SIMULATION_V2.items():
         assert f"| {name} | published | **{row['score']:.3f}** |" in md

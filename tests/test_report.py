@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import json
 import re
+from pathlib import Path
 
 import matplotlib
 import numpy as np
@@ -16,12 +17,20 @@ import pytest
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from comparison_fakes import category, level, policy, results  # noqa: E402
+from golden_json import without_keys  # noqa: E402
 
 from pendubot_gym.benchmarks.comparison import ROBUSTNESS  # noqa: E402
+from pendubot_gym.benchmarks.comparison_results import ComparisonResults, Trajectory  # noqa: E402
 from pendubot_gym.reporting import comparison as rp  # noqa: E402
 
 BALANCE_MODEL = "models/ppo_PendubotBalanceRandomized-v0"
 SWING_MODEL = "models/ppo_PendubotSwingUp-v0"
+#: The results.json of the quick run below, as the command writes it (numbers, layout, key order).
+GOLDEN = Path(__file__).parent / "data" / "compare_quick_results.json"
+#: What moves from run to run: wall times, load averages, the threads' choice, the --out path.
+_TIMING_KEYS = {"wall_time_s", "timing", "batched_s", "batched_per_run_ms", "loop_s", "loop_per_run_ms",
+                "loop_estimate_full_s", "ratio", "load_loop_start", "load_loop_end", "threaded_runs", "command"}
 
 
 @pytest.fixture(scope="module")
@@ -66,16 +75,48 @@ def test_compare_writes_every_file(run):
         assert (out / f).exists(), f
     results = json.loads((out / "results.json").read_text())
     assert set(results["policies"]) == {"reference", SWING_MODEL, BALANCE_MODEL}
-    assert data["speedup"][0]["same_success"]
+    assert data.speedup[0].same_success
     assert "The paper's controller (`reference`) against the best pure learner (`models/ppo_PendubotSwingUp-v0`)" \
         in report
 
 
+def test_results_json_is_the_golden_file_but_for_timings(run):
+    _, out, _ = run
+    ours, golden = (without_keys(json.loads(p.read_text()), _TIMING_KEYS) for p in (out / "results.json", GOLDEN))
+    assert ours == golden  # every number the same, to the last bit
+    assert json.dumps(ours) == json.dumps(golden)  # and every key in the same place
+
+
+def test_results_json_reads_back_to_the_same_bytes(run):
+    data, out, _ = run
+    for text in ((out / "results.json").read_text(), GOLDEN.read_text()):
+        back = ComparisonResults.from_json(json.loads(text))
+        assert json.dumps(back.to_json(), indent=1, default=float) == text
+    assert json.dumps(data.to_json(), indent=1, default=float) == (out / "results.json").read_text()
+    assert back.policies[BALANCE_MODEL].tasks == ("balance",) and back.policies["reference"].categories[
+        "velocity_noise"].levels[0].passed is not None
+
+
+def test_results_json_errors_name_the_field():
+    good = json.loads(GOLDEN.read_text())
+    bad = json.loads(GOLDEN.read_text())
+    del bad["policies"]["reference"]["categories"]["nominal"]["runs"]
+    with pytest.raises(ValueError, match=r"^policies\.reference\.categories\.nominal\.runs: missing"):
+        ComparisonResults.from_json(bad)
+    bad = json.loads(GOLDEN.read_text())
+    bad["speedup"][0]["runs"] = "many"
+    with pytest.raises(ValueError, match=r"speedup\[0\]\.runs: expected int, got 'many'"):
+        ComparisonResults.from_json(bad)
+    bad = {**good, "extra": 1}
+    with pytest.raises(ValueError, match="unknown field.*extra"):
+        ComparisonResults.from_json(bad)
+
+
 def test_balance_model_is_not_ranked_on_the_swing_up(run):
     data, out, report = run
-    cats = data["policies"][BALANCE_MODEL]["categories"]
+    cats = data.policies[BALANCE_MODEL].categories
     assert set(cats) == {"balance", "balance_friction_randomized"}  # never run on a swing-up category
-    assert data["policies"][BALANCE_MODEL]["robustness_score"] is None
+    assert data.policies[BALANCE_MODEL].robustness_score is None
     for name in ("summary.csv", "robustness.csv", "robustness_success.csv"):
         policies = [r["policy"] for r in csv.DictReader((out / name).open())]
         assert BALANCE_MODEL not in policies and "reference" in policies, name
@@ -117,8 +158,8 @@ def test_sample_sizes_are_shown(run):
             if col in headers:
                 k = headers.index(col)
                 assert all(re.fullmatch(r"\d+/\d+", r[k]) for r in body), (section, col)
-    rows = {r["name"]: r for r in data["categories"]}
-    assert rows["model"]["runs_per_level"] == "1" and rows["velocity_noise"]["runs_per_level"] == "2"
+    rows = {r.name: r for r in data.categories}
+    assert rows["model"].runs_per_level == "1" and rows["velocity_noise"].runs_per_level == "2"
 
 
 def test_appendix_states_measurement_and_load(run):
@@ -130,19 +171,15 @@ def test_appendix_states_measurement_and_load(run):
         assert words in app, words
 
 
-def _synthetic(specs=("a", "b", "c")) -> dict:
+def _synthetic(specs=("a", "b", "c")):
     """Results where every policy has the same per-level successes (the case the old offsets were for)."""
     levels = {
-        "model": [{"sub": s, "level": lv, "runs": 1, "success": float(lv < 1.1)} for s in ("m1 lc1", "I2")
-                  for lv in (0.75, 1.0, 1.25)],
-        "velocity_noise": [{"sub": "", "level": lv, "runs": 10, "success": sc, "passed": sc > 0.5}
-                           for lv, sc in ((0.0, 1.0), (0.25, 0.5), (0.5, 0.0))],
+        "model": [level(s, lv, 1, float(lv < 1.1)) for s in ("m1 lc1", "I2") for lv in (0.75, 1.0, 1.25)],
+        "velocity_noise": [level("", lv, 10, sc, passed=sc > 0.5) for lv, sc in ((0.0, 1.0), (0.25, 0.5), (0.5, 0.0))],
     }
-    pols = {p: {"tasks": ["swing_up", "balance"], "categories": {
-        "nominal": {"successes": 1, "runs": 1, "success": 1.0, "metrics_over_successes": {}, "levels": []},
-        **{c: {"levels": lv, "score": 0.5, "successes": 1, "runs": 2, "success": 0.5} for c, lv in levels.items()}}}
-        for p in specs}
-    return {"plant": "eom2015", "policies": pols, "labels": {}}
+    return results({p: policy({"nominal": category(1, 1),
+                               **{c: category(1, 2, score=0.5, levels=lv) for c, lv in levels.items()}})
+                    for p in specs})
 
 
 def _legend_clear_of_axes(fig) -> None:
@@ -198,8 +235,8 @@ def test_trajectory_lines_break_at_wraps_and_the_legend_covers_nothing(run):
     # a spinning elbow wraps many times
     t = np.linspace(0, 5, 501)
     spin = np.stack([np.full_like(t, -np.pi / 2) + 0.5 * t, 7.0 * t, np.zeros_like(t), np.zeros_like(t)], axis=1)
-    traj = {**data["trajectories"], "spin": {"t": t, "states": spin, "torque": np.zeros_like(t), "seed": 0,
-                                             "success": False}}
+    traj = {**data.trajectories, "spin": Trajectory(t=t, states=spin, torque=np.zeros_like(t), seed=0,
+                                                    success=False)}
     fig = rp.trajectory_figure(traj, "test")
     checked = 0
     for ax in fig.axes:
@@ -226,9 +263,9 @@ def test_every_figure_of_the_run_has_its_legend_outside_the_panels(run):
 
 def test_discussion_says_when_a_category_separates_nothing():
     data = _synthetic()
-    for s in data["policies"].values():
-        s["categories"]["pulses"] = {"levels": [], "score": 0.0, "successes": 0, "runs": 50, "success": 0.0}
+    for s in data.policies.values():
+        s.categories["pulses"] = category(0, 50, score=0.0)
     text = " ".join(rp.discussion(data))
     assert "No policy succeeds in any run of `pulses`" in text and "`model`" not in text.split("No policy")[1]
-    data["policies"]["b"]["categories"]["pulses"]["successes"] = 1
+    data.policies["b"].categories["pulses"] = category(1, 50, success=0.0, score=0.0)
     assert "No policy succeeds" not in " ".join(rp.discussion(data))

@@ -72,6 +72,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.reference import ReferencePolicy
+from pendubot_gym.benchmarks.comparison_results import CategoryDescription, CategorySummary, LevelSummary, PolicySummary
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.friction import PAPER_LIKE, atan_law_coefficients
 from pendubot_gym.dynamics.kernel import NP
@@ -105,6 +106,7 @@ __all__ = [
     "PerturbedBatch",
     "load_compare_policy",
     "evaluate_policy",
+    "summarize",
     "ROBUSTNESS",
 ]
 
@@ -453,7 +455,7 @@ def build_categories(plant: Plant, episodes: int = 100, levels: int = 21, repeat
     return cats
 
 
-def describe_category(category: Category) -> dict[str, Any]:
+def describe_category(category: Category) -> CategoryDescription:
     """A category in words and counts, for the report's categories table: its name, task, what it
     varies, the number of sub-parameters and levels, runs per level, runs, how it is scored and
     how it differs from RealAIGym's v2."""
@@ -476,14 +478,14 @@ def describe_category(category: Category) -> dict[str, Any]:
         levels = f"{len(subs)} × {n_levels}"
     else:
         levels = str(n_levels)
-    return {
-        "name": category.name, "task": category.task.replace("_", "-"), "description": category.description,
-        "sub_parameters": len(subs), "levels": levels,
-        "runs_per_level": "-".join(str(c) for c in (counts[:1] + counts[-1:] if len(counts) > 1 else counts)),
-        "runs": len(category.runs), "score": score,
-        "realaigym": category.realaigym or ("—" if category.name in ROBUSTNESS else "not a v2 category"),
-        "one_run_per_level": counts == [1] and len(per_level) > 1,
-    }
+    return CategoryDescription(
+        name=category.name, task=category.task.replace("_", "-"), description=category.description,
+        sub_parameters=len(subs), levels=levels,
+        runs_per_level="-".join(str(c) for c in (counts[:1] + counts[-1:] if len(counts) > 1 else counts)),
+        runs=len(category.runs), score=score,
+        realaigym=category.realaigym or ("—" if category.name in ROBUSTNESS else "not a v2 category"),
+        one_run_per_level=counts == [1] and len(per_level) > 1,
+    )
 
 
 def policy_tasks(spec: str) -> tuple[str, ...]:
@@ -1002,13 +1004,14 @@ def evaluate_policy(spec: str, plant: Plant, categories: Sequence[Category], n_s
     return {c.name: out[c.name] for c in categories}
 
 
-def summarize(results: dict[str, CategoryResult]) -> dict[str, Any]:
-    """JSON-able numbers of one policy: per category success/score/levels, nominal metrics."""
-    out: dict[str, Any] = {"categories": {}}
+def summarize(results: dict[str, CategoryResult], tasks: Sequence[str] = ("swing_up", "balance")) -> PolicySummary:
+    """One policy's numbers (``tasks``: what it was built for): per category success, score and
+    levels, the metrics over the successful runs, the robustness scores."""
+    cats = {}
     for name, res in results.items():
         ok = res.success
         m = res.metrics
-        mean_ok = {}
+        mean_ok: dict[str, float | None] = {}
         for key, val in m.items():
             if key in ("v2_score",):
                 continue
@@ -1020,25 +1023,22 @@ def summarize(results: dict[str, CategoryResult]) -> dict[str, Any]:
                 v = v[np.isfinite(v)]
                 mean_ok[key] = float(np.median(v) if key in ("time_to_balance", "swing_up_time") else np.mean(v)) \
                     if v.size else None
-        out["categories"][name] = {
-            "runs": int(ok.size),
-            "successes": int(ok.sum()),
-            "success": float(ok.mean()),
-            "score": res.score(),
-            "diverged": int(res.diverged.sum()),
-            "v2_score_mean": float(np.mean(m["v2_score"])),
-            "metrics_over_successes": mean_ok,
-            "levels": res.level_table(0.5 if name in NOISE_CATEGORIES else None),
-            "wall_time_s": res.wall_time,
-            "env_steps": res.env_steps,
-            "threaded_runs": res.threaded_runs,
-        }
-        if res.held is not None:
-            out["categories"][name]["held"] = int(res.held.sum())
-        if res.fell is not None:
-            out["categories"][name]["falls"] = int(res.fell.sum())
-    rob = [out["categories"][c]["score"] for c in ROBUSTNESS if c in out["categories"]]
-    six = [out["categories"][c]["score"] for c in V2_SIX if c in out["categories"]]
-    out["robustness_score"] = float(np.mean(rob)) if rob else None
-    out["robustness_score_v2_six"] = float(np.mean(six)) if six else None
-    return out
+        cats[name] = CategorySummary(
+            runs=int(ok.size),
+            successes=int(ok.sum()),
+            success=float(ok.mean()),
+            score=res.score(),
+            diverged=int(res.diverged.sum()),
+            v2_score_mean=float(np.mean(m["v2_score"])),
+            metrics_over_successes=mean_ok,
+            levels=[LevelSummary(**row) for row in res.level_table(0.5 if name in NOISE_CATEGORIES else None)],
+            wall_time_s=res.wall_time,
+            env_steps=res.env_steps,
+            threaded_runs=res.threaded_runs,
+            held=None if res.held is None else int(res.held.sum()),
+            falls=None if res.fell is None else int(res.fell.sum()),
+        )
+    rob = [cats[c].score for c in ROBUSTNESS if c in cats]
+    six = [cats[c].score for c in V2_SIX if c in cats]
+    return PolicySummary(cats, float(np.mean(rob)) if rob else None, float(np.mean(six)) if six else None,
+                         tuple(tasks))

@@ -23,6 +23,15 @@ from typing import Any
 
 import numpy as np
 
+from pendubot_gym.benchmarks.comparison_results import (
+    ComparisonConfig,
+    ComparisonResults,
+    LoopTime,
+    Speedup,
+    Timing,
+    Trajectory,
+)
+from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults
 from pendubot_gym.cli import common as pcli
 
 #: The repository (model folders are looked up here when not found from the working directory).
@@ -106,7 +115,7 @@ def _load() -> float | None:
 
 
 def machine() -> dict[str, Any]:
-    """What the timings ran on: logical cores, numba's thread count, the torch threads."""
+    """What the timings ran on: ``cores`` (logical), ``numba_threads``, ``torch_threads``."""
     import numba
     import torch
 
@@ -115,7 +124,7 @@ def machine() -> dict[str, Any]:
 
 
 def measure_speedup(spec: str, plant: Any, categories: list[Any], results: dict[str, Any],
-                    loop_runs: int, n_steps: int | None, threads: str = "auto") -> dict[str, Any]:
+                    loop_runs: int, n_steps: int | None, threads: str = "auto") -> Speedup:
     """Batched time of the whole robustness benchmark (measured in the run) against the same runs
     stepped one env at a time: ``loop_runs`` of them, spread over the categories and over each
     category's levels, timed in a loop. The loop's time for all runs is estimated per category
@@ -143,18 +152,18 @@ def measure_speedup(spec: str, plant: Any, categories: list[Any], results: dict[
         loop_s += wall
         n_loop += len(rows)
         estimate += wall / len(rows) * len(c.runs)
-        per_category[c.name] = {"loop_runs": len(rows), "loop_per_run_ms": 1e3 * wall / len(rows), "runs": len(c.runs)}
+        per_category[c.name] = LoopTime(loop_runs=len(rows), loop_per_run_ms=1e3 * wall / len(rows), runs=len(c.runs))
         same &= bool(np.array_equal(success, results[c.name].success[rows]))
-    return {
-        "policy": spec, "plant": plant.name, "runs": total_runs, "env_steps": env_steps,
-        "control_steps": total_runs * (plant.n_steps if n_steps is None else int(n_steps)), "batched_s": batched,
-        "batched_per_run_ms": 1e3 * batched / total_runs, "loop_runs": n_loop, "loop_s": loop_s,
-        "loop_per_run_ms": 1e3 * loop_s / n_loop, "same_success": same, "ratio": estimate / batched,
-        "loop_estimate_full_s": estimate, "per_category": per_category,
-        "substeps": int(round(plant.control_dt / plant.sim_dt)),
-        "threads": threads, "threaded_runs": threaded,
-        "load_loop_start": load_start, "load_loop_end": _load(),
-    }
+    return Speedup(
+        policy=spec, plant=plant.name, runs=total_runs, env_steps=env_steps,
+        control_steps=total_runs * (plant.n_steps if n_steps is None else int(n_steps)), batched_s=batched,
+        batched_per_run_ms=1e3 * batched / total_runs, loop_runs=n_loop, loop_s=loop_s,
+        loop_per_run_ms=1e3 * loop_s / n_loop, same_success=same, ratio=estimate / batched,
+        loop_estimate_full_s=estimate, per_category=per_category,
+        substeps=int(round(plant.control_dt / plant.sim_dt)),
+        threads=threads, threaded_runs=threaded,
+        load_loop_start=load_start, load_loop_end=_load(),
+    )
 
 
 DESCRIPTION = """Compare the project's policies under one seeded protocol and write the report.
@@ -286,36 +295,39 @@ def _validate_realaigym(args: argparse.Namespace) -> list[str]:
             raise pcli.UsageError(f"--{name.replace('_', '-')} does not apply to --protocol realaigym-v2 (its plant, "
                                   "levels, repeats and run length are RealAIGym's)")
     pcli.available("matplotlib", "for the report's plots")
-    from pendubot_gym.reporting import realaigym as rr  # after the checks (cli.common: start-up cost)
+    from pendubot_gym.benchmarks.realaigym import evaluation  # after the checks (cli.common: start-up cost)
 
-    specs = list(args.policies) if args.policies else list(rr.DEFAULT_POLICIES)
+    specs = list(args.policies) if args.policies else list(evaluation.DEFAULT_POLICIES)
     with pcli.user_errors(FileNotFoundError, ValueError):
-        args.built_policies = rr.build_policies(specs)
+        args.built_policies = evaluation.build_policies(specs)
     pcli.output_dir(args.out)
     return specs
 
 
-def _main_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str] | None) -> dict[str, Any]:
+def _main_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str] | None) -> RealAIGymResults:
     """``--protocol realaigym-v2``: both leaderboards v2 on every policy, one report beside the
     published rows (``pendubot_gym.reporting.realaigym``)."""
-    from pendubot_gym.reporting import realaigym as rr  # after the checks (cli.common: start-up cost)
+    # after the checks (cli.common: start-up cost)
+    from pendubot_gym.benchmarks.realaigym import evaluation
+    from pendubot_gym.reporting import realaigym as rr
 
     t0 = time.perf_counter()
-    data = rr.evaluate(args.built_policies, seed=args.seed, parallel=False, progress=not args.no_progress,
-                       sample=2 if args.quick else None,
-                       loop_runs=min(args.loop_runs, 6) if args.quick else args.loop_runs)
-    data["timing"] = {"total_s": time.perf_counter() - t0, **machine()}
-    for spec, e in data["policies"].items():
-        overall = e.get("robustness", {}).get("overall", float("nan"))
-        print(f"{spec}: simulation v2 {e['simulation']['score_v2']:.3f}, robustness v2 {overall:.3f}"
-              f"{' (sample)' if e.get('sampled') else ''} ({e['wall_s']:.1f} s)", flush=True)
+    data = evaluation.evaluate(args.built_policies, seed=args.seed, parallel=False, progress=not args.no_progress,
+                               sample=2 if args.quick else None,
+                               loop_runs=min(args.loop_runs, 6) if args.quick else args.loop_runs)
+    total = time.perf_counter() - t0
+    for spec, e in data.policies.items():
+        overall = float("nan") if e.robustness is None else e.robustness.overall
+        print(f"{spec}: simulation v2 {e.simulation.score_v2:.3f}, robustness v2 {overall:.3f}"
+              f"{' (sample)' if e.sampled else ''} ({e.wall_s:.1f} s)", flush=True)
     command = pcli.quoted(pcli.command_line("compare", argv or []))
     path = rr.write_report(data, args.out, command=command)
-    print(f"wrote {path} ({data['timing']['total_s']:.1f} s)")
-    return data
+    print(f"wrote {path} ({total:.1f} s)")
+    return data.with_command(command)
 
 
-def main(argv: list[str] | None = None) -> dict[str, Any]:
+def main(argv: list[str] | None = None) -> ComparisonResults | RealAIGymResults:
+    """Run the comparison (or ``--protocol realaigym-v2``) and write the report; returns the results."""
     args = build_parser().parse_args(argv)
     if args.protocol == "realaigym-v2":
         specs = validate(args)
@@ -365,17 +377,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             continue
         per_policy[spec] = time.perf_counter() - t0
         raw[spec] = res
-        summaries[spec] = proto.summarize(res)
-        summaries[spec]["tasks"] = list(tasks[spec])
+        summaries[spec] = proto.summarize(res, tasks[spec])
         for name, into in (("nominal", trajectories), ("balance", balance_trajectories)):
             if name in res:
                 r = res[name]
-                into[spec] = {"t": r.t, "states": r.states[0], "torque": r.torque[0], "seed": r.runs[0].seed,
-                              "success": bool(r.success[0])}
-        cs = summaries[spec]["categories"]
-        parts = [f"{c} {cs[c]['successes']}/{cs[c]['runs']}" for c in ("nominal", "balance") if c in cs]
-        if summaries[spec]["robustness_score"] is not None:
-            parts.append(f"robustness {summaries[spec]['robustness_score']:.3f}")
+                into[spec] = Trajectory(t=r.t, states=r.states[0], torque=r.torque[0], seed=r.runs[0].seed,
+                                        success=bool(r.success[0]))
+        cs = summaries[spec].categories
+        parts = [f"{c} {cs[c].count}" for c in ("nominal", "balance") if c in cs]
+        if summaries[spec].robustness_score is not None:
+            parts.append(f"robustness {summaries[spec].robustness_score:.3f}")
         print(f"{spec}: {', '.join(parts)} ({per_policy[spec]:.1f} s)", flush=True)
     total = time.perf_counter() - t_start
     load_end = _load()
@@ -403,27 +414,26 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                      "The reference runs its own design "
                      "`dfki_c1` of configs/reference.yaml (swing-up KE 0.6, KD 0.34, KP 2.6 satisfying "
                      "KD/KE > 2 th1 (th4 + th5) on this plant, dlqr at 2 ms, a supervisor for the heavier arm).")
-    data = {
-        "plant": plant.name,
-        "config": {
-            "command": pcli.quoted(pcli.command_line("compare", argv or [])),
-            "protocol": plant.describe(duration),
-            "env_id": plant.env_id, "env_kwargs": plant.env_kwargs, "duration": duration,
-            "control_dt": plant.control_dt, "sim_dt": plant.sim_dt,
-            "success_rule": (f"true state in upright_region for the last {plant.hold} s, full length, no divergence"
-                             if plant.hold > 0 else "final true state in upright_region, no divergence"),
-            "seed": args.seed, "episodes": args.episodes, "levels": args.levels, "repeats": args.repeats,
-            "pulse_runs": args.pulse_runs, "policies": specs, "notes": notes,
-        },
-        "categories": [proto.describe_category(c) for c in cats],
-        "labels": {c.name: c.label for c in cats},
-        "policies": summaries,
-        "trajectories": trajectories,
-        "balance_trajectories": balance_trajectories,
-        "timing": {"total_s": total, "per_policy_s": per_policy, "load_start": load_start, "load_end": load_end,
-                   **machine()},
-        "speedup": speedup,
-    }
+    data = ComparisonResults(
+        plant=plant.name,
+        config=ComparisonConfig(
+            command=pcli.quoted(pcli.command_line("compare", argv or [])),
+            protocol=plant.describe(duration),
+            env_id=plant.env_id, env_kwargs=plant.env_kwargs, duration=duration,
+            control_dt=plant.control_dt, sim_dt=plant.sim_dt,
+            success_rule=(f"true state in upright_region for the last {plant.hold} s, full length, no divergence"
+                          if plant.hold > 0 else "final true state in upright_region, no divergence"),
+            seed=args.seed, episodes=args.episodes, levels=args.levels, repeats=args.repeats,
+            pulse_runs=args.pulse_runs, policies=specs, notes=notes,
+        ),
+        categories=[proto.describe_category(c) for c in cats],
+        labels={c.name: c.label for c in cats},
+        policies=summaries,
+        trajectories=trajectories,
+        balance_trajectories=balance_trajectories,
+        timing=Timing(total_s=total, per_policy_s=per_policy, load_start=load_start, load_end=load_end, **machine()),
+        speedup=speedup,
+    )
     path = write_report(data, args.out)
     print(f"wrote {path} ({total:.1f} s)")
     return data

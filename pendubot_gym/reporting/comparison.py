@@ -1,10 +1,10 @@
 """Write the comparison report: ``report.md``, ``results.json``, one CSV per table, PNG plots.
 
-:func:`write_report` takes the dict :mod:`pendubot_gym.cli.compare` builds (``plant``,
-``config`` — with ``protocol``, the plant in words —, ``categories`` —
-``protocol.describe_category`` of each —, ``policies`` — ``{spec: protocol.summarize(...)}``
-with the tasks each policy was run on —, ``trajectories``, ``balance_trajectories``,
-``timing``, ``speedup``, ``labels``) and writes everything into one folder.
+:func:`write_report` takes the :class:`~pendubot_gym.benchmarks.comparison_results.ComparisonResults`
+that :mod:`pendubot_gym.cli.compare` builds (the plant, the protocol's settings and words, the
+categories, each policy's summary with the tasks it was run on, the trajectories, the timing and
+the speed-up) and writes everything into one folder; ``results.json`` is its
+:meth:`~pendubot_gym.benchmarks.comparison_results.ComparisonResults.to_json`.
 
 What a reader needs is in ``report.md`` itself: the protocol in words, every table's columns
 defined (:data:`DEFINITIONS`; a test checks every header has one), the sample size of every
@@ -15,6 +15,7 @@ discussion sentences are generated from the numbers only.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -23,6 +24,13 @@ from typing import Any
 import numpy as np
 
 from pendubot_gym.benchmarks.comparison import ELBOW_SWEEPS, NOISE_CATEGORIES, ROBUSTNESS
+from pendubot_gym.benchmarks.comparison_results import (
+    CategorySummary,
+    ComparisonResults,
+    LevelSummary,
+    Trajectory,
+)
+from pendubot_gym.benchmarks.records import to_json_dict
 from pendubot_gym.reporting.figures import pyplot, save
 from pendubot_gym.reporting.tables import columns_of, format_value, markdown_table, write_csv
 from pendubot_gym.rollout.metrics import V2_NORMALISATION, break_at_wraps
@@ -139,47 +147,52 @@ for _c in ROBUSTNESS:
                                "/ runs.")
 
 
-def _count(cat: dict[str, Any] | None) -> str | None:
-    return None if not cat else f"{cat['successes']}/{cat['runs']}"
+def _count(cat: CategorySummary | None) -> str | None:
+    return None if cat is None else cat.count
 
 
-def _tasks(s: dict[str, Any]) -> list[str]:
-    return list(s.get("tasks", ["swing_up", "balance"]))
+def _success(cat: CategorySummary | None) -> float | None:
+    return None if cat is None else cat.success
 
 
-def _swing_up_policies(data: dict[str, Any]) -> list[str]:
-    return [p for p, s in data["policies"].items() if "swing_up" in _tasks(s) and "nominal" in s["categories"]]
+def _swing_up_policies(data: ComparisonResults) -> list[str]:
+    return [p for p, s in data.policies.items() if "swing_up" in s.tasks and "nominal" in s.categories]
 
 
-def summary_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+def _policies_with(data: ComparisonResults, c: str) -> list[str]:
+    """The swing-up policies that ran category ``c``."""
+    return [p for p in _swing_up_policies(data) if c in data.policies[p].categories]
+
+
+def summary_rows(data: ComparisonResults) -> list[dict[str, Any]]:
     """One row per policy built for the swing-up: nominal metrics (over the nominal successes)."""
     rows = []
     for spec in _swing_up_policies(data):
-        s = data["policies"][spec]
-        cats = s["categories"]
-        nom = cats.get("nominal", {})
-        m = nom.get("metrics_over_successes", {})
+        s = data.policies[spec]
+        cats = s.categories
+        nom = cats["nominal"]
+        m = nom.metric
         rows.append({
             "policy": spec,
-            "nominal_success": nom.get("success"),
-            "nominal_count": _count(nom),
-            "randomized_success": cats.get("friction_randomized", {}).get("success"),
+            "nominal_success": nom.success,
+            "nominal_count": nom.count,
+            "randomized_success": _success(cats.get("friction_randomized")),
             "randomized_count": _count(cats.get("friction_randomized")),
-            "hardware_success": cats.get("hardware_friction", {}).get("success"),
+            "hardware_success": _success(cats.get("hardware_friction")),
             "hardware_count": _count(cats.get("hardware_friction")),
-            "time_to_balance": m.get("time_to_balance"),
-            "swing_up_time": m.get("swing_up_time"),
-            "energy": m.get("energy"),
-            "max_torque": m.get("max_torque"),
-            "integrated_torque": m.get("integrated_torque"),
-            "torque_cost": m.get("torque_cost"),
-            "torque_smoothness": m.get("torque_smoothness"),
-            "velocity_cost": m.get("velocity_cost"),
-            "limit_cycle_qa_mrad": _mrad(m.get("limit_cycle_qa")),
-            "limit_cycle_qu_mrad": _mrad(m.get("limit_cycle_qu")),
-            "v2_score": nom.get("v2_score_mean"),
-            "robustness_score": s.get("robustness_score"),
-            "robustness_score_v2_six": s.get("robustness_score_v2_six"),
+            "time_to_balance": m("time_to_balance"),
+            "swing_up_time": m("swing_up_time"),
+            "energy": m("energy"),
+            "max_torque": m("max_torque"),
+            "integrated_torque": m("integrated_torque"),
+            "torque_cost": m("torque_cost"),
+            "torque_smoothness": m("torque_smoothness"),
+            "velocity_cost": m("velocity_cost"),
+            "limit_cycle_qa_mrad": _mrad(m("limit_cycle_qa")),
+            "limit_cycle_qu_mrad": _mrad(m("limit_cycle_qu")),
+            "v2_score": nom.v2_score_mean,
+            "robustness_score": s.robustness_score,
+            "robustness_score_v2_six": s.robustness_score_v2_six,
         })
     return rows
 
@@ -188,31 +201,32 @@ def _mrad(v: float | None) -> float | None:
     return None if v is None else 1e3 * v
 
 
-def robustness_rows(data: dict[str, Any], key: str = "score") -> list[dict[str, Any]]:
+def robustness_rows(data: ComparisonResults, key: str = "score") -> list[dict[str, Any]]:
     """One row per policy run on the robustness benchmark: category scores (``key="score"``),
     successes ``k/N`` (``key="count"``), runs that kept the arm up ``k/N`` (``key="held"``) or
     success fractions (``key="success"``, for the CSV)."""
+    if key not in ("score", "count", "held", "success"):
+        raise ValueError(f"key must be 'score', 'count', 'held' or 'success', got {key!r}")
     rows = []
     for spec in _swing_up_policies(data):
-        s = data["policies"][spec]
-        cats = s["categories"]
-        if not any(c in cats for c in ROBUSTNESS):
+        s = data.policies[spec]
+        cats = {c: s.categories[c] for c in ROBUSTNESS if c in s.categories}
+        if not cats:
             continue
         row: dict[str, Any] = {"policy": spec}
-        for c in ROBUSTNESS:
-            if c in cats:
-                if key == "count":
-                    row[c] = _count(cats[c])
-                elif key == "held":
-                    row[c] = f"{cats[c].get('held', 0)}/{cats[c]['runs']}"
-                else:
-                    row[c] = cats[c][key]
+        for c, cat in cats.items():
+            if key == "count":
+                row[c] = cat.count
+            elif key == "held":
+                row[c] = f"{cat.held or 0}/{cat.runs}"
+            else:
+                row[c] = cat.score if key == "score" else cat.success
         if key == "score":
-            row["mean (7)"] = s.get("robustness_score")
-            row["mean (v2 six)"] = s.get("robustness_score_v2_six")
+            row["mean (7)"] = s.robustness_score
+            row["mean (v2 six)"] = s.robustness_score_v2_six
         elif key in ("count", "held"):
-            ok = sum(cats[c]["successes" if key == "count" else "held"] for c in ROBUSTNESS if c in cats)
-            n = sum(cats[c]["runs"] for c in ROBUSTNESS if c in cats)
+            ok = sum(cat.successes if key == "count" else (cat.held or 0) for cat in cats.values())
+            n = sum(cat.runs for cat in cats.values())
             row["all"] = f"{ok}/{n}"
         else:
             vals = [row[c] for c in ROBUSTNESS if c in row]
@@ -221,38 +235,32 @@ def robustness_rows(data: dict[str, Any], key: str = "score") -> list[dict[str, 
     return rows
 
 
-def balance_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+def balance_rows(data: ComparisonResults) -> list[dict[str, Any]]:
     """One row per policy run on the balance task (metrics over the nominal balance successes)."""
     rows = []
-    for spec, s in data["policies"].items():
-        cats = s["categories"]
-        bal = cats.get("balance")
-        if not bal:
+    for spec, s in data.policies.items():
+        bal = s.categories.get("balance")
+        if bal is None:
             continue
-        rnd = cats.get("balance_friction_randomized", {})
-        m = bal.get("metrics_over_successes", {})
+        rnd = s.categories.get("balance_friction_randomized")
         rows.append({
             "policy": spec,
-            "balance_success": bal.get("success"),
-            "balance_count": _count(bal),
-            "balance_randomized_success": rnd.get("success"),
+            "balance_success": bal.success,
+            "balance_count": bal.count,
+            "balance_randomized_success": _success(rnd),
             "balance_randomized_count": _count(rnd),
-            "falls": f"{bal.get('falls', 0)} / {rnd.get('falls', 0) if rnd else '—'}",
-            "limit_cycle_qa_mrad": _mrad(m.get("limit_cycle_qa")),
-            "limit_cycle_qu_mrad": _mrad(m.get("limit_cycle_qu")),
-            "integrated_torque": m.get("integrated_torque"),
-            "torque_smoothness": m.get("torque_smoothness"),
+            "falls": f"{bal.falls or 0} / {'—' if rnd is None else rnd.falls or 0}",
+            "limit_cycle_qa_mrad": _mrad(bal.metric("limit_cycle_qa")),
+            "limit_cycle_qu_mrad": _mrad(bal.metric("limit_cycle_qu")),
+            "integrated_torque": bal.metric("integrated_torque"),
+            "torque_smoothness": bal.metric("torque_smoothness"),
         })
     return rows
 
 
-def _level_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
-    rows = []
-    for spec, s in data["policies"].items():
-        for c, v in s["categories"].items():
-            for lv in v["levels"]:
-                rows.append({"policy": spec, "category": c, **lv})
-    return rows
+def _level_rows(data: ComparisonResults) -> list[dict[str, Any]]:
+    return [{"policy": spec, "category": c, **to_json_dict(lv)}
+            for spec, s in data.policies.items() for c, v in s.categories.items() for lv in v.levels]
 
 
 # -- plots ------------------------------------------------------------------------------------------
@@ -260,13 +268,13 @@ def _level_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
 _OK, _FAIL, _UP = "#1b7837", "#c51b7d", "#e08214"  # green / magenta / orange (apart for red-green blindness too)
 
 
-def _category_levels(data: dict[str, Any], c: str, specs: list[str]) -> tuple[list[str], dict[str, dict]]:
-    subs: list[str] = []
-    per_policy = {p: data["policies"][p]["categories"].get(c) for p in specs}
-    for v in per_policy.values():
-        for lv in (v or {}).get("levels", []):
-            if lv["sub"] not in subs:
-                subs.append(lv["sub"])
+def _category_levels(data: ComparisonResults, c: str, specs: list[str], scale: float = 1.0
+                     ) -> tuple[list[str], dict[str, list[LevelSummary]]]:
+    """The sub-parameters of category ``c`` in the order met, and each policy's levels (their
+    values times ``scale``)."""
+    per_policy = {p: [dataclasses.replace(lv, level=lv.level * scale) if scale != 1.0 else lv
+                      for lv in data.policies[p].categories[c].levels] for p in specs}
+    subs = list(dict.fromkeys(lv.sub for levels in per_policy.values() for lv in levels))
     return subs, per_policy
 
 
@@ -274,7 +282,7 @@ def _category_levels(data: dict[str, Any], c: str, specs: list[str]) -> tuple[li
 _PLOT_UNITS = {"delay": (1e3, "delay (ms)")}
 
 
-def category_figure(data: dict[str, Any], c: str) -> tuple[Any, str] | None:
+def category_figure(data: ComparisonResults, c: str) -> tuple[Any, str] | None:
     """The figure of robustness category ``c`` and its caption, or None when no policy ran it.
 
     Categories with one run per level: pass/fail marks, one row per policy and one panel per
@@ -282,15 +290,12 @@ def category_figure(data: dict[str, Any], c: str) -> tuple[Any, str] | None:
     fraction of each level, one panel per policy (small multiples, no offsets), with the number
     of runs per point in the title."""
     plt = pyplot()
-    specs = [p for p in _swing_up_policies(data) if c in data["policies"][p]["categories"]]
+    specs = _policies_with(data, c)
     if not specs:
         return None
-    subs, per_policy = _category_levels(data, c, specs)
-    scale, label = _PLOT_UNITS.get(c, (1.0, data.get("labels", {}).get(c, "level")))
-    if scale != 1.0:
-        per_policy = {p: {**v, "levels": [{**lv, "level": lv["level"] * scale} for lv in v["levels"]]}
-                      for p, v in per_policy.items()}
-    runs = sorted({lv["runs"] for v in per_policy.values() for lv in v["levels"]})
+    scale, label = _PLOT_UNITS.get(c, (1.0, data.labels.get(c, "level")))
+    subs, per_policy = _category_levels(data, c, specs, scale)
+    runs = sorted({lv.runs for levels in per_policy.values() for lv in levels})
     if runs == [1]:
         return _pass_fail_figure(plt, data, c, specs, subs, per_policy, label)
     if len(subs) > 1:
@@ -314,11 +319,11 @@ def _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label):
     for ax, sub in zip(flat, subs, strict=False):
         n = set()
         for k, p in enumerate(specs):
-            lv = sorted((r for r in per_policy[p]["levels"] if r["sub"] == sub), key=lambda r: r["level"])
+            lv = sorted((r for r in per_policy[p] if r.sub == sub), key=lambda r: r.level)
             if not lv:
                 continue
-            n.update(r["runs"] for r in lv)
-            ax.plot([r["level"] for r in lv], [r["success"] for r in lv], "o-", color=f"C{k % 10}", ms=3.5, lw=1.0,
+            n.update(r.runs for r in lv)
+            ax.plot([r.level for r in lv], [r.success for r in lv], "o-", color=f"C{k % 10}", ms=3.5, lw=1.0,
                     label=p if sub == subs[0] else None)
         ax.set_ylim(-0.05, 1.05)
         runs = "-".join(str(v) for v in sorted(n))
@@ -329,22 +334,20 @@ def _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label):
     for row in axes:
         row[0].set_ylabel("fraction of the runs", fontsize=8)
     fig.legend(loc="outside lower center", ncol=min(4, len(specs)), fontsize=7, frameon=False)
-    fig.suptitle(f"{c} ({data['plant']}): success against each sub-parameter, every policy", fontsize=10)
+    fig.suptitle(f"{c} ({data.plant}): success against each sub-parameter, every policy", fontsize=10)
     caption = (f"Category `{c}`: the fraction of successful runs at each level of each sub-parameter (panels; runs "
                f"per level in each title), one line per policy")
     return fig, caption
 
 
-def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
+def elbow_coulomb_figure(data: ComparisonResults) -> tuple[Any, str] | None:
     """Success against the elbow's Coulomb friction (the friction category's elbow sweep), every
     swing-up policy on one axes; None when no policy ran it."""
 
     sub = ELBOW_SWEEPS[0][0]
-    specs = [p for p in _swing_up_policies(data) if "friction" in data["policies"][p]["categories"]]
     lines = {}
-    for p in specs:
-        lv = sorted((r for r in data["policies"][p]["categories"]["friction"]["levels"] if r["sub"] == sub),
-                    key=lambda r: r["level"])
+    for p in _policies_with(data, "friction"):
+        lv = sorted((r for r in data.policies[p].categories["friction"].levels if r.sub == sub), key=lambda r: r.level)
         if lv:
             lines[p] = lv
     if not lines:
@@ -356,17 +359,17 @@ def elbow_coulomb_figure(data: dict[str, Any]) -> tuple[Any, str] | None:
     markers, styles = "osD^vPX*", ("-", "--", "-.", ":")
     n = len(lines)
     for k, (p, lv) in enumerate(lines.items()):
-        ax.plot([r["level"] for r in lv], [r["success"] for r in lv], color=f"C{k % 10}",
+        ax.plot([r.level for r in lv], [r.success for r in lv], color=f"C{k % 10}",
                 marker=markers[k % len(markers)], ls=styles[k % len(styles)], mfc="none",
                 ms=4.0 + 6.0 * (n - 1 - k) / max(n - 1, 1), lw=1.2, label=p)
-    runs = "-".join(str(v) for v in sorted({r["runs"] for lv in lines.values() for r in lv}))
+    runs = "-".join(str(v) for v in sorted({r.runs for lv in lines.values() for r in lv}))
     ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m; g5 = 200/pi; the plant's own friction kept)",
                   fontsize=8)
     ax.set_ylabel("fraction of the runs")
     ax.set_ylim(-0.05, 1.05)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    ax.set_title(f"Success against friction on the passive joint ({data['plant']}, {runs} runs per level)", fontsize=10)
+    ax.set_title(f"Success against friction on the passive joint ({data.plant}, {runs} runs per level)", fontsize=10)
     caption = (f"Success against the elbow's Coulomb friction 0-0.3 N m for every swing-up policy ({runs} runs per "
                "level; the friction category's elbow sweep; coinciding policies overlap, each with its own marker "
                "and line style; `levels.csv` has every value)")
@@ -384,10 +387,10 @@ def _pass_fail_figure(plt, data, c, specs, subs, per_policy, label):
         ax.set_visible(False)
     for ax, sub in zip(flat, subs, strict=False):
         for ip, p in enumerate(specs):
-            lv = sorted((r for r in per_policy[p]["levels"] if r["sub"] == sub), key=lambda r: r["level"])
-            x = np.array([r["level"] for r in lv])
-            ok = np.array([r["success"] >= 1.0 for r in lv], dtype=bool)
-            up = np.array([r.get("held", 0.0) >= 1.0 for r in lv], dtype=bool) & ~ok
+            lv = sorted((r for r in per_policy[p] if r.sub == sub), key=lambda r: r.level)
+            x = np.array([r.level for r in lv])
+            ok = np.array([r.success >= 1.0 for r in lv], dtype=bool)
+            up = np.array([(r.held or 0.0) >= 1.0 for r in lv], dtype=bool) & ~ok
             y = np.full(x.size, float(ip))
             ax.plot(x[ok], y[ok], "o", color=_OK, ms=5, ls="none")
             ax.plot(x[up], y[up], "o", mfc="white", mec=_UP, mew=1.3, ms=5, ls="none")
@@ -404,7 +407,7 @@ def _pass_fail_figure(plt, data, c, specs, subs, per_policy, label):
                           label="failure, arm kept up (a speed left the box)"),
                plt.Line2D([], [], marker="x", color=_FAIL, ls="none", mew=1.3, label="failure")]
     fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
-    fig.suptitle(f"{c} ({data['plant']}): one episode per level and policy, each mark one run", fontsize=10)
+    fig.suptitle(f"{c} ({data.plant}): one episode per level and policy, each mark one run", fontsize=10)
     caption = (f"Category `{c}`: every mark is one episode (one run per level and policy): a dot where it "
                "succeeded, an open circle where it failed with both angles in the success box for the final window "
                f"(a speed left the box), a cross where it failed otherwise, against the {label}")
@@ -421,15 +424,15 @@ def _fraction_figure(plt, data, c, specs, per_policy, label, runs):
         ax.set_visible(False)
     noise = c in NOISE_CATEGORIES
     for ax, p in zip(flat, specs, strict=False):
-        lv = sorted(per_policy[p]["levels"], key=lambda r: r["level"])
-        x = np.array([r["level"] for r in lv])
-        y = np.array([r["success"] for r in lv])
+        lv = sorted(per_policy[p], key=lambda r: r.level)
+        x = np.array([r.level for r in lv])
+        y = np.array([r.success for r in lv])
         ax.plot(x, y, "-", color="0.55", lw=0.9)
-        if "held" in lv[0]:
-            h = np.array([r["held"] for r in lv])
+        if lv[0].held is not None:
+            h = np.array([r.held for r in lv])
             ax.plot(x, h, "--", color="C0", lw=1.0, label="arm kept up" if p == specs[0] else None)
         if noise:
-            passed = np.array([bool(r.get("passed")) for r in lv])
+            passed = np.array([bool(r.passed) for r in lv])
             ax.plot(x[passed], y[passed], "o", color=_OK, ms=4.5, ls="none")
             ax.plot(x[~passed], y[~passed], "o", mfc="white", mec=_FAIL, ms=4.5, ls="none")
             ax.axhline(0.5, color="k", lw=0.6, ls=":")
@@ -450,7 +453,7 @@ def _fraction_figure(plt, data, c, specs, per_policy, label, runs):
                    plt.Line2D([], [], color="k", lw=0.6, ls=":", label="50 %"),
                    plt.Line2D([], [], color="C0", lw=1.0, ls="--", label="fraction that kept the arm up")]
         fig.legend(handles=handles, loc="outside lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle(f"{c} ({data['plant']}): fractions of the {n} runs at each level, one panel per policy",
+    fig.suptitle(f"{c} ({data.plant}): fractions of the {n} runs at each level, one panel per policy",
                  fontsize=10)
     caption = (f"Category `{c}`: the fraction of the {n} episodes at each level that succeeded, against the "
                f"{label}, one panel per policy")
@@ -461,7 +464,7 @@ def _fraction_figure(plt, data, c, specs, per_policy, label, runs):
     return fig, caption
 
 
-def trajectory_figure(traj: dict[str, dict[str, Any]], title: str, mrad: bool = False) -> Any:
+def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = False) -> Any:
     """Angles from upright (wrapped to [−π, π), the line broken at each wrap) and the shoulder
     torque of one episode per policy; the legend sits above the panels. ``mrad``: angles in mrad
     on an automatic scale (balancing), else in rad on [−π, π]."""
@@ -469,9 +472,9 @@ def trajectory_figure(traj: dict[str, dict[str, Any]], title: str, mrad: bool = 
     n = len(traj)
     fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.9), squeeze=False, sharex=True, layout="constrained")
     for row, (spec, tr) in enumerate(traj.items()):
-        t = np.asarray(tr["t"])
-        x = np.asarray(tr["states"])
-        u = np.asarray(tr["torque"])
+        t = np.asarray(tr.t)
+        x = np.asarray(tr.states)
+        u = np.asarray(tr.torque)
         ax = axes[row][0]
         for k, (angle, name) in enumerate(((x[:, 0] - np.pi / 2, "qa − π/2"), (x[:, 1], "qu"))):
             tt, yy = break_at_wraps(t, angle)
@@ -482,7 +485,7 @@ def trajectory_figure(traj: dict[str, dict[str, Any]], title: str, mrad: bool = 
             ax.set_ylim(-3.4, 3.4)
             ax.set_yticks([-np.pi, 0, np.pi], ["−π", "0", "π"])
             ax.set_ylabel("rad")
-        ax.set_title(f"{spec}: angles (seed {tr['seed']}, {'success' if tr['success'] else 'failure'})", fontsize=9)
+        ax.set_title(f"{spec}: angles (seed {tr.seed}, {'success' if tr.success else 'failure'})", fontsize=9)
         ax.grid(alpha=0.3)
         ax = axes[row][1]
         ax.plot(t, u, color="C2", lw=0.8)
@@ -496,7 +499,7 @@ def trajectory_figure(traj: dict[str, dict[str, Any]], title: str, mrad: bool = 
     return fig
 
 
-def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
+def _plot_all(data: ComparisonResults, out: Path) -> list[tuple[str, str]]:
     files = []
     for c in ROBUSTNESS:
         made = category_figure(data, c)
@@ -519,7 +522,7 @@ def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
          "Balance task: the first balance episode (seed shown) of each policy: angles from upright in mrad (left, "
          "each panel on its own scale) and the applied shoulder torque (right)", True),
     ):
-        traj = data.get(key) or {}
+        traj = getattr(data, key)
         if traj:
             fig = trajectory_figure(traj, title, mrad)
             save(fig, out / name, dpi=100)
@@ -530,9 +533,10 @@ def _plot_all(data: dict[str, Any], out: Path) -> list[tuple[str, str]]:
 # -- sentences --------------------------------------------------------------------------------------
 
 
-def discussion(data: dict[str, Any]) -> list[str]:
+def discussion(data: ComparisonResults) -> list[str]:
+    """The discussion's sentences, each generated from the numbers of the tables."""
     rows = {r["policy"]: r for r in summary_rows(data)}
-    pols = data["policies"]
+    pols = data.policies
     out = []
 
     def pct(v: float | None) -> str:
@@ -554,7 +558,7 @@ def discussion(data: dict[str, Any]) -> list[str]:
         if failing:
             out.append("Below 50 % nominal success: " + ", ".join(f"`{p}` ({pct(rows[p]['nominal_success'])})"
                                                                  for p in failing) + ".")
-    rob = {p: pols[p].get("robustness_score") for p in rows if pols[p].get("robustness_score") is not None}
+    rob = {p: pols[p].robustness_score for p in rows if pols[p].robustness_score is not None}
     if rob:
         order = sorted(rob, key=rob.get, reverse=True)
         out.append("Robustness score (mean of the seven categories): " +
@@ -563,7 +567,7 @@ def discussion(data: dict[str, Any]) -> list[str]:
         for p in order:
             if not rob[p]:
                 continue
-            cats = {c: pols[p]["categories"][c]["score"] for c in ROBUSTNESS if c in pols[p]["categories"]}
+            cats = {c: pols[p].categories[c].score for c in ROBUSTNESS if c in pols[p].categories}
             worst = min(cats, key=cats.get)
             weakest.setdefault(f"`{worst}` ({cats[worst]:.2f})", []).append(f"`{p}`")
         for w, ps in weakest.items():
@@ -581,17 +585,17 @@ def discussion(data: dict[str, Any]) -> list[str]:
         if a is not None and b is not None:
             out.append(f"At the top the observer-based law leaves a limit cycle of {format_value(a)} mrad in qa, "
                        f"LQR alone {format_value(b)} mrad (nominal successes).")
-    out += _paper_vs_learner(rows, pols, groups, rob)
+    scores = {p: {c: cat.score for c, cat in pols[p].categories.items()} for p in rows}
+    out += _paper_vs_learner(rows, scores, groups, rob)
     for c in ROBUSTNESS:
-        fails = sum(pols[p]["categories"][c]["runs"] - pols[p]["categories"][c]["successes"] for p in rows
-                    if c in pols[p]["categories"])
-        up = sum(pols[p]["categories"][c].get("held", 0) - pols[p]["categories"][c]["successes"] for p in rows
-                 if c in pols[p]["categories"])
+        ran = [pols[p].categories[c] for p in rows if c in pols[p].categories]
+        fails = sum(cat.runs - cat.successes for cat in ran)
+        up = sum((cat.held or 0) - cat.successes for cat in ran)
         if fails and up / fails >= 0.5:
             out.append(f"In `{c}`, {up} of the {fails} failed runs (all policies) kept both angles in the success "
                        f"box for the final {_hold_words(data)}: they failed on a speed leaving the box, not by "
                        "falling.")
-    none = [c for c in ROBUSTNESS if rows and all(pols[p]["categories"].get(c, {}).get("successes", 1) == 0
+    none = [c for c in ROBUSTNESS if rows and all(c in pols[p].categories and pols[p].categories[c].successes == 0
                                                    for p in rows)]
     if none:
         out.append("No policy succeeds in any run of " + ", ".join(f"`{c}`" for c in none) +
@@ -600,7 +604,7 @@ def discussion(data: dict[str, Any]) -> list[str]:
     return out
 
 
-def _balance_sentences(data: dict[str, Any]) -> list[str]:
+def _balance_sentences(data: ComparisonResults) -> list[str]:
     rows = balance_rows(data)
     if not rows:
         return []
@@ -610,9 +614,11 @@ def _balance_sentences(data: dict[str, Any]) -> list[str]:
     return ["On the balance task (starting upright) the successes are: " + ", ".join(parts) + "."]
 
 
-def _paper_vs_learner(rows: dict[str, dict[str, Any]], pols: dict[str, Any], groups: dict[str, list[str]],
-                      rob: dict[str, float]) -> list[str]:
-    """The paper's controller (``reference``) against the best pure learner and the hybrid."""
+def _paper_vs_learner(rows: dict[str, dict[str, Any]], scores: dict[str, dict[str, float]],
+                      groups: dict[str, list[str]], rob: dict[str, float]) -> list[str]:
+    """The paper's controller (``reference``) against the best pure learner and the hybrid:
+    ``rows`` by policy (:func:`summary_rows`), ``scores[policy][category]``, the policies by kind
+    and their robustness scores."""
     learners = [p for p in groups.get("pure learner", []) if rows.get(p, {}).get("nominal_success") is not None]
     if "reference" not in rows or not learners:
         return []
@@ -633,8 +639,8 @@ def _paper_vs_learner(rows: dict[str, dict[str, Any]], pols: dict[str, Any], gro
            f"top {pair('limit_cycle_qa_mrad', ' mrad')} in qa; robustness {pair('robustness_score')}."]
     better, worse, equal = [], [], []
     for c in ROBUSTNESS:
-        sa = pols["reference"]["categories"].get(c, {}).get("score")
-        sb = pols[best]["categories"].get(c, {}).get("score")
+        sa = scores.get("reference", {}).get(c)
+        sb = scores.get(best, {}).get(c)
         if sa is None or sb is None:
             continue
         (equal if abs(sa - sb) < 1e-9 else better if sa > sb else worse).append(f"`{c}`")
@@ -662,33 +668,32 @@ def _paper_vs_learner(rows: dict[str, dict[str, Any]], pols: dict[str, Any], gro
 # -- the report -------------------------------------------------------------------------------------
 
 
-def _hold_words(data: dict[str, Any]) -> str:
-    text = str(data.get("config", {}).get("success_rule", ""))
-    m = re.search(r"last ([0-9.]+) s", text)
+def _hold_words(data: ComparisonResults) -> str:
+    m = re.search(r"last ([0-9.]+) s", data.config.success_rule)
     return f"{float(m.group(1)):g} s" if m else "step"
 
 
-def _header(data: dict[str, Any]) -> list[str]:
-    cfg = data.get("config", {})
-    lines = [f"# Policy comparison on `{data['plant']}`", ""]
-    lines.append(f"Command: `{cfg.get('command', '')}`")
+def _header(data: ComparisonResults) -> list[str]:
+    cfg = data.config
+    lines = [f"# Policy comparison on `{data.plant}`", ""]
+    lines.append(f"Command: `{cfg.command}`")
     lines.append("")
-    if cfg.get("protocol"):
-        lines.append(str(cfg["protocol"]))
+    if cfg.protocol:
+        lines.append(cfg.protocol)
         lines.append("")
-    pols = ", ".join(f"`{p}`" for p in cfg.get("policies", []))
-    lines.append(f"Policies: {pols}. Every run has its own seed (category number c, run i: seed {cfg.get('seed', 0)} "
+    pols = ", ".join(f"`{p}`" for p in cfg.policies)
+    lines.append(f"Policies: {pols}. Every run has its own seed (category number c, run i: seed {cfg.seed} "
                  "+ 10000 c + i), so every number below is a function of the seed and the budget. Budget: "
-                 f"{cfg.get('episodes')} episodes per swing-up and balance category, {cfg.get('levels')} levels per "
-                 f"sweep, {cfg.get('repeats')} runs per noise level, {cfg.get('pulse_runs')} pulse runs.")
+                 f"{cfg.episodes} episodes per swing-up and balance category, {cfg.levels} levels per "
+                 f"sweep, {cfg.repeats} runs per noise level, {cfg.pulse_runs} pulse runs.")
     return lines
 
 
-def _limit_cycle_note(data: dict[str, Any]) -> str:
+def _limit_cycle_note(data: ComparisonResults) -> str:
     rows = {r["policy"]: r for r in summary_rows(data)}
     lqr = rows.get("reference:lqr", {}).get("limit_cycle_qa_mrad")
     here = f" (here {format_value(lqr)} mrad in qa for `reference:lqr`)" if lqr is not None else ""
-    dt = data.get("config", {}).get("control_dt")
+    dt = data.config.control_dt
     period = f"{1e3 * dt:g} ms" if dt else "the plant's control period"
     return ("Why the limit cycle of LQR alone differs from the README's 15.6 / 17.9 mrad: that figure (the paper's "
             "claim 1, docs/reference-policy.md) is at a 1 ms control period with the paper's continuous LQR design, "
@@ -698,19 +703,15 @@ def _limit_cycle_note(data: dict[str, Any]) -> str:
             f"measures the last 2 s{here}.")
 
 
-def _definitions(headers: list[str], data: dict[str, Any]) -> list[str]:
+def _definitions(headers: list[str], data: ComparisonResults) -> list[str]:
     lines = ["## What the columns mean", ""]
     defs = dict(DEFINITIONS)
-    for c in data.get("categories", []):
-        if c["name"] in ROBUSTNESS:
-            defs[c["name"]] = (f"category `{c['name']}`: {c['description']} ({c['runs']} runs; score: {c['score']}). "
-                               "In the count tables: its successful runs / runs, or its runs that kept the arm up "
-                               "/ runs.")
-    seen = []
-    for h in headers:
-        if h in seen:
-            continue
-        seen.append(h)
+    for c in data.categories:
+        if c.name in ROBUSTNESS:
+            defs[c.name] = (f"category `{c.name}`: {c.description} ({c.runs} runs; score: {c.score}). "
+                            "In the count tables: its successful runs / runs, or its runs that kept the arm up "
+                            "/ runs.")
+    for h in dict.fromkeys(headers):
         lines.append(f"* **{h}**: {defs.get(h, '(no definition)')}")
     lines += ["", "The success box is the set of states around upright given in the protocol paragraph at the top. "
               "Metric columns are means (times: medians) over the successful episodes only, so they stand for "
@@ -723,68 +724,63 @@ def _load(v: float | None) -> str:
     return "—" if v is None else f"{v:.2f}"
 
 
-def _appendix(data: dict[str, Any]) -> list[str]:
+def _appendix(data: ComparisonResults) -> list[str]:
     lines = ["## Appendix: timing and the batched speed-up", ""]
-    timing = data.get("timing", {})
-    if timing:
-        load = " / ".join(_load(timing.get(k)) for k in ("load_start", "load_end"))
-        lines.append(f"Machine: {timing.get('cores', '?')} logical cores; numba may use "
-                     f"{timing.get('numba_threads', '?')} threads, torch {timing.get('torch_threads', '?')}. "
+    timing = data.timing
+    if timing is not None:
+        load = f"{_load(timing.load_start)} / {_load(timing.load_end)}"
+        lines.append(f"Machine: {timing.cores or '?'} logical cores; numba may use "
+                     f"{timing.numba_threads} threads, torch {timing.torch_threads}. "
                      f"1-minute load average at the start of the command / after the last policy: {load} (other "
                      "processes share the cores; timings are wall-clock and vary with the load).")
         lines.append("")
-        lines.append(f"Total wall time {timing.get('total_s', 0):.1f} s (warm-up and every policy; the speed-up's "
+        lines.append(f"Total wall time {timing.total_s:.1f} s (warm-up and every policy; the speed-up's "
                      "loop below comes after it); per policy: " +
-                     ", ".join(f"`{p}` {t:.1f} s" for p, t in timing.get("per_policy_s", {}).items()) + ".")
+                     ", ".join(f"`{p}` {t:.1f} s" for p, t in timing.per_policy_s.items()) + ".")
         lines.append("")
-    for sp in data.get("speedup", []):
-        steps = sp.get("control_steps", sp["env_steps"]) / sp["runs"]
-        thr = sp.get("threads", "?")
-        used = sp.get("threaded_runs")
-        if used is None:
-            way = f"numba threads {thr}"
-        elif used in (0, sp["runs"]):
-            way = (f"numba threads {thr}; at the end of the batch every env stepped "
+    for sp in data.speedup:
+        steps = sp.control_steps / sp.runs
+        used = sp.threaded_runs
+        if used in (0, sp.runs):
+            way = (f"numba threads {sp.threads}; at the end of the batch every env stepped "
                    f"{'with threads' if used else 'serially'}")
         else:
-            way = (f"numba threads {thr}; at the end of the batch {used} of the {sp['runs']} runs were in envs "
+            way = (f"numba threads {sp.threads}; at the end of the batch {used} of the {sp.runs} runs were in envs "
                    "stepping with threads, the others serially")
         fine = ""
-        if sp["env_steps"] != sp.get("control_steps", sp["env_steps"]):
-            fine = (f" ({sp['env_steps']:,} env steps: the delay runs step the plant {sp.get('substeps', '?')} times "
+        if sp.env_steps != sp.control_steps:
+            fine = (f" ({sp.env_steps:,} env steps: the delay runs step the plant {sp.substeps} times "
                     "per control step)")
         lines.append(
-            f"What was timed: the robustness benchmark of `{sp['policy']}` on `{sp['plant']}` — {sp['runs']} runs of "
+            f"What was timed: the robustness benchmark of `{sp.policy}` on `{sp.plant}` — {sp.runs} runs of "
             f"{steps:.0f} control steps{fine} — as one batch inside the run above: building the "
             f"batched envs, resetting them and stepping them with one `predict` per control step on all rows "
-            f"({way}). Wall time {sp['batched_s']:.2f} s, {sp['batched_per_run_ms']:.2f} ms per run.")
+            f"({way}). Wall time {sp.batched_s:.2f} s, {sp.batched_per_run_ms:.2f} ms per run.")
         lines.append("")
-        lo = sp.get("load_loop_start")
-        hi = sp.get("load_loop_end")
         lines.append(
-            f"Baseline: {sp['loop_runs']} of those runs (evenly over each category's levels, the same number per "
+            f"Baseline: {sp.loop_runs} of those runs (evenly over each category's levels, the same number per "
             f"category), each stepped alone through `gym.make` in a Python loop with one `predict` per control step, "
-            f"serially, after the same warm-up: {sp['loop_s']:.2f} s, {sp['loop_per_run_ms']:.1f} ms per run on "
-            f"average (load average {_load(lo)} before, {_load(hi)} after). Same successes as in the batch on those "
-            f"runs: {'yes' if sp['same_success'] else 'no'}. The loop's time for all {sp['runs']} runs is estimated "
-            f"per category (its mean loop time per run × its runs): {sp['loop_estimate_full_s']:.1f} s.")
+            f"serially, after the same warm-up: {sp.loop_s:.2f} s, {sp.loop_per_run_ms:.1f} ms per run on "
+            f"average (load average {_load(sp.load_loop_start)} before, {_load(sp.load_loop_end)} after). Same "
+            f"successes as in the batch on those runs: {'yes' if sp.same_success else 'no'}. The loop's time for all "
+            f"{sp.runs} runs is estimated per category (its mean loop time per run × its runs): "
+            f"{sp.loop_estimate_full_s:.1f} s.")
         lines.append("")
-        lines.append(f"Speed-up (estimated loop time / batched time, the same runs): **{sp['ratio']:.0f}x**; "
+        lines.append(f"Speed-up (estimated loop time / batched time, the same runs): **{sp.ratio:.0f}x**; "
                      "both sides share the cores with whatever else runs (the load averages above), so the ratio "
                      "moves with the load.")
-        per = sp.get("per_category")
-        if per:
+        if sp.per_category:
             lines.append("")
             lines.append("Loop time per run by category: " + ", ".join(
-                f"`{c}` {v['loop_per_run_ms']:.0f} ms ({v['loop_runs']} timed of {v['runs']})" for c, v in per.items())
-                + ".")
-        if sp["plant"] == "dfki_c1":
+                f"`{c}` {v.loop_per_run_ms:.0f} ms ({v.loop_runs} timed of {v.runs})"
+                for c, v in sp.per_category.items()) + ".")
+        if sp.plant == "dfki_c1":
             # RealAIGym's pure-Python RK4 loop runs about 3,000 steps/s (their speed, not measured here)
             ext = 1e3 * steps / 3000.0
             lines.append("")
             lines.append(f"For scale (not measured in this run): RealAIGym's pure-Python simulator at about 3,000 "
                          f"RK4 steps/s would take about {ext:.0f} ms per run of {steps:.0f} steps, "
-                         f"{ext / sp['batched_per_run_ms']:.0f}x the batched time.")
+                         f"{ext / sp.batched_per_run_ms:.0f}x the batched time.")
         lines.append("")
     lines.append("CSV files: `summary.csv`, `robustness.csv` (scores), `robustness_success.csv` (success fractions), "
                  "`balance.csv`, `categories.csv`, `levels.csv` (success per policy, category, sub-parameter and "
@@ -792,7 +788,7 @@ def _appendix(data: dict[str, Any]) -> list[str]:
     return lines
 
 
-def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
+def write_report(data: ComparisonResults, out_dir: str | Path) -> Path:
     """Write ``report.md``, ``results.json``, CSVs and PNGs into ``out_dir``; returns ``report.md``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -800,7 +796,7 @@ def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
     rob = robustness_rows(data)
     counts = robustness_rows(data, key="count")
     bal = balance_rows(data)
-    categories = data.get("categories", [])
+    categories = [to_json_dict(c) for c in data.categories]
     write_csv(out / "summary.csv", summary)
     write_csv(out / "robustness.csv", rob)
     write_csv(out / "robustness_success.csv", robustness_rows(data, key="success"))
@@ -808,10 +804,9 @@ def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
     write_csv(out / "categories.csv", categories)
     write_csv(out / "levels.csv", _level_rows(data))
     figures = _plot_all(data, out)
-    json_data = {k: v for k, v in data.items() if k not in ("trajectories", "balance_trajectories")}
-    (out / "results.json").write_text(json.dumps(json_data, indent=1, default=float))
+    (out / "results.json").write_text(json.dumps(data.to_json(), indent=1, default=float))
 
-    cfg = data.get("config", {})
+    cfg = data.config
     lines = _header(data)
     headers: list[str] = []
 
@@ -823,8 +818,8 @@ def write_report(data: dict[str, Any], out_dir: str | Path) -> Path:
     if categories:
         lines += ["", "## The categories", ""]
         table(categories, CATEGORY_COLUMNS)
-    if cfg.get("notes"):
-        lines += ["Notes:", ""] + [f"* {n}" for n in cfg["notes"]] + [""]
+    if cfg.notes:
+        lines += ["Notes:", ""] + [f"* {n}" for n in cfg.notes] + [""]
     if summary:
         lines += ["## Swing-up on the nominal plant", "",
                   "Successes are successful episodes / episodes; the metric columns are over the successful nominal "

@@ -1,18 +1,18 @@
 """The comparison report of the ``realaigym-v2`` protocol: our policies beside RealAIGym's
 published leaderboard rows.
 
-:func:`evaluate` runs the simulation leaderboard v2 and the robustness leaderboard v2
-(:mod:`pendubot_gym.benchmarks.realaigym.protocol`) on each policy spec; :func:`write_report` writes
-``report.md`` (one table per leaderboard, ours and the published rows marked "published"),
-``results.json``, ``simulation.csv``, ``robustness.csv`` and ``swingup.png`` (each policy's
-simulation run: tip height and shoulder torque) into a folder.
+:func:`write_report` writes what :func:`pendubot_gym.benchmarks.realaigym.evaluation.evaluate`
+measured (:class:`~pendubot_gym.benchmarks.realaigym.results.RealAIGymResults`): ``report.md``
+(one table per leaderboard, ours and the published rows marked "published"), ``results.json``,
+``simulation.csv``, ``robustness.csv`` and ``swingup.png`` (each policy's simulation run: tip
+height and shoulder torque) into a folder.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
-import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -21,68 +21,15 @@ import numpy as np
 from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 from pendubot_gym.benchmarks.realaigym import protocol as rp
 from pendubot_gym.benchmarks.realaigym import scoring as sc
+from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults, SimulationScores
 from pendubot_gym.reporting.figures import pyplot, save
 from pendubot_gym.reporting.tables import Column, format_value, markdown_table, write_csv
 
-__all__ = ["DEFAULT_POLICIES", "build_policies", "evaluate", "leaderboard_table", "write_report"]
+__all__ = ["leaderboard_table", "write_report"]
 
-#: What ``--protocol realaigym-v2`` compares by default.
-DEFAULT_POLICIES = ("reference", "models/realaigym_trajopt_tvlqr", "models/realaigym_residual_ppo")
-
-_SIM_KEYS = ("success",) + sc.CRITERIA + ("score_v2", "score_v1")
+_SIM_KEYS = tuple(f.name for f in dataclasses.fields(SimulationScores))
 _CAT_LABELS = {"model": "model", "measurement_noise": "velocity noise", "u_noise": "torque noise",
                "u_responsiveness": "torque response", "delay": "delay", "perturbation": "perturbations"}
-
-
-def build_policies(specs: Sequence[str]) -> dict[str, Any]:
-    """Each spec's policy (:func:`pendubot_gym.benchmarks.realaigym.protocol.make_policy`); the first bad
-    spec raises ``ValueError`` or ``FileNotFoundError`` naming it."""
-    out = {}
-    for spec in specs:
-        try:
-            out[spec] = rp.make_policy(spec)
-        except (ValueError, FileNotFoundError) as exc:
-            raise type(exc)(f"policy {spec!r}: {exc}") from exc
-    return out
-
-
-def evaluate(specs: Sequence[str] | Mapping[str, Any], seed: int = 0, parallel: bool = False,
-             progress: bool = False, robustness: bool = True, sample: int | None = None, loop_runs: int = 0,
-             include_rotor_inertia: bool = True) -> dict[str, Any]:
-    """Both leaderboards for every policy: ``{"policies": {spec: {...}}, "seed", ...}``.
-
-    ``specs``: policy specs, or a mapping of names to built policies (:func:`build_policies`).
-    ``sample``: robustness on that many runs per category only (a quick check, marked as such);
-    ``loop_runs`` > 0: that many runs of the first policy's robustness benchmark, spread over its
-    categories (at least one each), are also stepped one at a time
-    (:func:`pendubot_gym.benchmarks.realaigym.protocol.loop_check`): the same successes, and the batch's speed-up."""
-    policies = dict(specs) if isinstance(specs, Mapping) else build_policies(specs)
-    out: dict[str, Any] = {"protocol": "realaigym-v2", "seed": int(seed), "sample": sample, "policies": {},
-                           "loop_check": None}
-    for spec, policy in policies.items():
-        t0 = time.perf_counter()
-        sim = rp.simulation_benchmark(policy)
-        entry: dict[str, Any] = {
-            "simulation": {k: float(sim[k]) for k in _SIM_KEYS},
-            "trajectory": {"t": sim["t"], "x": sim["x"], "u": sim["u"]},
-        }
-        if robustness:
-            rob = rp.robustness_benchmark(policy, seed=seed, parallel=parallel, sample=sample,
-                                          include_rotor_inertia=include_rotor_inertia,
-                                          progress=f"{spec} | robustness" if progress else False)
-            entry["robustness"] = rob.scores()
-            entry["robustness_levels"] = {c: rob.level_table(c) for c in rp.CATEGORIES}
-            entry["robustness_runs"] = len(rob.runs)
-            entry["robustness_wall_s"] = rob.wall_time
-            entry["complete"] = rob.include_rotor_inertia and not rob.sampled
-            entry["include_rotor_inertia"] = rob.include_rotor_inertia
-            entry["sampled"] = rob.sampled
-            if loop_runs > 0 and out["loop_check"] is None:
-                per_category = max(1, loop_runs // len(rp.CATEGORIES))
-                out["loop_check"] = {"policy": spec, **rp.loop_check(policy, rob, per_category)}
-        entry["wall_s"] = time.perf_counter() - t0
-        out["policies"][spec] = entry
-    return out
 
 
 def _fixed(digits: int, bold: bool = False, missing: str = "") -> Callable[[Any], str]:
@@ -104,24 +51,24 @@ _SIMULATION_COLUMNS = (
 )
 
 
-def _simulation_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+def _simulation_rows(data: RealAIGymResults) -> list[dict[str, Any]]:
     """Ours and the published rows of the simulation leaderboard, best v2 score first."""
-    rows = [{"policy": f"`{spec}`", "source": "ours", **{k: e["simulation"][k] for k in _SIM_KEYS}}
-            for spec, e in data["policies"].items()]
+    rows = [{"policy": f"`{spec}`", "source": "ours", **dataclasses.asdict(e.simulation)}
+            for spec, e in data.policies.items()]
     rows += [{"policy": name, "source": "published", "success": 1.0, "score_v2": r["score"],
               **{k: r[k] for k in ("swingup_time", "energy", "tau_cost", "tau_smoothness", "velocity_cost")}}
              for name, r in lb.SIMULATION_V2.items()]
     return sorted(rows, key=lambda r: -r["score_v2"])
 
 
-def _robustness_rows(data: dict[str, Any]) -> list[dict[str, Any]]:
+def _robustness_rows(data: RealAIGymResults) -> list[dict[str, Any]]:
     """Ours and the published rows of the robustness leaderboard, best overall score first."""
     rows = []
-    for spec, e in data["policies"].items():
-        if "robustness" in e:
-            note = " (sample)" if e.get("sampled") else ""
-            note += "" if e.get("include_rotor_inertia") else " (no Ir runs)"
-            rows.append({"policy": f"`{spec}`", "source": "ours" + note, **e["robustness"]})
+    for spec, e in data.policies.items():
+        if e.robustness is not None:
+            note = " (sample)" if e.sampled else ""
+            note += "" if e.include_rotor_inertia else " (no Ir runs)"
+            rows.append({"policy": f"`{spec}`", "source": "ours" + note, **dataclasses.asdict(e.robustness)})
     rows += [{"policy": name, "source": "published", **r} for name, r in lb.ROBUSTNESS_V2.items()]
     return sorted(rows, key=lambda r: -r["overall"])
 
@@ -151,13 +98,15 @@ def leaderboard_table(ours: Mapping[str, Mapping[str, Any]]) -> str:
     return markdown_table(rows, columns) + "\n"
 
 
-def _plot(data: dict[str, Any], path: Path) -> None:
+def _plot(data: RealAIGymResults, path: Path) -> None:
     plt = pyplot()
     fig, ax = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    for spec, e in data["policies"].items():
-        tr = e["trajectory"]
-        ax[0].plot(tr["t"], sc.end_effector_height(tr["x"]), label=spec)
-        ax[1].plot(tr["t"], tr["u"][:, 0], label=spec)
+    for spec, e in data.policies.items():
+        tr = e.trajectory
+        if tr is None:
+            continue
+        ax[0].plot(tr.t, sc.end_effector_height(tr.x), label=spec)
+        ax[1].plot(tr.t, tr.u[:, 0], label=spec)
     ax[0].axhline(0.45, color="k", lw=0.6, ls=":", label="threshold 0.45 m")
     ax[0].set_ylabel("tip height (m)")
     ax[1].set_ylabel("shoulder torque (N m)")
@@ -168,17 +117,18 @@ def _plot(data: dict[str, Any], path: Path) -> None:
     save(fig, path, dpi=90, tight=True)
 
 
-def write_report(data: dict[str, Any], out: str | Path, command: str | None = None) -> Path:
+def write_report(data: RealAIGymResults, out: str | Path, command: str | None = None) -> Path:
     """``report.md``, ``results.json``, ``simulation.csv``, ``robustness.csv``, ``swingup.png``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     _plot(data, out / "swingup.png")
-    sim_rows = [{"policy": spec, "source": "ours", **e["simulation"]} for spec, e in data["policies"].items()]
+    sim_rows = [{"policy": spec, "source": "ours", **dataclasses.asdict(e.simulation)}
+                for spec, e in data.policies.items()]
     sim_rows += [{"policy": name, "source": "published", "success": 1.0, "score_v2": r["score"], **r}
                  for name, r in lb.SIMULATION_V2.items()]
     write_csv(out / "simulation.csv", sim_rows, ["policy", "source", *_SIM_KEYS])
-    rob_rows = [{"policy": spec, "source": "ours", **e["robustness"]} for spec, e in data["policies"].items()
-                if "robustness" in e]
+    rob_rows = [{"policy": spec, "source": "ours", **dataclasses.asdict(e.robustness)}
+                for spec, e in data.policies.items() if e.robustness is not None]
     rob_rows += [{"policy": name, "source": "published", **r} for name, r in lb.ROBUSTNESS_V2.items()]
     write_csv(out / "robustness.csv", rob_rows, ["policy", "source", *rp.CATEGORIES, "overall"])
     lines = [
@@ -195,41 +145,37 @@ def write_report(data: dict[str, Any], out: str | Path, command: str | None = No
         markdown_table(_simulation_rows(data), _SIMULATION_COLUMNS), "",
         "![tip height and shoulder torque of each policy's simulation run](swingup.png)", "",
     ]
-    if any("robustness" in e for e in data["policies"].values()):
+    ran = {s: e for s, e in data.policies.items() if e.robustness is not None}
+    if ran:
         lines += [
             "## Robustness leaderboard v2", "",
             "Success: the final state within (0.35, 0.35, 1, 1) of upright. Model: ten parameters one at a time, 21 "
             "values each (score = successes / runs); noise: 21 levels × 10 runs, a level passes above 50 %; torque "
             "response and delay: 21 runs; perturbations: 50 profiles. Overall = mean of the six. "
-            f"Noise draws and perturbation profiles: seed {data['seed']}.", "",
+            f"Noise draws and perturbation profiles: seed {data.seed}.", "",
             markdown_table(_robustness_rows(data), _ROBUSTNESS_COLUMNS), "",
         ]
-        if any(e.get("sampled") for e in data["policies"].values()):
-            lines += [f"**Quick check, not the leaderboard**: our robustness rows ran {data.get('sample')} runs of "
+        if any(e.sampled for e in ran.values()):
+            lines += [f"**Quick check, not the leaderboard**: our robustness rows ran {data.sample} runs of "
                       "each category (spread over its levels), so their scores are not comparable with the "
                       "published rows; run without `--quick` for the benchmark's runs.", ""]
-        if not all(e.get("include_rotor_inertia", False) for e in data["policies"].values() if "robustness" in e):
+        if not all(e.include_rotor_inertia for e in ran.values()):
             lines += ["Rows marked *no Ir runs*: their model category ran 189 of its 210 runs, without the 21 "
                       "rotor-inertia (Ir 0–1e-4) runs; the published rows include them.", ""]
         lines += ["Wall time of the robustness benchmark per policy: " + ", ".join(
-            f"`{s}` {e['robustness_wall_s']:.1f} s ({e['robustness_runs']} runs)"
-            for s, e in data["policies"].items() if "robustness" in e) + " (RealAIGym: 1–6 h).", ""]
-        lc = data.get("loop_check")
-        if lc:
-            lines += [f"One run at a time (their `Simulator`'s loop) on {lc['loop_runs']} of the {lc['runs']} runs of "
-                      f"`{lc['policy']}` (spread over every category): "
-                      + ("the same successes as the batch" if lc["same_success"]
+            f"`{s}` {e.robustness_wall_s:.1f} s ({e.robustness_runs} runs)"
+            for s, e in ran.items()) + " (RealAIGym: 1–6 h).", ""]
+        lc = data.loop_check
+        if lc is not None:
+            lines += [f"One run at a time (their `Simulator`'s loop) on {lc.loop_runs} of the {lc.runs} runs of "
+                      f"`{lc.policy}` (spread over every category): "
+                      + ("the same successes as the batch" if lc.same_success
                          else "**successes differ from the batch**") +
-                      f"; {lc['loop_per_run_ms']:.0f} ms per run against {lc['batched_per_run_ms']:.1f} ms batched: "
-                      f"all {lc['runs']} runs one at a time would take about {lc['loop_estimate_full_s']:.0f} s, "
-                      f"{lc['ratio']:.0f}× the batch.", ""]
+                      f"; {lc.loop_per_run_ms:.0f} ms per run against {lc.batched_per_run_ms:.1f} ms batched: "
+                      f"all {lc.runs} runs one at a time would take about {lc.loop_estimate_full_s:.0f} s, "
+                      f"{format_value(lc.ratio, 0, 'f')}× the batch.", ""]
     (out / "report.md").write_text("\n".join(lines))
-    js = {"protocol": data["protocol"], "seed": data["seed"], "sample": data.get("sample"), "command": command,
-          "loop_check": data.get("loop_check"), "policies": {}}
-    for spec, e in data["policies"].items():
-        js["policies"][spec] = {k: v for k, v in e.items() if k != "trajectory"}
-    js["published"] = {"simulation_v2": lb.SIMULATION_V2, "robustness_v2": lb.ROBUSTNESS_V2,
-                       "real_hardware_v2": lb.REAL_HARDWARE_V2, "source": lb.SOURCE}
+    js = data.with_command(command).to_json()
     (out / "results.json").write_text(json.dumps(js, indent=2, default=lambda o: o.tolist()
                                                  if isinstance(o, np.ndarray) else float(o)) + "\n")
     return out / "report.md"

@@ -638,10 +638,14 @@ class SubstepDelay:
 
 
 class Perturbation:
-    """Per-run sensor and actuator realism around one batched env, with the env's own formulas
-    (``PendubotVectorEnv.step``), so that runs with different levels share one env:
+    """Per-run sensor and actuator realism around one batched env, with the env's own pieces
+    (:class:`~pendubot_gym.envs.realism.Actuator`, :class:`~pendubot_gym.envs.realism.DelayLine`)
+    given one level per run, so that runs with different levels share one env. It acts where the
+    policy meets the env: on the action (the torque it asks for, sent on as a float32 action) and
+    on the observation.
 
-    * ``torque_response`` k: ``tau += k (tau_cmd - tau)`` per control step from ``tau = 0``;
+    * ``torque_response`` k: ``tau += k (tau_cmd - tau)`` per control step from ``tau = 0``
+      (k = 1: the command exactly);
     * ``torque_noise`` sigma (N m): ``tau = clip(tau + sigma n, -limit, limit)``;
     * ``velocity_noise`` sigma (rad/s): added to both measured speeds of the observation;
     * ``delay`` d (control steps): the policy sees the observation of ``d`` steps ago (the first

@@ -302,6 +302,10 @@ class Stepper:
     """Their simulator's step (the module docstring's 1-4) for a batch of runs, one row per run,
     each row at its own step index ``k`` (rows can be restarted with other runs: a training env
     uses that; :func:`simulate` steps all rows together). States in the paper's coordinates.
+    Built from the env's realism pieces with their semantics as options: two
+    :class:`~pendubot_gym.envs.realism.Actuator` (the response starts from the torque applied
+    last, every torque clipped) and a :class:`~pendubot_gym.envs.realism.DelayLine` of the true
+    states with one delay per row (positions and velocities, or velocities only).
 
     ``n_steps``: the steps a row's noise is drawn for (a row may not step further);
     ``max_delay_steps``: the depth of the measurement history (at least every run's delay).

@@ -9,7 +9,7 @@ import pytest
 
 from agents.balance import LQRBalancer
 from agents.model import NominalModel
-from pendubot_gym.benchmarks.elbow_study import damping_margin, run_study, score, sweep
+from pendubot_gym.benchmarks.elbow_study import C1_MODEL, damping_margin, run_study, score, sweep
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli import elbow_friction
 from pendubot_gym.reporting.elbow import make_figures
@@ -86,3 +86,7 @@ def test_figures_of_a_tiny_study(tmp_path):
     for name in names:
         data = (tmp_path / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, name
+
+
+def test_the_extended_hybrid_finds_the_shipped_learner():
+    assert (C1_MODEL / "model.zip").is_file() and (C1_MODEL / "record.json").is_file()

@@ -99,7 +99,7 @@ def elbow_kwargs(coulomb: float = 0.0, viscous: float = 0.0, init_noise: float =
 
 
 #: The shipped learner trained on the C.1 friction scenario (the extended hybrid's swing-up).
-C1_MODEL = Path(__file__).resolve().parents[1] / "models" / "ppo_PendubotC1SwingUpFriction-v0"
+C1_MODEL = Path(__file__).resolve().parents[2] / "models" / "ppo_PendubotC1SwingUpFriction-v0"
 
 
 def make_policy(name: str, env: Any) -> Any:

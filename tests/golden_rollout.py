@@ -64,7 +64,8 @@ def layout(old: bool) -> SimpleNamespace:
         old_root = Path(loader.__file__).resolve().parents[1]
         return SimpleNamespace(load_policy=loader.load_policy, loop=rollout_loop, elbow=elbow, comparison=comparison,
                                realaigym=realaigym, evaluate=_load_script(old_root, "evaluate"),
-                               rollout=_load_script(old_root, "rollout"))
+                               rollout=_load_script(old_root, "rollout"), elbow_policy=elbow.make_policy,
+                               compare_policy=comparison.load_compare_policy)
     from pendubot_gym.benchmarks import comparison, elbow_study
     from pendubot_gym.benchmarks.realaigym import protocol as realaigym
     from pendubot_gym.policies.spec import load_policy
@@ -73,7 +74,9 @@ def layout(old: bool) -> SimpleNamespace:
     evaluate = importlib.import_module("pendubot_gym.benchmarks.evaluation")
     rollout = importlib.import_module("pendubot_gym.cli.rollout")
     return SimpleNamespace(load_policy=load_policy, loop=loop, elbow=elbow_study, comparison=comparison,
-                           realaigym=realaigym, evaluate=evaluate, rollout=rollout)
+                           realaigym=realaigym, evaluate=evaluate, rollout=rollout,
+                           elbow_policy=lambda name, env: load_policy(elbow_study.POLICIES[name], env),
+                           compare_policy=load_policy)
 
 
 def digest(value: Any) -> str:
@@ -215,11 +218,11 @@ def _lockstep_outputs(m: SimpleNamespace) -> dict[str, str]:
 def _elbow_outputs(m: SimpleNamespace) -> dict[str, str]:
     out: dict[str, str] = {}
     e = m.elbow
-    r = e.run_episodes(lambda env: e.make_policy("extended", env), e.scenario_kwargs(), [0, 1], duration=1.5,
+    r = e.run_episodes(lambda env: m.elbow_policy("extended", env), e.scenario_kwargs(), [0, 1], duration=1.5,
                        keep_policy_state=True)
     _add(out, "elbow/extended", _rollout_fields(r))
     out["elbow/extended/score"] = digest({k: v.tolist() for k, v in e.score(r).items()})
-    r = e.run_episodes(lambda env: e.make_policy("paper", env), e.scenario_kwargs(), [2, 3], duration=1.0,
+    r = e.run_episodes(lambda env: m.elbow_policy("paper", env), e.scenario_kwargs(), [2, 3], duration=1.0,
                        options=[{"state": (math.pi / 2, 0.01, 0.0, 0.0)}, None])
     _add(out, "elbow/paper_options", _rollout_fields(r))
     r = e.run_episodes(Constant(1.0), {**e.scenario_kwargs(), "max_velocity": 4.0}, [0, 1], duration=1.0)
@@ -270,7 +273,7 @@ def _comparison_outputs(m: SimpleNamespace) -> dict[str, str]:
         cats = c.build_categories(plant, episodes=2, levels=3, repeats=2, pulse_runs=2,
                                   duration=steps * plant.control_dt)
         env = gym.make(plant.env_id, **plant.env_kwargs)
-        policy = c.load_compare_policy("reference", env, plant.reference_overrides)
+        policy = m.compare_policy("reference", env, plant.reference_overrides)
         env.close()
         robust = [cat for cat in cats if cat.name in c.ROBUSTNESS]
         rest = [cat for cat in cats if cat.name not in c.ROBUSTNESS]

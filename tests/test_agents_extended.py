@@ -14,8 +14,8 @@ from agents.model import NominalModel
 from agents.reference import ReferencePolicy
 from pendubot_gym.benchmarks.elbow_study import (
     PLANT_KWARGS,
+    POLICIES,
     elbow_kwargs,
-    make_policy,
     run_episodes,
     scenario_kwargs,
     score,
@@ -30,11 +30,15 @@ def _env(**kwargs):
     return gym.make(SWING, **{**PLANT_KWARGS, **kwargs})
 
 
+def _extended(env):
+    return load_policy(POLICIES["extended"], env)
+
+
 @pytest.fixture(scope="module")
 def scenario_runs():
     seeds = [0, 1, 2, 3, 4, 5]
-    ext = run_episodes(lambda env: make_policy("extended", env), scenario_kwargs(), seeds, keep_policy_state=True)
-    paper = run_episodes(lambda env: make_policy("paper", env), scenario_kwargs(), seeds)
+    ext = run_episodes(_extended, scenario_kwargs(), seeds, keep_policy_state=True)
+    paper = run_episodes(lambda env: load_policy(POLICIES["paper"], env), scenario_kwargs(), seeds)
     return ext, paper
 
 
@@ -65,7 +69,7 @@ def test_balanced_state_has_link2_vertical_and_no_torque_across_the_elbow(scenar
 @pytest.mark.parametrize("shoulder", [False, True])
 def test_frictionless_elbow_takes_the_papers_path(shoulder):
     kw = elbow_kwargs() if shoulder else {**elbow_kwargs(), "friction": "none"}
-    r = run_episodes(lambda env: make_policy("extended", env), kw, [0, 1], keep_policy_state=True)
+    r = run_episodes(lambda env: load_policy(POLICIES["extended"], env), kw, [0, 1], keep_policy_state=True)
     assert score(r)["good"].all()
     assert np.all(r.final_policy_state[:, ExtendedReferencePolicy.column("mode")] == MODES["free"])
 
@@ -80,8 +84,8 @@ def test_built_from_the_nominal_model_only(nominal_only):
 
 def test_an_episode_does_not_depend_on_its_batch():
     kw = scenario_kwargs()
-    batch = run_episodes(lambda env: make_policy("extended", env), kw, [7, 8, 9], duration=4.0, keep_policy_state=True)
-    alone = run_episodes(lambda env: make_policy("extended", env), kw, [8], duration=4.0, keep_policy_state=True)
+    batch = run_episodes(_extended, kw, [7, 8, 9], duration=4.0, keep_policy_state=True)
+    alone = run_episodes(_extended, kw, [8], duration=4.0, keep_policy_state=True)
     assert np.array_equal(batch.states[1], alone.states[0])
     assert np.array_equal(batch.policy_state[1], alone.policy_state[0], equal_nan=True)
     assert len(set(batch.policy_state[1, :, ExtendedReferencePolicy.column("mode")].tolist())) == 3
@@ -154,11 +158,11 @@ def test_swing_up_hook_replaces_only_the_energy_mode():
     kw = scenario_kwargs()
 
     def hybrid(env):
-        return ExtendedReferencePolicy.from_env(env, swing_up_policy=make_policy("paper", env))
+        return ExtendedReferencePolicy.from_env(env, swing_up_policy=load_policy(POLICIES["paper"], env))
 
     r = run_episodes(hybrid, kw, [0, 1, 2], keep_policy_state=True)
     assert score(r)["good"].all()
     mode = r.policy_state[:, :, ExtendedReferencePolicy.column("mode")]
     assert np.all(mode[:, -1] == MODES["stuck"]) and np.all(mode[:, 0] == MODES["energy"])
-    plain = run_episodes(lambda env: make_policy("extended", env), kw, [0], keep_policy_state=True)
+    plain = run_episodes(lambda env: load_policy(POLICIES["extended"], env), kw, [0], keep_policy_state=True)
     assert not np.array_equal(plain.torque[0], r.torque[0])  # the hook was used

@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from agents.balance import LQRBalancer
 from agents.model import NominalModel
-from pendubot_gym.benchmarks.elbow_study import C1_MODEL, damping_margin, run_study, score, sweep
+from pendubot_gym.benchmarks.elbow_study import POLICIES, damping_margin, run_study, score, sweep
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli import elbow_friction
+from pendubot_gym.policies.search import locate
 from pendubot_gym.reporting.elbow import make_figures
 from pendubot_gym.rollout.loop import Rollout
 
@@ -89,4 +91,6 @@ def test_figures_of_a_tiny_study(tmp_path):
 
 
 def test_the_extended_hybrid_finds_the_shipped_learner():
-    assert (C1_MODEL / "model.zip").is_file() and (C1_MODEL / "record.json").is_file()
+    learner = Path(locate(POLICIES["extended-hybrid"]).folder)
+    assert (learner / "model.zip").is_file() and (learner / "record.json").is_file()
+    assert learner.name == "ppo_PendubotC1SwingUpFriction-v0"

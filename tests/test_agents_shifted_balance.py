@@ -11,8 +11,9 @@ from agents.balance import LQRBalancer, balance_error
 from agents.extended import MODES, ExtendedReferencePolicy
 from agents.model import NominalModel
 from agents.shifted_balance import ShiftedBalancer
-from pendubot_gym.benchmarks.elbow_study import PLANT_KWARGS, make_policy, run_episodes
+from pendubot_gym.benchmarks.elbow_study import PLANT_KWARGS, POLICIES, run_episodes
 from pendubot_gym.dynamics import kernel
+from pendubot_gym.policies.spec import load_policy
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +54,7 @@ def test_constant_elbow_torque_leaves_no_offset_and_no_limit_cycle():
     options = [{"state": [math.pi / 2 + 0.02, -0.03, 0.0, 0.1]}]
     model = NominalModel.from_params("dfki_c1", 6.0, 0.002)
     qu_ss = -math.asin(0.1 / model.theta[4])
-    r = run_episodes(lambda env: make_policy("extended", env), kw, [0], duration=5.0, options=options,
+    r = run_episodes(lambda env: load_policy(POLICIES["extended"], env), kw, [0], duration=5.0, options=options,
                      keep_policy_state=True)
     final = r.states[0, -1]
     assert final[0] == pytest.approx(math.pi / 2, abs=1e-5)
@@ -63,5 +64,5 @@ def test_constant_elbow_torque_leaves_no_offset_and_no_limit_cycle():
     assert ps[ExtendedReferencePolicy.column("mode")] == MODES["free"]
     assert ps[ExtendedReferencePolicy.column("d_u")] == pytest.approx(0.1, abs=1e-6)
     assert abs(ps[ExtendedReferencePolicy.column("d_a")]) < 1e-6
-    paper = run_episodes(lambda env: make_policy("paper", env), kw, [0], duration=5.0, options=options)
+    paper = run_episodes(lambda env: load_policy(POLICIES["paper"], env), kw, [0], duration=5.0, options=options)
     assert abs(paper.states[0, -1, 0] - math.pi / 2) > 0.3  # (40) cannot see the elbow's torque

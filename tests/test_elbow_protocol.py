@@ -16,6 +16,8 @@ from agents.extended import ExtendedReferencePolicy
 from pendubot_gym.benchmarks import comparison as proto
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli import compare
+from pendubot_gym.policies.grammar import PolicySpec, parse_spec
+from pendubot_gym.policies.spec import load_policy
 from pendubot_gym.reporting import comparison as report
 
 
@@ -55,12 +57,12 @@ def test_the_extended_reference_and_its_hybrid_run_on_dfki_c1_only():
     dfki = compare.default_policies("dfki_c1")
     assert "reference:extended" in dfki and "reference:extended" not in compare.default_policies("eom2015")
     env = gym.make(proto.PLANTS["dfki_c1"].env_id, **proto.PLANTS["dfki_c1"].env_kwargs)
-    assert isinstance(proto.load_compare_policy("reference:extended", env), ExtendedReferencePolicy)
+    assert isinstance(load_policy("reference:extended", env), ExtendedReferencePolicy)
     args = argparse.Namespace(protocol="project", plant="eom2015", policies=["reference:extended"], duration=None,
                               out="/tmp/x")
     with pytest.raises(cli.UsageError, match="dfki_c1"):
         compare.validate(args)
-    assert compare._split("extended-hybrid:models/x") == ("extended-hybrid:", "models/x")
+    assert parse_spec("extended-hybrid:models/x") == PolicySpec("extended-hybrid", folder="models/x")
 
 
 def _fake_data():

@@ -12,6 +12,7 @@ import pytest
 import pendubot_gym  # noqa: F401
 from pendubot_gym.benchmarks import comparison as proto
 from pendubot_gym.benchmarks.records import to_json_dict
+from pendubot_gym.policies.spec import load_policy
 
 PLANT = proto.PLANTS["eom2015"]
 STEPS = 150
@@ -20,7 +21,7 @@ STEPS = 150
 def _reference(plant=PLANT):
     env = gym.make(plant.env_id, **plant.env_kwargs)
     try:
-        return proto.load_compare_policy("reference", env)
+        return load_policy("reference", env)
     finally:
         env.close()
 

@@ -62,6 +62,7 @@ RealAIGym's box (0.35, 0.35, 1.0, 1.0) on the final state only, their rule).
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -71,7 +72,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.reference import ReferencePolicy
+from agents.policy import Policy
 from pendubot_gym.benchmarks.comparison_results import CategoryDescription, CategorySummary, LevelSummary, PolicySummary
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.friction import PAPER_LIKE, atan_law_coefficients
@@ -81,8 +82,9 @@ from pendubot_gym.envs.env import observe_batch
 from pendubot_gym.envs.realism import Actuator, DelayLine
 from pendubot_gym.envs.registry import ENV_IDS
 from pendubot_gym.envs.task import DEFAULT_UPRIGHT_REGION
-from pendubot_gym.policies.hybrid import HybridPolicy
-from pendubot_gym.policies.spec import _model, load_policy
+from pendubot_gym.policies.grammar import PolicySpec, parse_spec
+from pendubot_gym.policies.search import record_file
+from pendubot_gym.policies.spec import load_policy
 from pendubot_gym.rollout import metrics as mx
 from pendubot_gym.rollout.batch import BatchedRows, LockstepEnvs
 from pendubot_gym.rollout.loop import Rollout, run_batch, success_and_time
@@ -104,7 +106,6 @@ __all__ = [
     "run_categories",
     "run_loop",
     "PerturbedBatch",
-    "load_compare_policy",
     "evaluate_policy",
     "summarize",
     "ROBUSTNESS",
@@ -173,6 +174,15 @@ class Plant:
     @property
     def n_steps(self) -> int:
         return int(round(self.duration / self.control_dt))
+
+    def policy(self, spec: str | PolicySpec | Any) -> Policy:
+        """``spec``'s policy on this plant: :func:`pendubot_gym.policies.spec.load_policy` on an env
+        of the plant, with the plant's reference settings (``reference_overrides``)."""
+        env = gym.make(self.env_id, **self.env_kwargs)
+        try:
+            return load_policy(spec, env, self.reference_overrides)
+        finally:
+            env.close()
 
 
 PLANTS: dict[str, Plant] = {
@@ -488,21 +498,13 @@ def describe_category(category: Category) -> CategoryDescription:
     )
 
 
-def policy_tasks(spec: str) -> tuple[str, ...]:
+def policy_tasks(spec: str | PolicySpec) -> tuple[str, ...]:
     """The tasks a policy spec is built for: ``("balance",)`` for a model folder whose
     ``record.json`` names a Balance id, ``("swing_up", "balance")`` otherwise (the reference
-    variants, the hybrid, swing-up models: a swing-up ends by balancing)."""
-    import json
-    from pathlib import Path
-
-
-    if spec.startswith(("reference", "hybrid:")):
-        return ("swing_up", "balance")
-    path = Path(spec[: -len(":best")] if spec.endswith(":best") else spec)
-    if path.suffix == ".zip":
-        path = path.parent
-    record = path / "record.json"
-    if record.exists():
+    variants, the hybrids, swing-up models: a swing-up ends by balancing; a folder not found)."""
+    parsed = spec if isinstance(spec, PolicySpec) else parse_spec(spec)
+    record = record_file(parsed) if parsed.kind in ("folder", "sb3") else None
+    if record is not None:
         env_id = str(json.loads(record.read_text()).get("env_id", ""))
         task = ENV_IDS.get(env_id, {}).get("task", "balance" if "Balance" in env_id else "swing_up")
         if task == "balance":
@@ -955,28 +957,6 @@ def run_loop(policy: Any, category: Category, plant: Plant, rows: Sequence[int],
 # -- policies ---------------------------------------------------------------------------------------
 
 
-def load_compare_policy(spec: str, env: Any, reference_overrides: dict[str, Any] | None = None) -> Any:
-    """:func:`pendubot_gym.policies.spec.load_policy` plus ``"reference:plain"``: the plain energy swing-up of
-    [11] (``robust_swing_up=False``) with LQR balancing (no observer). ``reference_overrides``
-    (a plant's) go to the reference variants built here: its ``"design"`` key as the design, the
-    rest as overrides."""
-
-    overrides = dict(reference_overrides or {})
-    design = overrides.pop("design", None)
-    kw: dict[str, Any] = {"overrides": overrides} if overrides else {}
-    if design is not None:
-        kw["design"] = design
-    if spec == "reference:plain":
-        return ReferencePolicy.from_env(env, use_observer=False, robust_swing_up=False, **kw)
-    if spec in ("reference", "reference:observer", "reference:lqr"):
-        return ReferencePolicy.from_env(env, use_observer=spec != "reference:lqr", **kw)
-    if spec.startswith("hybrid:") and kw:
-
-        return HybridPolicy.from_env(_model(spec[len("hybrid:"):]), env, **kw)
-
-    return load_policy(spec, env)
-
-
 def evaluate_policy(spec: str, plant: Plant, categories: Sequence[Category], n_steps: int | None = None,
                     progress: bool = False, on_category: Callable[[str], None] | None = None,
                     parallel: bool | None = False, merge: bool = True) -> dict[str, CategoryResult]:
@@ -986,11 +966,7 @@ def evaluate_policy(spec: str, plant: Plant, categories: Sequence[Category], n_s
     the whole robustness benchmark (its seven categories as one batch of all their runs), so
     that the per-step cost of the policy and the env is shared by as many rows as possible.
     ``merge=False``: one batch per category. The numbers are the same either way."""
-    env = gym.make(plant.env_id, **plant.env_kwargs)
-    try:
-        policy = load_compare_policy(spec, env, plant.reference_overrides)
-    finally:
-        env.close()
+    policy = plant.policy(spec)
     if merge:
         batches = [[c for c in categories if c.name not in ROBUSTNESS], [c for c in categories if c.name in ROBUSTNESS]]
     else:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import importlib.util
 import math
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -32,7 +31,9 @@ from agents.extended import ExtendedReferencePolicy
 from agents.model import NominalModel
 from agents.reference import ReferencePolicy
 from pendubot_gym.dynamics.friction import friction_torque
-from pendubot_gym.policies.sb3 import SB3ModelPolicy
+from pendubot_gym.policies.grammar import parse_spec
+from pendubot_gym.policies.search import locate
+from pendubot_gym.policies.spec import load_policy
 from pendubot_gym.rollout.batch import BatchedRows
 from pendubot_gym.rollout.loop import Rollout, run_batch, success_and_time
 from pendubot_gym.rollout.metrics import limit_cycle_amplitude
@@ -44,7 +45,7 @@ __all__ = [
     "elbow_kwargs",
     "run_episodes",
     "score",
-    "make_policy",
+    "POLICIES",
     "static_feedback_obstruction",
     "damping_margin",
     "sweep",
@@ -98,24 +99,32 @@ def elbow_kwargs(coulomb: float = 0.0, viscous: float = 0.0, init_noise: float =
     return {**PLANT_KWARGS, "friction": {"actuated": shoulder, "unactuated": elbow}, "init_noise": init_noise}
 
 
-#: The shipped learner trained on the C.1 friction scenario (the extended hybrid's swing-up).
-C1_MODEL = Path(__file__).resolve().parents[2] / "models" / "ppo_PendubotC1SwingUpFriction-v0"
+#: The study's policies: the name in its report -> the policy spec (:func:`pendubot_gym.policies.spec.
+#: load_policy`). ``paper``: the paper's controller with the reference's ``dfki_c1`` design;
+#: ``extended``: :class:`agents.extended.ExtendedReferencePolicy`; ``extended-hybrid``: the
+#: extended reference with the shipped learner trained on the study's scenario in its energy mode
+#: (found on the model search path, :mod:`pendubot_gym.policies.search`).
+POLICIES: dict[str, str] = {
+    "paper": "reference@dfki_c1",
+    "extended": "reference:extended",
+    "extended-hybrid": "extended-hybrid:models/ppo_PendubotC1SwingUpFriction-v0",
+}
 
 
-def make_policy(name: str, env: Any) -> Any:
-    """``"paper"``: the paper's controller with the reference's ``dfki_c1`` design;
-    ``"extended"``: :class:`agents.extended.ExtendedReferencePolicy`; ``"extended-hybrid"``: the
-    extended reference with the shipped C.1 learner (:data:`C1_MODEL`) in its energy mode."""
-    if name == "extended-hybrid":
+def _factory(name: str) -> Callable[[Any], Any]:
+    """``env -> policy`` of the study's policy ``name`` (a key of :data:`POLICIES`)."""
+    if name not in POLICIES:
+        raise ValueError(f"unknown policy {name!r}; known: {', '.join(map(repr, POLICIES))}")
+    return lambda env: load_policy(POLICIES[name], env)
 
-        return ExtendedReferencePolicy.from_env(env, swing_up_policy=SB3ModelPolicy.load(C1_MODEL))
-    if name == "paper":
 
-        return ReferencePolicy.from_env(env, design="dfki_c1")
-    if name == "extended":
-
-        return ExtendedReferencePolicy.from_env(env)
-    raise ValueError(f"unknown policy {name!r}; known: 'paper', 'extended', 'extended-hybrid'")
+def _learner_found() -> bool:
+    """Whether the extended hybrid's learner is on the model search path."""
+    try:
+        locate(POLICIES["extended-hybrid"])
+    except FileNotFoundError:
+        return False
+    return True
 
 
 def run_episodes(policy: Any | Callable[[Any], Any], env_kwargs: Mapping[str, Any], seeds: Sequence[int],
@@ -228,7 +237,7 @@ def sweep(policy: str, coulomb: Sequence[float] = (), viscous: Sequence[float] =
             seeds.append(seed + i)
             options.append({"friction": kw["friction"]})
     base = elbow_kwargs(init_noise=init_noise)
-    r = run_episodes(lambda env: make_policy(policy, env), base, seeds, options=options)
+    r = run_episodes(_factory(policy), base, seeds, options=options)
     sc = score(r)
     out: dict[str, Any] = {}
     for j, (kind, level) in enumerate(points):
@@ -286,7 +295,7 @@ def balance_limit_cycles(policy: str, levels: Sequence[float], episodes: int = 1
             start = [math.pi / 2 + rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.0, rng.uniform(-0.1, 0.1)]
             seeds.append(seed + i)
             options.append({"friction": fr, "state": start})
-    r = run_episodes(lambda env: make_policy(policy, env), {**PLANT_KWARGS, "friction": "none"}, seeds,
+    r = run_episodes(_factory(policy), {**PLANT_KWARGS, "friction": "none"}, seeds,
                      duration=duration, options=options)
     sc = score(r)
     amp, up = [], []
@@ -314,7 +323,7 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
         block = report["done_when"][match] = {}
         for name in ("paper", "extended"):
             say(f"C.1 friction scenario ({match} mapping): {name}, {episodes} episodes")
-            r = run_episodes(lambda env, n=name: make_policy(n, env), scenario_kwargs(match), seeds,
+            r = run_episodes(_factory(name), scenario_kwargs(match), seeds,
                              keep_policy_state=name == "extended")
             sc = score(r)
             block[name] = _summary(sc)
@@ -327,12 +336,13 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
                                                   "max": float(ratio.max())}
             if match == "mapped":
                 traces[name] = (r, sc)
-    if (C1_MODEL / "model.zip").exists() and importlib.util.find_spec("stable_baselines3") is not None:
-        say(f"C.1 friction scenario: extended-hybrid (learner {C1_MODEL.name}), {episodes} episodes")
-        r = run_episodes(lambda env: make_policy("extended-hybrid", env), scenario_kwargs(), seeds)
+    if _learner_found() and importlib.util.find_spec("stable_baselines3") is not None:
+        say(f"C.1 friction scenario: extended-hybrid (learner {parse_spec(POLICIES['extended-hybrid']).folder}), "
+            f"{episodes} episodes")
+        r = run_episodes(_factory("extended-hybrid"), scenario_kwargs(), seeds)
         report["done_when"]["mapped"]["extended-hybrid"] = _summary(score(r))
     say(f"held-out seeds {held_out_seed}..: extended")
-    r = run_episodes(lambda env: make_policy("extended", env), scenario_kwargs(),
+    r = run_episodes(_factory("extended"), scenario_kwargs(),
                      range(held_out_seed, held_out_seed + episodes))
     report["done_when"]["mapped_held_out"] = {"extended": _summary(score(r)), "seeds": [held_out_seed,
                                                                                        held_out_seed + episodes - 1]}
@@ -344,7 +354,7 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
         comp[label] = {}
         for name in ("paper", "extended"):
             say(f"compensated rig ({label}): {name}, {episodes} episodes")
-            r = run_episodes(lambda env, n=name: make_policy(n, env), {**scenario_kwargs(), "elbow_compensation": spec},
+            r = run_episodes(_factory(name), {**scenario_kwargs(), "elbow_compensation": spec},
                              seeds)
             comp[label][name] = _summary(score(r))
     for name in ("paper", "extended"):

@@ -276,11 +276,12 @@ def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str =
 def user_errors(*types: type[BaseException], prefix: str = "") -> Iterator[None]:
     """Inside the block, an exception of one of ``types`` becomes a :class:`UsageError` (``prefix``
     + its message); use it around a step whose failures are the user's input (a model file, a
-    config), not around the work itself."""
+    config), not around the work itself. A message that starts with ``prefix`` already keeps it once."""
     try:
         yield
     except types as exc:
-        raise UsageError(f"{prefix}{one_line(exc)}") from exc
+        message = one_line(exc)
+        raise UsageError(message if prefix and message.startswith(prefix) else f"{prefix}{message}") from exc
 
 
 # -- the shared options -----------------------------------------------------------------------------

@@ -18,7 +18,6 @@ import argparse
 import importlib.util
 import os
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,9 +32,8 @@ from pendubot_gym.benchmarks.comparison_results import (
 )
 from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults
 from pendubot_gym.cli import common as pcli
-
-#: The repository (model folders are looked up here when not found from the working directory).
-ROOT = Path(__file__).resolve().parents[2]
+from pendubot_gym.policies.grammar import PolicySpec, parse_spec
+from pendubot_gym.policies.search import ENV_VAR, candidates, locate, model_folders, use_models_dir
 
 REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
 #: ``--plant`` choices: the names of ``pendubot_gym.benchmarks.comparison.PLANTS`` (a test keeps them
@@ -47,45 +45,27 @@ PROTOCOLS = ("project", "realaigym-v2")
 _REALAIGYM_FIXED = ("plant", "episodes", "levels", "repeats", "pulse_runs", "duration")
 #: The extended reference and the models trained on the C.1 rig: dfki_c1 only.
 C1_MODELS = ("ppo_PendubotC1SwingUpFriction-v0", "sac_dfki_c1_PendubotSwingUp-v0")
-#: Spec prefixes that wrap a model folder.
-_PREFIXES = ("extended-hybrid:", "hybrid:")
+#: The learner of the default hybrid (eom2015).
+HYBRID_LEARNER = "ppo_PendubotSwingUp-v0"
 
 
 def default_policies(plant: str) -> list[str]:
-    """The reference, its ablations, each shipped model folder and the hybrid (eom2015 only for
-    the learners trained there at 10 ms); on dfki_c1 also the extended reference, the models
+    """The reference, its ablations, each model folder on the search path
+    (:mod:`pendubot_gym.policies.search`, named ``models/<name>``) and the hybrid (eom2015 only
+    for the learners trained there at 10 ms); on dfki_c1 also the extended reference, the models
     trained on the C.1 rig and their extended hybrid."""
     specs = list(REFERENCE_SPECS)
-    models = sorted(p for p in (ROOT / "models").glob("*") if (p / "model.zip").exists())
+    names = list(model_folders())
     if plant == "eom2015":
-        specs += [str(p.relative_to(ROOT)) for p in models if p.name not in C1_MODELS]
-        if (ROOT / "models" / "ppo_PendubotSwingUp-v0" / "model.zip").exists():
-            specs.append("hybrid:models/ppo_PendubotSwingUp-v0")
+        specs += [f"models/{name}" for name in names if name not in C1_MODELS]
+        if HYBRID_LEARNER in names:
+            specs.append(f"hybrid:models/{HYBRID_LEARNER}")
     if plant == "dfki_c1":
         specs.append("reference:extended")
-        for p in models:
-            if p.name in C1_MODELS:
-                specs += [str(p.relative_to(ROOT)), f"extended-hybrid:{p.relative_to(ROOT)}"]
+        for name in names:
+            if name in C1_MODELS:
+                specs += [f"models/{name}", f"extended-hybrid:models/{name}"]
     return specs
-
-
-def _split(spec: str) -> tuple[str, str]:
-    """``(prefix, model folder)`` of a spec (prefix ``""`` for a bare folder)."""
-    for prefix in _PREFIXES:
-        if spec.startswith(prefix):
-            return prefix, spec[len(prefix):]
-    return "", spec
-
-
-def _resolve(spec: str) -> str:
-    """Model folders relative to the repository when not found from the working directory."""
-    prefix, body = _split(spec)
-    if spec in REFERENCE_SPECS or spec.startswith("reference") or Path(body.split(":")[0]).exists():
-        return spec
-    alt = ROOT / body
-    if alt.exists():
-        return prefix + str(alt)
-    return spec
 
 
 def warm_up(spec: str, plant: Any, categories: list[Any]) -> None:
@@ -93,17 +73,12 @@ def warm_up(spec: str, plant: Any, categories: list[Any]) -> None:
     run, untimed: the first and last run of every category for a few steps, batched serially and
     threaded, and one run one env at a time. On a fresh machine this takes the compile time out of
     the timed batches and the timed loop."""
-    import gymnasium as gym
-
     from pendubot_gym.benchmarks import comparison as proto  # after the checks (cli.common: start-up cost)
 
     mini = [proto.Category(c.name, c.label, c.runs[:1] + c.runs[-1:], c.randomize) for c in categories]
     for parallel in (False, True):
-        proto.evaluate_policy(_resolve(spec), plant, mini, n_steps=3, parallel=parallel)
-    env = gym.make(plant.env_id, **plant.env_kwargs)
-    policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
-    env.close()
-    proto.run_loop(policy, mini[0], plant, [0], 3)
+        proto.evaluate_policy(spec, plant, mini, n_steps=3, parallel=parallel)
+    proto.run_loop(plant.policy(spec), mini[0], plant, [0], 3)
 
 
 def _load() -> float | None:
@@ -130,8 +105,6 @@ def measure_speedup(spec: str, plant: Any, categories: list[Any], results: dict[
     category's levels, timed in a loop. The loop's time for all runs is estimated per category
     (its mean loop time per run x its number of runs), since the categories differ in size and in
     cost per run."""
-    import gymnasium as gym
-
     from pendubot_gym.benchmarks import comparison as proto  # after the checks (cli.common: start-up cost)
 
     rob = [c for c in categories if c.name in proto.ROBUSTNESS]
@@ -139,9 +112,7 @@ def measure_speedup(spec: str, plant: Any, categories: list[Any], results: dict[
     batched = sum(results[c.name].wall_time for c in rob)
     env_steps = sum(results[c.name].env_steps for c in rob)
     threaded = sum(results[c.name].threaded_runs for c in rob)
-    env = gym.make(plant.env_id, **plant.env_kwargs)
-    policy = proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
-    env.close()
+    policy = plant.policy(spec)
     per_cat = max(1, loop_runs // max(1, len(rob)))
     load_start = _load()
     loop_s, n_loop, same, estimate = 0.0, 0, True, 0.0
@@ -178,7 +149,9 @@ Policies: reference (the paper's controller), reference:lqr (no observer), refer
 plain energy swing-up and LQR), a model folder with model.zip (models/<name>, or <folder>:best for
 best_model.zip), hybrid:<model folder> (the learner's swing-up, the reference's balancing);
 on --plant dfki_c1 also reference:extended (the extended reference for friction on the elbow) and
-extended-hybrid:<model folder> (the learner in its energy mode).
+extended-hybrid:<model folder> (the learner in its energy mode). A folder is looked for as written,
+then in --models DIR, in each directory of $PENDUBOT_MODELS and in ./models; the default policies
+are the model folders found there.
 Writes report.md, results.json, CSV tables and PNG plots into --out. The protocol (nominal and
 randomised-friction swing-ups, then the robustness benchmark) is
 pendubot_gym/benchmarks/comparison.py; the report pendubot_gym/reporting/comparison.py.
@@ -218,6 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tiny budget: 3 episodes, 3 levels, 2 repeats, 2 pulse runs, 5 s episodes (realaigym-v2: 2 "
                         "robustness runs per category, marked as a sample)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--models", default=None, metavar="DIR",
+                   help=f"a folder of model and controller folders, searched before {ENV_VAR} and ./models "
+                        "(default: those two)")
     p.add_argument("--serial", action="store_true",
                    help="step the batched envs serially (otherwise each env measures whether numba's threads "
                         "are faster and uses them if so; --protocol realaigym-v2 always steps serially: its one RK4 "
@@ -225,43 +201,41 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _policy_folder(spec: str) -> Path | None:
-    """The model folder a spec names (``hybrid:``, ``:best`` and a ``.zip`` file stripped), found
-    from the working directory or the repository; ``None`` when there is none."""
-    _, body = _split(spec)
-    if body.endswith(":best"):
-        body = body[: -len(":best")]
-    path = Path(body)
-    for candidate in (path, ROOT / path):
-        folder = candidate.parent if candidate.suffix == ".zip" else candidate
-        if candidate.exists() and folder.is_dir():
-            return folder
-    return None
+def _located(spec: str, plant: str) -> PolicySpec:
+    """``spec`` parsed and its folder found (:func:`pendubot_gym.policies.search.locate`), or a
+    :class:`pendubot_gym.cli.common.UsageError` naming the valid specs, the models found and
+    every place looked."""
+    try:
+        parsed = parse_spec(spec)
+    except ValueError as exc:
+        raise pcli.UsageError(pcli.one_line(exc)) from exc
+    if parsed.kind == "reference" and parsed.variant == "extended" and parsed.design is None and plant != "dfki_c1":
+        raise pcli.UsageError(f"policy {spec!r} has gains for --plant dfki_c1 only (got {plant})")
+    try:
+        return locate(parsed)
+    except FileNotFoundError as exc:
+        found = sorted({s for pl in PLANT_NAMES for s in default_policies(pl)
+                        if s not in REFERENCE_SPECS and s != "reference:extended"})
+        looked = ", ".join(str(p) for p in candidates(parsed.folder))
+        raise pcli.UsageError(
+            f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, reference:extended, a model "
+            f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
+            f"{', '.join(found) or 'none'}; looked for {parsed.folder!r} in {looked} (add a directory to "
+            f"{ENV_VAR} or pass --models DIR)") from exc
 
 
 def validate(args: argparse.Namespace) -> list[str]:
-    """Every check that needs no policy run, before any: the policy specs (each model loaded once),
+    """Every check that needs no policy run, before any: the policy specs (each policy built once),
     the duration, the optional packages, the output folder. Returns the policy specs to run;
     raises :class:`pendubot_gym.cli.common.UsageError` with one line naming the problem."""
+    if getattr(args, "models", None) is not None:
+        with pcli.user_errors(ValueError):
+            use_models_dir(args.models)
     if args.protocol == "realaigym-v2":
         return _validate_realaigym(args)
     specs = list(args.policies) if args.policies else default_policies(args.plant)
-    found = sorted({s for pl in ("eom2015", "dfki_c1") for s in default_policies(pl)
-                    if s not in REFERENCE_SPECS and s != "reference:extended"})
-    learned = []
-    for spec in specs:
-        if spec in REFERENCE_SPECS or spec == "reference:observer":
-            continue
-        if spec == "reference:extended":
-            if args.plant != "dfki_c1":
-                raise pcli.UsageError(f"policy {spec!r} has gains for --plant dfki_c1 only (got {args.plant})")
-            continue
-        if _policy_folder(spec) is None:
-            raise pcli.UsageError(
-                f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, reference:extended, a model "
-                f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
-                f"{', '.join(found) or 'none'}")
-        learned.append(spec)
+    located = [_located(spec, args.plant) for spec in specs]
+    learned = [spec for spec, found in zip(specs, located, strict=True) if found.kind != "reference"]
     pcli.probe_output_dir(args.out)
     pcli.available("matplotlib", "for the report's plots")
     if learned:
@@ -272,16 +246,9 @@ def validate(args: argparse.Namespace) -> list[str]:
     if args.duration is not None and args.duration <= max(plant.hold, 0.3):
         raise pcli.UsageError(f"--duration must be longer than {max(plant.hold, 0.3):g} s (the success rule holds "
                              f"the last {plant.hold:g} s), got {args.duration:g}")
-    if learned:
-        import gymnasium as gym
-
-        env = gym.make(plant.env_id, **plant.env_kwargs)
-        try:
-            for spec in learned:
-                with pcli.user_errors(FileNotFoundError, ValueError, prefix=f"policy {spec!r}: "):
-                    proto.load_compare_policy(_resolve(spec), env, plant.reference_overrides)
-        finally:
-            env.close()
+    for spec, found in zip(specs, located, strict=True):
+        with pcli.user_errors(FileNotFoundError, ValueError, prefix=f"policy {spec!r}: "):
+            plant.policy(found)
     pcli.output_dir(args.out)
     return specs
 
@@ -356,7 +323,7 @@ def main(argv: list[str] | None = None) -> ComparisonResults | RealAIGymResults:
                                   duration=duration)
     load_start = _load()
     t_start = time.perf_counter()
-    tasks = {spec: proto.policy_tasks(_resolve(spec)) for spec in specs}
+    tasks = {spec: proto.policy_tasks(spec) for spec in specs}
     if specs:
         try:
             warm_up(specs[0], plant, [c for c in cats if c.task in tasks[specs[0]]])
@@ -368,7 +335,7 @@ def main(argv: list[str] | None = None) -> ComparisonResults | RealAIGymResults:
         t0 = time.perf_counter()
         own = [c for c in cats if c.task in tasks[spec]]  # a balance-only model: the balance task only
         try:
-            res = proto.evaluate_policy(_resolve(spec), plant, own, n_steps, progress=not args.no_progress,
+            res = proto.evaluate_policy(spec, plant, own, n_steps, progress=not args.no_progress,
                                         parallel=False if args.serial else None)
         except (ValueError, FileNotFoundError) as exc:  # a policy that cannot be built for this plant
             print(f"{spec}: skipped ({exc})", flush=True)

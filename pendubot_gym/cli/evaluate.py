@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.policies.search import record_file
 
 __all__ = ["build_parser", "main"]
 
@@ -53,15 +54,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _record_env_id(spec: str) -> str:
-    """The env id of a model folder's record.json (the folder of ``spec``, ``hybrid:``/``:best`` stripped)."""
-    body = spec[len("hybrid:"):] if spec.startswith("hybrid:") else spec
-    if body.endswith(":best"):
-        body = body[: -len(":best")]
-    folder = Path(body)
-    folder = folder.parent if folder.suffix == ".zip" else folder
-    record = folder / "record.json"
-    if not record.exists():
-        raise cli.UsageError(f"--env is required ({record} does not exist to read it from)")
+    """The env id in the record.json of the model folder ``spec`` names (found on the search path)."""
+    with cli.user_errors(ValueError):
+        record = record_file(spec)
+    if record is None:
+        raise cli.UsageError(f"--env is required (no record.json of {spec!r} to read it from)")
     try:
         return cli.env_id(json.loads(record.read_text())["env_id"])
     except (ValueError, KeyError, TypeError, argparse.ArgumentTypeError) as exc:

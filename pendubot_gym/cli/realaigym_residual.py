@@ -19,10 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-from pathlib import Path
 from typing import Any
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.policies.search import find_folder
 
 __all__ = ["build_parser", "main"]
 
@@ -72,7 +72,7 @@ def main(argv: list[str]) -> dict[str, Any]:
     from pendubot_gym.training.residual_ppo import ResidualSettings, train_residual
 
     with cli.user_errors(FileNotFoundError, ValueError, KeyError, prefix=f"--base {args.base}: "):
-        base = ct.load_controller(Path(args.base), rp.make_policy)
+        base = rp.make_policy(str(find_folder(args.base, (ct.CONTROLLER_FILE,), "the controller folder")))
         primary = getattr(base, "primary", base)
         if not isinstance(primary, TrajectoryPolicy):
             raise ValueError("not a trajectory_tvlqr controller")

@@ -19,8 +19,9 @@ from agents.trajectory import TrajectoryPolicy
 from pendubot_gym.dynamics.angles import wrap
 from pendubot_gym.policies.residual import ResidualPolicy
 from pendubot_gym.policies.sb3 import SB3ModelPolicy
+from pendubot_gym.policies.search import CONTROLLER_FILE, find_folder
 
-__all__ = ["FallbackPolicy", "load_controller"]
+__all__ = ["CONTROLLER_FILE", "FallbackPolicy", "load_controller"]
 
 
 class FallbackPolicy(Policy):
@@ -94,18 +95,21 @@ def load_controller(folder: str | Path, load_fallback: Callable[[str], Policy] |
     a :class:`FallbackPolicy` when the file names a ``fallback`` (a policy spec, built by
     ``load_fallback``, e.g. ``reference``); or, for ``type: residual``, a
     :class:`pendubot_gym.policies.residual.ResidualPolicy` on its ``base`` controller folder (as
-    written, or beside ``folder``) with the SB3 model ``residual``."""
+    written, else beside ``folder``, else on the search path of :mod:`pendubot_gym.policies.search`)
+    with the SB3 model ``residual``."""
     folder = Path(folder)
-    path = folder / "controller.yaml"
+    path = folder / CONTROLLER_FILE
     if not path.is_file():
-        raise FileNotFoundError(f"no controller.yaml in {folder}")
+        raise FileNotFoundError(f"no {CONTROLLER_FILE} in {folder}")
     cfg = yaml.safe_load(path.read_text())
     if not isinstance(cfg, dict):
         raise ValueError(f"{path}: not a mapping")
     if cfg.get("type") == "residual":
         base = Path(cfg["base"])
-        if not (base / "controller.yaml").is_file():
-            base = folder.parent / base.name
+        if not (base / CONTROLLER_FILE).is_file():
+            beside = folder.parent / base.name
+            base = beside if (beside / CONTROLLER_FILE).is_file() else find_folder(
+                cfg["base"], (CONTROLLER_FILE,), f"{path}: base {cfg['base']!r}")
         net = SB3ModelPolicy.load(folder, file=cfg.get("residual", "residual.zip"))
         return ResidualPolicy(load_controller(base, load_fallback), net, float(cfg["scale"]), int(cfg["hold"]),
                               int(cfg["n_traj"]), smooth=float(cfg.get("smooth", 0.0)))

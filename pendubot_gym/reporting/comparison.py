@@ -31,6 +31,7 @@ from pendubot_gym.benchmarks.comparison_results import (
     Trajectory,
 )
 from pendubot_gym.benchmarks.records import to_json_dict
+from pendubot_gym.policies.grammar import parse_spec
 from pendubot_gym.reporting.figures import pyplot, save
 from pendubot_gym.reporting.tables import columns_of, format_value, markdown_table, write_csv
 from pendubot_gym.rollout.metrics import V2_NORMALISATION, break_at_wraps
@@ -572,11 +573,9 @@ def discussion(data: ComparisonResults) -> list[str]:
             weakest.setdefault(f"`{worst}` ({cats[worst]:.2f})", []).append(f"`{p}`")
         for w, ps in weakest.items():
             out.append(f"Weakest category of {', '.join(ps)}: {w}.")
-    groups = {
-        "reference variant": [p for p in rob if p.startswith("reference")],
-        "pure learner": [p for p in rob if not p.startswith(("reference", "hybrid"))],
-        "hybrid": [p for p in rob if p.startswith("hybrid")],
-    }
+    groups: dict[str, list[str]] = {group: [] for group in _GROUPS.values()}
+    for p in rob:
+        groups[_GROUPS[_kind(p)]].append(p)
     best = {g: max(ps, key=rob.get) for g, ps in groups.items() if ps}
     if len(best) > 1:
         out.append("Best robustness per kind: " + "; ".join(f"{g} `{p}` {rob[p]:.3f}" for g, p in best.items()) + ".")
@@ -602,6 +601,18 @@ def discussion(data: ComparisonResults) -> list[str]:
                    ": at these levels the category does not separate the policies.")
     out += _balance_sentences(data)
     return out
+
+
+#: The report's group of each parsed policy kind (:data:`pendubot_gym.policies.grammar.KINDS`).
+_GROUPS = {"reference": "reference variant", "folder": "pure learner", "hybrid": "hybrid", "extended-hybrid": "hybrid"}
+
+
+def _kind(name: str) -> str:
+    """The parsed kind of a policy named in the results (a name that is no spec: a ``folder``)."""
+    try:
+        return parse_spec(name).kind
+    except ValueError:
+        return "folder"
 
 
 def _balance_sentences(data: ComparisonResults) -> list[str]:
@@ -653,7 +664,7 @@ def _paper_vs_learner(rows: dict[str, dict[str, Any]], scores: dict[str, dict[st
         parts.append("they tie in " + ", ".join(equal))
     if parts:
         out.append("Per robustness category " + "; ".join(parts) + ".")
-    hybrids = [p for p in groups.get("hybrid", []) if p in rows]
+    hybrids = [p for p in groups.get("hybrid", []) if p in rows and _kind(p) == "hybrid"]  # the observer's
     if hybrids:
         h = rows[hybrids[0]]
         f = format_value

@@ -37,6 +37,8 @@ def build_policies(specs: Sequence[str]) -> dict[str, Any]:
         try:
             out[spec] = rp.make_policy(spec)
         except (ValueError, FileNotFoundError) as exc:
+            if str(exc).startswith(f"policy {spec!r}: "):  # the grammar's and the search path's errors
+                raise
             raise type(exc)(f"policy {spec!r}: {exc}") from exc
     return out
 

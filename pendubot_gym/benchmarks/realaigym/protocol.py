@@ -60,12 +60,11 @@ from typing import Any
 import numpy as np
 
 from agents.policy import as_policy
-from pendubot_gym.benchmarks.comparison import PLANTS, load_compare_policy
+from pendubot_gym.benchmarks.comparison import PLANTS
 from pendubot_gym.benchmarks.realaigym import scoring
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.realaigym_params import DT, LEADERBOARD, RealAIGymParams, to_theirs
 from pendubot_gym.envs.realism import Actuator, DelayLine
-from pendubot_gym.policies.controller_folder import load_controller
 from pendubot_gym.rollout.loop import run_batch
 
 __all__ = [
@@ -644,31 +643,11 @@ def simulation_benchmark(policy: Any, params: RealAIGymParams = LEADERBOARD) -> 
 
 
 def make_policy(spec: Any) -> Any:
-    """A policy for RealAIGym's pendubot from a spec of :func:`pendubot_gym.benchmarks.comparison.
-    load_compare_policy` (``"reference"``, a model folder, ``"hybrid:<folder>"``, ...), built on
-    the project's ``dfki_c1`` plant (6 N m, 2 ms, frictionless) with that plant's reference design;
-    or a folder with a ``controller.yaml`` (:func:`pendubot_gym.policies.controller_folder.load_controller`)."""
-    import gymnasium as gym
-
-
-    plant = PLANTS["dfki_c1"]
-    if not isinstance(spec, str):
-
-        return as_policy(spec)
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[2]  # model folders are also looked up in the repository
-    body = spec[len("hybrid:"):] if spec.startswith("hybrid:") else spec
-    if body and not Path(body.split(":")[0]).exists() and (root / body.split(":")[0]).exists():
-        spec = ("hybrid:" if spec.startswith("hybrid:") else "") + str(root / body)
-    if (Path(spec) / "controller.yaml").is_file():
-
-        return load_controller(spec, make_policy)
-    env = gym.make(plant.env_id, **plant.env_kwargs)
-    try:
-        return load_compare_policy(spec, env, plant.reference_overrides)
-    finally:
-        env.close()
+    """``spec``'s policy for RealAIGym's pendubot (any spec of :func:`pendubot_gym.policies.spec.
+    load_policy`: ``"reference"``, a model or controller folder, ``"hybrid:<folder>"``, ...), built
+    on the project's ``dfki_c1`` plant (6 N m, 2 ms, frictionless) with that plant's reference
+    design."""
+    return PLANTS["dfki_c1"].policy(spec)
 
 
 def evaluate_folder(folder: str | Path, seeds: Sequence[int], log: Any = None) -> dict[str, Any]:
@@ -676,7 +655,7 @@ def evaluate_folder(folder: str | Path, seeds: Sequence[int], log: Any = None) -
     (its scalar results) and the robustness leaderboard v2 at each noise seed of ``seeds`` (scores,
     runs, whether the rotor-inertia category ran), with the overall score's mean and minimum over
     the seeds; ``log(seed, overall)`` after each seed when given."""
-    policy = load_controller(folder, make_policy)
+    policy = make_policy(str(folder))
     sim = simulation_benchmark(policy)
     evaluation: dict[str, Any] = {
         "command": f"python scripts/realaigym.py benchmark {folder}",

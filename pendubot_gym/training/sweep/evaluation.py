@@ -104,16 +104,10 @@ def evaluate_model(folder: str, evalset: EvalSet) -> dict[str, Any]:
     """Every category of ``evalset`` for the model in ``folder`` (scripts/train.py's out folder),
     in one batch: ``{category: {"runs", "successes", "success", "time_to_balance_median" (s, over
     successes, None without), "levels": [{"level", "runs", "successes"}]}}``."""
-    import gymnasium as gym
     import numpy as np
 
-
     plant = pr.PLANTS[evalset.plant]
-    env = gym.make(plant.env_id, **plant.env_kwargs)
-    try:
-        policy = pr.load_compare_policy(folder, env, plant.reference_overrides)
-    finally:
-        env.close()
+    policy = plant.policy(folder)
     cats = evalset.categories()
     results = pr.run_categories(policy, cats, plant)
     out: dict[str, Any] = {}

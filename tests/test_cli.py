@@ -241,7 +241,7 @@ def test_evaluate_refuses_bad_models_and_input(capsys, tmp_path, broken_models):
         (["reference", "--env", "pendubot_gym/Nope-v0"], "unknown env id"),
         (["reference", "--env", SWING_UP, "--hold", "11"], "--hold 11 s is longer than the 10 s episodes"),
         (["reference", "--env", SWING_UP, "--json", str(tmp_path)], "--json"),
-        (["reference:nope", "--env", SWING_UP], "policy 'reference:nope': unknown reference variant 'nope'; valid forms: "),
+        (["reference:nope", "--env", SWING_UP], "policy 'reference:nope': unknown reference variant 'nope'; valid"),
     ]
     for argv, needle in cases:
         assert_one_line(*run_main(evaluate, argv, capsys), needle)

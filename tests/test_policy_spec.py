@@ -21,7 +21,8 @@ from pendubot_gym.policies.grammar import FORMS, PolicySpec, parse_spec
 from pendubot_gym.policies.hybrid import HybridPolicy
 from pendubot_gym.policies.residual import ResidualPolicy
 from pendubot_gym.policies.sb3 import SB3ModelPolicy
-from pendubot_gym.policies.spec import load_policy, locate, record_file
+from pendubot_gym.policies.search import locate, record_file
+from pendubot_gym.policies.spec import load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"

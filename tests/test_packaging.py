@@ -104,3 +104,20 @@ def test_scripts_are_thin_shims(script):
     assert "sys.path" not in text
     assert [type(n).__name__ for n in tree.body] == ["Expr", "Import", "ImportFrom", "If"], script
     assert "from pendubot_gym.cli.main import script" in text
+
+
+def test_evaluate_finds_a_shipped_model_by_name_through_models_dir(tmp_path, monkeypatch, capsys):
+    """From a folder without models, ``--models DIR`` finds the shipped model by its name (and
+    its record's env id); a name found nowhere is one line naming the places looked."""
+    from pendubot_gym.cli import common as cli
+    from pendubot_gym.cli import evaluate
+
+    monkeypatch.delenv("PENDUBOT_MODELS", raising=False)
+    monkeypatch.chdir(tmp_path)
+    report = evaluate.main(["ppo_PendubotSwingUp-v0", "--models", str(ROOT / "models"), "--episodes", "1"])
+    assert report["env_id"] == "pendubot_gym/PendubotSwingUp-v0" and report["episodes"] == 1
+    capsys.readouterr()
+    argv = ["no_such_model", "--env", "pendubot_gym/PendubotSwingUp-v0", "--models", str(ROOT / "models")]
+    assert cli.run(evaluate.main, argv, prog="pendubot evaluate") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no_such_model" in err and str(ROOT / "models") in err

@@ -10,7 +10,9 @@
   (the env builds with these kwargs), :func:`user_errors` (turns given exception types raised by a
   step into a :class:`UsageError`).
 * The options several commands take, each declared once here with one type and default:
-  :func:`add_seed`, :func:`add_episodes`, :func:`add_json`, :func:`add_out`.
+  :func:`add_seed`, :func:`add_episodes`, :func:`add_json`, :func:`add_out`, :func:`add_models`
+  (with :func:`use_models`), and the check of a policy spec before the policies load,
+  :func:`check_policy`.
 * :func:`run`: calls a command's ``main(argv)``; a :class:`UsageError` becomes one line on stderr
   and exit code 2; ``--debug`` or ``PENDUBOT_DEBUG=1`` shows the traceback instead.
   :func:`command_line` gives the command as it was typed, for the records a command writes.
@@ -41,12 +43,14 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from pendubot_gym.policies.search import ENV_VAR, locate, use_models_dir
+
 __all__ = [
-    "DEBUG_ENV", "EXTRAS", "add_episodes", "add_json", "add_out", "add_seed", "ArgumentParser", "available",
-    "check_env", "command_line", "env_id", "finite_float", "float_above", "HelpFormatter", "install_hint",
-    "installed", "int_at_least", "json_default", "nonnegative_int", "one_line", "output_dir", "output_file",
-    "probe_output_dir", "positive_float", "positive_int", "quoted", "require", "run", "UsageError", "user_errors",
-    "yaml_mapping",
+    "DEBUG_ENV", "EXTRAS", "add_episodes", "add_json", "add_models", "add_out", "add_seed", "ArgumentParser",
+    "available", "check_env", "check_policy", "command_line", "env_id", "finite_float", "float_above",
+    "HelpFormatter", "install_hint", "installed", "int_at_least", "json_default", "nonnegative_int", "one_line",
+    "output_dir", "output_file", "positive_float", "positive_int", "probe_output_dir", "quoted", "require", "run",
+    "UsageError", "use_models", "user_errors", "yaml_mapping",
 ]
 
 #: Environment variable that shows tracebacks of usage errors (like ``--debug``).
@@ -311,6 +315,34 @@ def add_out(parser: argparse.ArgumentParser, default: str | None, help: str = "o
         parser.add_argument("--out", type=Path, required=True, help=help)
     else:
         parser.add_argument("--out", type=Path, default=None if default is None else Path(default), help=help)
+
+
+def add_models(parser: argparse.ArgumentParser) -> None:
+    """``--models DIR``: a folder of model and controller folders searched before
+    ``$PENDUBOT_MODELS`` and ``./models`` (:mod:`pendubot_gym.policies.search`); default none."""
+    parser.add_argument("--models", type=Path, default=None, metavar="DIR",
+                        help=f"a folder of model and controller folders, searched before ${ENV_VAR} and ./models "
+                             "(default: those two)")
+
+
+def use_models(args: argparse.Namespace) -> None:
+    """Put ``--models DIR`` first on the search path (for this process and those it starts), or
+    :class:`UsageError` when it is not a folder."""
+    if getattr(args, "models", None) is not None:
+        with user_errors(ValueError):
+            use_models_dir(args.models)
+
+
+def check_policy(spec: str, prefix: str = "") -> None:
+    """The folder a policy spec names is found on the search path, before the policies load
+    (a missing model answered in milliseconds), else :class:`UsageError` naming the spec and every
+    place looked, after ``prefix``. A malformed spec is left to the loader's message."""
+    try:
+        locate(spec)
+    except FileNotFoundError as exc:
+        raise UsageError(f"{prefix}{one_line(exc)}") from exc
+    except ValueError:
+        pass
 
 
 # -- running ----------------------------------------------------------------------------------------

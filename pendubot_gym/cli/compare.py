@@ -33,7 +33,7 @@ from pendubot_gym.benchmarks.comparison_results import (
 from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults
 from pendubot_gym.cli import common as pcli
 from pendubot_gym.policies.grammar import PolicySpec, parse_spec
-from pendubot_gym.policies.search import ENV_VAR, candidates, locate, model_folders, use_models_dir
+from pendubot_gym.policies.search import ENV_VAR, candidates, locate, model_folders
 
 REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
 #: ``--plant`` choices: the names of ``pendubot_gym.benchmarks.comparison.PLANTS`` (a test keeps them
@@ -191,9 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tiny budget: 3 episodes, 3 levels, 2 repeats, 2 pulse runs, 5 s episodes (realaigym-v2: 2 "
                         "robustness runs per category, marked as a sample)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.add_argument("--models", default=None, metavar="DIR",
-                   help=f"a folder of model and controller folders, searched before {ENV_VAR} and ./models "
-                        "(default: those two)")
+    pcli.add_models(p)
     p.add_argument("--serial", action="store_true",
                    help="step the batched envs serially (otherwise each env measures whether numba's threads "
                         "are faster and uses them if so; --protocol realaigym-v2 always steps serially: its one RK4 "
@@ -228,9 +226,7 @@ def validate(args: argparse.Namespace) -> list[str]:
     """Every check that needs no policy run, before any: the policy specs (each policy built once),
     the duration, the optional packages, the output folder. Returns the policy specs to run;
     raises :class:`pendubot_gym.cli.common.UsageError` with one line naming the problem."""
-    if getattr(args, "models", None) is not None:
-        with pcli.user_errors(ValueError):
-            use_models_dir(args.models)
+    pcli.use_models(args)
     if args.protocol == "realaigym-v2":
         return _validate_realaigym(args)
     specs = list(args.policies) if args.policies else default_policies(args.plant)

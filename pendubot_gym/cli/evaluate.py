@@ -50,6 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", default=None, help="folder for mp4 files of the first episodes (default: no video)")
     p.add_argument("--video-episodes", type=cli.positive_int, default=1, help="episodes recorded with --video")
     cli.add_json(p, help="also write the report to this file")
+    cli.add_models(p)
     return p
 
 
@@ -67,7 +68,9 @@ def _record_env_id(spec: str) -> str:
 
 def main(argv: list[str]) -> dict[str, Any]:
     args = build_parser().parse_args(argv)
+    cli.use_models(args)
     env_id = args.env or _record_env_id(args.policy)
+    cli.check_policy(args.policy)
     env_kwargs = args.env_kwargs or {}
     # every check before the episodes: the outputs, the env kwargs, the policy (loaded once)
     if args.json:

@@ -53,6 +53,8 @@ def cmd_score(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_benchmark(args: argparse.Namespace) -> dict[str, Any]:
     """Run the simulation and robustness leaderboards v2 on a policy."""
+    cli.use_models(args)
+    cli.check_policy(args.policy, prefix=f"cannot load policy {args.policy!r}: ")
     # after the checks (cli.common: start-up cost)
     from pendubot_gym.benchmarks.realaigym import protocol as rp
     from pendubot_gym.benchmarks.realaigym import scoring as sc
@@ -95,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--parallel", action="store_true", help="integrate over numba's threads")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     cli.add_json(b)
+    cli.add_models(b)
     b.add_argument("--trajectory-csv", default=None,
                    help="write the simulation run in their sim_swingup.csv layout to this file (default: none)")
     return ap

@@ -52,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--eval-seeds", type=cli.nonnegative_int, nargs="*", default=[0, 1, 2, 3],
                     help="robustness benchmark seeds of the final evaluation")
     ap.add_argument("--threads", type=cli.positive_int, default=1, help="torch threads")
+    cli.add_models(ap)
     return ap
 
 
@@ -62,6 +63,7 @@ def main(argv: list[str]) -> dict[str, Any]:
     if args.batch_size > args.n_steps * args.n_envs:
         raise cli.UsageError(f"--batch-size {args.batch_size} exceeds a rollout ({args.n_steps} x {args.n_envs})")
     cli.available("stable_baselines3", "to train")
+    cli.use_models(args)
     # after the checks (cli.common: start-up cost)
     import numpy as np
 
@@ -89,7 +91,7 @@ def main(argv: list[str]) -> dict[str, Any]:
     import stable_baselines3  # optional dependency (the rl extra), for its version
     import torch  # optional dependency (the rl extra), for its version
 
-    arguments = {**vars(args), "out": str(args.out)}
+    arguments = {**vars(args), "out": str(args.out), "models": None if args.models is None else str(args.models)}
     record = {"command": cli.quoted(cli.command_line("realaigym-residual", argv)),
               "algo": "ppo", "arguments": arguments, "reward_weights": weights.__dict__,
               "train_wall_time_s": result["train_wall_time_s"], "curve": result["curve"], "versions": {

@@ -29,11 +29,14 @@ def build_parser() -> argparse.ArgumentParser:
     cli.add_seed(parser, help="seed of the episode")
     parser.add_argument("--frames", type=cli.positive_int, default=8, help="frames in the picture's strip")
     cli.add_out(parser, "rollout.png", help="the picture (PNG)")
+    cli.add_models(parser)
     return parser
 
 
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
+    cli.use_models(args)
+    cli.check_policy(args.policy, prefix=f"--policy {args.policy!r}: ")
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     cli.available("pygame", "to render the frames")
     cli.available("matplotlib", "for the picture")

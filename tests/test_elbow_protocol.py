@@ -39,7 +39,7 @@ def test_friction_category_sweeps_the_elbow_with_repeats(plant):
     assert cat.runs[0].sub == "shoulder (all)"
 
 
-def test_hardware_friction_category_is_the_issues_scenario_on_each_plant():
+def test_hardware_friction_category_is_the_c1_friction_scenario_on_each_plant():
     for plant in ("eom2015", "dfki_c1"):
         cat = proto.build_categories(proto.PLANTS[plant], episodes=5, only=["hardware_friction"])[0]
         assert len(cat.runs) == 5 and cat.task == "swing_up"

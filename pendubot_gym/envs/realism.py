@@ -312,32 +312,33 @@ class Actuator:
     def step(self, command: np.ndarray, noise: np.ndarray | None = None, rows: Any = None,
              out: np.ndarray | None = None) -> np.ndarray:
         """The torque applied this step for ``command``: response, then ``noise`` (scaled, N m;
-        ``None``: none) on ``rows`` only (default all), then the limit; written to ``out`` when
-        given (the batched env's buffer: no array beyond the formulas'), else a new array."""
+        ``None``: none), then the limit; written to ``out`` when given (the batched env's buffer:
+        no array beyond the formulas'), else a new array. ``rows`` (``memory="command"`` only):
+        the rows that draw noise (default all)."""
         if self.k is None:
             tau = command
         else:
             tau = respond(self.tau, command, self.k)
             if self._one is not None:
                 tau = np.where(self._one, command, tau)
-        if self.memory == "command":
+        if self.memory == "applied":
+            if noise is not None or self.clip_always:
+                tau = noisy_torque(tau, noise, self.limit)
             self.tau[...] = tau
-            tau = self.tau
-        if out is None:
-            out = np.array(tau, dtype=np.float64)
-        else:
+            if out is None:
+                return np.array(tau, dtype=np.float64) if tau is command else tau
             out[...] = tau
+            return out
+        self.tau[...] = tau
+        if out is None:
+            out = self.tau.copy()
+        else:
+            out[...] = self.tau
         if noise is not None:
             sel = slice(None) if rows is None else rows
-            if self.clip_always:
-                out[sel] = out[sel] + noise
-            else:
-                limit = self.limit if self._scalar_limit else self.limit[sel]
-                out[sel] = noisy_torque(out[sel], noise, limit)
+            out[sel] = noisy_torque(out[sel], noise, self.limit if self._scalar_limit else self.limit[sel])
         if self.clip_always:
             out[...] = noisy_torque(out, None, self.limit)
-        if self.memory == "applied":
-            self.tau[...] = out
         return out
 
     def applied(self, tau: np.ndarray) -> None:

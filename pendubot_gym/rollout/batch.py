@@ -69,6 +69,7 @@ class LockstepEnvs:
         self.friction = np.stack([i["friction"] for _, i in first]).astype(np.float64)
         self.theta = np.stack([i["params"].theta for _, i in first]).astype(np.float64)
         self._live = np.ones(b, dtype=bool)
+        self._live_rows = list(range(b))
         self._reward = np.zeros(b)
         self._terminated = np.zeros(b, dtype=bool)
         self._truncated = np.zeros(b, dtype=bool)
@@ -79,7 +80,7 @@ class LockstepEnvs:
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         info_out = self._info
-        for i in np.flatnonzero(self._live):
+        for i in self._live_rows:
             o, r, terminated, truncated, info = self.envs[i].step(actions[i])
             self.obs[i] = o
             self._reward[i] = r
@@ -93,6 +94,7 @@ class LockstepEnvs:
             info_out["diverged"][i] = info["diverged"]
             if terminated or truncated:
                 self._live[i] = False
+                self._live_rows = np.flatnonzero(self._live).tolist()
         self.state = info_out["state"]
         return self.obs, self._reward, self._terminated, self._truncated, info_out
 

@@ -122,35 +122,51 @@ def run_batch(
     policy.reset()
     state = None
     episode_start = np.ones(b, dtype=bool)
+    all_live = True  # no row has ended yet: whole-row assignments, no masks (the usual case)
+    steps = 0
     for k in range(n_steps):
         actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=True)
         episode_start = np.zeros(b, dtype=bool)
         if isinstance(state, np.ndarray) and state.ndim == 2 and state.shape[0] == b:
-            final_state = state if final_state is None else np.where(active[:, None], state, final_state)
+            final_state = state if all_live or final_state is None else np.where(active[:, None], state, final_state)
             if "policy_state" in record:
                 if pstates is None:
                     pstates = np.zeros((b, n_steps, state.shape[1]))
                 pstates[:, k] = final_state
         obs, reward, terminated, truncated, info = batch.step(actions)
-        live = active.copy()
+        steps = k + 1
         for key in keys:
-            value = np.asarray(info[key])
             arr = arrays.get(key)
             if arr is None:
+                value = np.asarray(info[key])
                 arr = arrays[key] = np.zeros((b, n_steps, *value.shape[1:]), dtype=value.dtype)
-            if live.all():
-                arr[:, k] = value
+            if all_live:
+                arr[:, k] = info[key]
             else:
-                arr[live, k] = value[live]
-                arr[~live, k] = arr[~live, k - 1]
-        if returns is not None:
-            returns[live] += reward[live]
-        upright[live, k] = info["upright"][live]
-        length[live] = k + 1
-        diverged |= live & np.asarray(info["diverged"], dtype=bool)
+                value = np.asarray(info[key])
+                arr[active, k] = value[active]
+                arr[~active, k] = arr[~active, k - 1]
+        if all_live:
+            if returns is not None:
+                returns += reward
+            upright[:, k] = info["upright"]
+            diverged |= info["diverged"]
+            if not (np.count_nonzero(terminated) or np.count_nonzero(truncated)):
+                if on_step is not None:
+                    on_step(k)
+                continue
+            all_live = False
+            live = active.copy()
+        else:
+            live = active.copy()
+            if returns is not None:
+                returns[live] += reward[live]
+            upright[live, k] = info["upright"][live]
+            diverged |= live & np.asarray(info["diverged"], dtype=bool)
         ended_by[0] |= live & np.asarray(terminated, dtype=bool)
         ended_by[1] |= live & np.asarray(truncated, dtype=bool) & ~ended_by[0]
         active &= ~(ended_by[0] | ended_by[1])
+        length[live & ~active] = k + 1
         if on_step is not None:
             on_step(k)
         if not active.any():
@@ -159,6 +175,7 @@ def run_batch(
             if pstates is not None:
                 pstates[:, k + 1:] = pstates[:, k:k + 1]
             break
+    length[active] = steps
     friction = getattr(batch, "friction", None)
     theta = getattr(batch, "theta", None)
     extra = {key: arr for key, arr in arrays.items() if key not in ("state", "torque", "external_torque")}

@@ -19,7 +19,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from pendubot_gym.benchmarks import comparison
+from pendubot_gym.benchmarks import comparison, comparison_run
 from pendubot_gym.cli import (
     benchmark,
     compare,
@@ -267,7 +267,7 @@ def no_policy_runs(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("a policy ran before the input was checked")
 
-    monkeypatch.setattr(compare, "warm_up", refuse)
+    monkeypatch.setattr(comparison_run, "warm_up", refuse)
     monkeypatch.setattr(comparison, "evaluate_policy", refuse)
 
 

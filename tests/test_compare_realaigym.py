@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from golden_json import without_keys
 
-from pendubot_gym.benchmarks import comparison
+from pendubot_gym.benchmarks import comparison, comparison_run
 from pendubot_gym.benchmarks.realaigym import evaluation
 from pendubot_gym.benchmarks.realaigym import leaderboard as lb
 from pendubot_gym.benchmarks.realaigym import protocol as rp
@@ -35,7 +35,7 @@ def no_runs(monkeypatch):
         raise AssertionError("a benchmark ran before the input was checked")
 
     monkeypatch.setattr(evaluation, "evaluate", refuse)
-    monkeypatch.setattr(compare, "warm_up", refuse)
+    monkeypatch.setattr(comparison_run, "warm_up", refuse)
     monkeypatch.setattr(comparison, "evaluate_policy", refuse)
 
 

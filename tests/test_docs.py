@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from pendubot_gym.envs.settings import ARGUMENTS
+
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 DOCS = sorted((ROOT / "docs").glob("*.md"))
@@ -204,3 +206,13 @@ def test_no_issue_numbers_in_code_or_docs():
             if re.search(r"\bissue\s?#?\d+", line, re.IGNORECASE):
                 found.append(f"{path.relative_to(ROOT)}:{i}")
     assert not found, found
+
+
+def test_the_env_reference_lists_every_argument():
+    """docs/env.md's table of arguments: every keyword argument the env takes (the settings'
+    arguments, ``render_mode`` and Gymnasium's ``max_episode_steps``), and no other."""
+    text = (ROOT / "docs" / "env.md").read_text()
+    table = text.split("\n## Arguments\n", 1)[1].split("\n## ", 1)[0]
+    documented = {name for row in re.findall(r"^\| ((?:`\w+`(?:, )?)+) \|", table, re.MULTILINE)
+                  for name in re.findall(r"`(\w+)`", row)}
+    assert documented == {*ARGUMENTS, "render_mode", "max_episode_steps"}

@@ -147,9 +147,9 @@ def test_no_static_linear_balance_holds_both_a_free_and_a_locked_elbow(preset):
     th1, th2, th3, _, th5 = model.theta
     y = th1 * th2 - th3**2
     # the closed forms of docs/extended-reference.md
-    assert ob["phi_u"] == pytest.approx(th5 / y) and ob["phi_a"] == pytest.approx(-th5 / y)
-    assert ob["b2"] / -ob["b3"] == pytest.approx(th2 / (th2 + th3))
-    assert ob["conflict"]
+    assert ob.phi_u == pytest.approx(th5 / y) and ob.phi_a == pytest.approx(-th5 / y)
+    assert ob.b2 / -ob.b3 == pytest.approx(th2 / (th2 + th3))
+    assert ob.conflict
 
 
 def test_swing_up_hook_replaces_only_the_energy_mode():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from pathlib import Path
 
@@ -10,6 +12,7 @@ import pytest
 
 from agents.balance import LQRBalancer
 from agents.model import NominalModel
+from pendubot_gym.benchmarks.elbow_results import ElbowStudyReport, StudyMeta
 from pendubot_gym.benchmarks.elbow_study import POLICIES, damping_margin, run_study, score, sweep
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli import elbow_friction
@@ -54,10 +57,10 @@ def test_damping_margin_is_the_stability_boundary():
 @pytest.mark.slow
 def test_sweep_gives_one_fraction_per_level():
     out = sweep("extended", coulomb=(0.0, 0.2), viscous=(1e-4,), episodes=2)
-    assert out["coulomb"]["levels"] == [0.0, 0.2] and out["viscous"]["levels"] == [1e-4]
-    assert out["coulomb"]["good"] == [1.0, 1.0] and out["viscous"]["good"] == [1.0]
+    assert out["coulomb"].levels == [0.0, 0.2] and out["viscous"].levels == [1e-4]
+    assert out["coulomb"].good == [1.0, 1.0] and out["viscous"].good == [1.0]
     paper = sweep("paper", coulomb=(0.2,), episodes=2)
-    assert paper["coulomb"]["success"] == [0.0]
+    assert paper["coulomb"].success == [0.0]
 
 
 @pytest.mark.parametrize("args, word", [(["--coulomb", "0,x"], "--coulomb"), (["--episodes", "0"], "--episodes"),
@@ -81,8 +84,7 @@ def test_script_refuses_an_out_that_is_a_file(tmp_path, capsys):
 @pytest.mark.slow
 def test_figures_of_a_tiny_study(tmp_path):
     report, traces = run_study(episodes=3, sweep_episodes=1, coulomb=(0.0, 0.1), viscous=(1e-3,), balance_episodes=1)
-    report["meta"] = {"sweep_episodes": 1}
-    names = make_figures(report, traces, tmp_path)
+    names = make_figures(report, traces, tmp_path, sweep_episodes=1)
     assert names == ["success_vs_elbow_coulomb.png", "success_vs_elbow_viscous.png", "scenario_trajectories.png",
                      "evidence.png"]
     for name in names:
@@ -94,3 +96,31 @@ def test_the_extended_hybrid_finds_the_shipped_learner():
     learner = Path(locate(POLICIES["extended-hybrid"]).folder)
     assert (learner / "model.zip").is_file() and (learner / "record.json").is_file()
     assert learner.name == "ppo_PendubotC1SwingUpFriction-v0"
+
+
+def test_results_json_reads_back_to_the_same_bytes(tmp_path):
+    """The study's results.json read into the typed report and written again: the same bytes,
+    and a bad field named by its path."""
+    report, traces = run_study(episodes=2, sweep_episodes=1, coulomb=(0.0,), viscous=(), balance_episodes=1)
+    meta = StudyMeta(command="x", episodes=2, seed=0, held_out_seed=1000, sweep_episodes=1, quick=True,
+                     figures=[], wall_seconds=1.0)
+    text = json.dumps(dataclasses.replace(report, meta=meta).to_json(), indent=2, default=cli.json_default)
+    data = json.loads(text)
+    assert list(data) == ["done_when", "sweep", "compensated_rig", "evidence", "meta"]
+    assert list(data["done_when"]) == ["mapped", "unit-level", "mapped_held_out"]
+    assert set(data["done_when"]["mapped"]["extended"]) >= {"energy_budget_median_J", "c_hat_over_true"}
+    assert "c_hat_over_true" not in data["done_when"]["mapped"]["paper"]
+    back = ElbowStudyReport.from_json(data)
+    assert json.dumps(back.to_json(), indent=2, default=cli.json_default) == text
+    del data["done_when"]["unit-level"]["paper"]["good"]
+    with pytest.raises(ValueError, match=r"done_when\.unit-level\.paper\.good: missing"):
+        ElbowStudyReport.from_json(data)
+
+
+def test_the_full_studys_results_json_reads_back_to_the_same_bytes():
+    """tests/data/elbow_results.json: the full study's results.json (its --out path written as
+    results/elbow)."""
+    text = (Path(__file__).parent / "data" / "elbow_results.json").read_text()
+    back = ElbowStudyReport.from_json(json.loads(text))
+    assert json.dumps(back.to_json(), indent=2, default=cli.json_default) == text
+    assert back.done_when.mapped["extended-hybrid"].n == 100 and back.meta.sweep_episodes == 20

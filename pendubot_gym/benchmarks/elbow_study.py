@@ -30,6 +30,17 @@ from agents.dfki_friction import HARDWARE_B, HARDWARE_CF, hardware_friction, har
 from agents.extended import ExtendedReferencePolicy
 from agents.model import NominalModel
 from agents.reference import ReferencePolicy
+from pendubot_gym.benchmarks.elbow_results import (
+    BalanceLimitCycles,
+    ElbowStudyReport,
+    EpisodeSummary,
+    Evidence,
+    HeldOut,
+    Obstruction,
+    ScenarioRuns,
+    StuckAuthority,
+    SweepCurve,
+)
 from pendubot_gym.dynamics.friction import friction_torque
 from pendubot_gym.policies.grammar import parse_spec
 from pendubot_gym.policies.search import locate
@@ -172,7 +183,7 @@ def score(rollout: Rollout, hold: float = HOLD, bar: float = LIMIT_CYCLE_BAR) ->
 # -- evidence: what no static linear balance can do against a Coulomb elbow -------------------------
 
 
-def static_feedback_obstruction(model: NominalModel) -> dict[str, Any]:
+def static_feedback_obstruction(model: NominalModel) -> Obstruction:
     """Why a linear balance limit-cycles against a sticking elbow (agents/README.md derives it).
 
     With ``tau = -K e`` on the linearisation (35), ``e = (qa - pi/2, qu, dqa, dqu)``, the
@@ -197,9 +208,9 @@ def static_feedback_obstruction(model: NominalModel) -> dict[str, Any]:
             hi = min(hi, -const / coef)
         elif const <= 0:
             lo, hi = np.inf, -np.inf
-    return {"b2": float(b2), "b3": float(b3), "phi_a": float(phi_a), "phi_u": float(phi_u),
-            "k3_interval_for_k2_1": [float(lo), float(hi)],
-            "rigid_gravity": float(model.theta[3] + model.theta[4]), "conflict": bool(lo >= hi)}
+    return Obstruction(b2=float(b2), b3=float(b3), phi_a=float(phi_a), phi_u=float(phi_u),
+                       k3_interval_for_k2_1=[float(lo), float(hi)],
+                       rigid_gravity=float(model.theta[3] + model.theta[4]), conflict=bool(lo >= hi))
 
 
 def damping_margin(model: NominalModel, K: np.ndarray, b_max: float = 10.0) -> float:
@@ -223,7 +234,7 @@ def damping_margin(model: NominalModel, K: np.ndarray, b_max: float = 10.0) -> f
 
 
 def sweep(policy: str, coulomb: Sequence[float] = (), viscous: Sequence[float] = (), episodes: int = 20,
-          seed: int = 0, init_noise: float = 0.05) -> dict[str, Any]:
+          seed: int = 0, init_noise: float = 0.05) -> dict[str, SweepCurve]:
     """Success against the elbow's friction: every level of ``coulomb`` (N m, viscous 0) and of
     ``viscous`` (N m s/rad, Coulomb 0) with ``episodes`` seeded episodes each (seeds ``seed`` ..),
     all in one batch (the level enters as each episode's ``options["friction"]``; the shoulder
@@ -239,16 +250,16 @@ def sweep(policy: str, coulomb: Sequence[float] = (), viscous: Sequence[float] =
     base = elbow_kwargs(init_noise=init_noise)
     r = run_episodes(_factory(policy), base, seeds, options=options)
     sc = score(r)
-    out: dict[str, Any] = {}
+    out: dict[str, SweepCurve] = {}
     for j, (kind, level) in enumerate(points):
         rows = slice(j * episodes, (j + 1) * episodes)
-        entry = out.setdefault(kind, {"levels": [], "success": [], "good": [], "limit_cycle_median": []})
-        entry["levels"].append(level)
-        entry["success"].append(float(sc["success"][rows].mean()))
-        entry["good"].append(float(sc["good"][rows].mean()))
+        entry = out.setdefault(kind, SweepCurve(levels=[], success=[], good=[], limit_cycle_median=[]))
+        entry.levels.append(level)
+        entry.success.append(float(sc["success"][rows].mean()))
+        entry.good.append(float(sc["good"][rows].mean()))
         lc = sc["limit_cycle"][rows].max(axis=1)
         ok = sc["success"][rows]
-        entry["limit_cycle_median"].append(float(np.median(lc[ok])) if ok.any() else math.nan)
+        entry.limit_cycle_median.append(float(np.median(lc[ok])) if ok.any() else math.nan)
     return out
 
 
@@ -270,20 +281,21 @@ def _energy_budget(r: Rollout, model: NominalModel) -> dict[str, np.ndarray]:
     return {"deficit": deficit, "shoulder_loss": work[0], "elbow_loss": work[1]}
 
 
-def _summary(sc: dict[str, np.ndarray]) -> dict[str, Any]:
+def _summary(sc: dict[str, np.ndarray], **extra: Any) -> EpisodeSummary:
     ok = sc["success"]
     lc = sc["limit_cycle"].max(axis=1)
-    return {
-        "n": int(ok.size), "successes": int(ok.sum()), "success_rate": float(ok.mean()),
-        "good": int(sc["good"].sum()), "good_rate": float(sc["good"].mean()),
-        "limit_cycle_max_rad": float(lc[ok].max()) if ok.any() else None,
-        "limit_cycle_median_rad": float(np.median(lc[ok])) if ok.any() else None,
-        "median_time_to_balance": float(np.nanmedian(sc["time_to_balance"])) if ok.any() else None,
-    }
+    return EpisodeSummary(
+        n=int(ok.size), successes=int(ok.sum()), success_rate=float(ok.mean()),
+        good=int(sc["good"].sum()), good_rate=float(sc["good"].mean()),
+        limit_cycle_max_rad=float(lc[ok].max()) if ok.any() else None,
+        limit_cycle_median_rad=float(np.median(lc[ok])) if ok.any() else None,
+        median_time_to_balance=float(np.nanmedian(sc["time_to_balance"])) if ok.any() else None,
+        **extra,
+    )
 
 
 def balance_limit_cycles(policy: str, levels: Sequence[float], episodes: int = 10, seed: int = 0,
-                         duration: float = 6.0) -> dict[str, Any]:
+                         duration: float = 6.0) -> BalanceLimitCycles:
     """Balancing from near the top against a Coulomb elbow alone (shoulder frictionless): the
     limit-cycle amplitude of the last 2 s per level (median over the episodes that stay up)."""
     rng = np.random.default_rng(seed)
@@ -305,51 +317,49 @@ def balance_limit_cycles(policy: str, levels: Sequence[float], episodes: int = 1
         lc = sc["limit_cycle"][rows].max(axis=1)
         amp.append(float(np.median(lc[ok])) if ok.any() else math.nan)
         up.append(float(ok.mean()))
-    return {"levels": list(map(float, levels)), "limit_cycle_median_rad": amp, "upright_rate": up}
+    return BalanceLimitCycles(levels=list(map(float, levels)), limit_cycle_median_rad=amp, upright_rate=up)
 
 
 def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, sweep_episodes: int = 20,
               coulomb: Sequence[float] = COULOMB_LEVELS, viscous: Sequence[float] = VISCOUS_LEVELS,
               balance_episodes: int = 10, progress: Callable[[str], None] | None = None
-              ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Everything ``scripts/elbow_friction.py`` reports: ``(report, traces)``; ``traces`` holds the
-    rollouts the figures need."""
+              ) -> tuple[ElbowStudyReport, dict[str, Any]]:
+    """Everything ``pendubot elbow-friction`` reports: ``(report, traces)`` (the report's ``meta``
+    unset: the command's); ``traces`` holds the rollouts the figures need."""
     say = progress or (lambda _msg: None)
     model = NominalModel.from_params("dfki_c1", 6.0, 0.002)
-    report: dict[str, Any] = {"done_when": {}, "sweep": {}}
     traces: dict[str, Any] = {}
     seeds = list(range(seed, seed + episodes))
+    scenario: dict[str, dict[str, EpisodeSummary]] = {}
     for match in ("mapped", "unit-level"):
-        block = report["done_when"][match] = {}
+        block = scenario[match] = {}
         for name in ("paper", "extended"):
             say(f"C.1 friction scenario ({match} mapping): {name}, {episodes} episodes")
             r = run_episodes(_factory(name), scenario_kwargs(match), seeds,
                              keep_policy_state=name == "extended")
             sc = score(r)
-            block[name] = _summary(sc)
-            budget = _energy_budget(r, model)
-            block[name]["energy_budget_median_J"] = {k: float(np.median(v)) for k, v in budget.items()}
+            extra: dict[str, Any] = {"energy_budget_median_J": {k: float(np.median(v))
+                                                                 for k, v in _energy_budget(r, model).items()}}
             if name == "extended":
-
                 ratio = r.final_policy_state[:, ExtendedReferencePolicy.column("c_hat")] / r.friction[:, 1, 3]
-                block[name]["c_hat_over_true"] = {"min": float(ratio.min()), "median": float(np.median(ratio)),
-                                                  "max": float(ratio.max())}
+                extra["c_hat_over_true"] = {"min": float(ratio.min()), "median": float(np.median(ratio)),
+                                            "max": float(ratio.max())}
+            block[name] = _summary(sc, **extra)
             if match == "mapped":
                 traces[name] = (r, sc)
     if _learner_found() and importlib.util.find_spec("stable_baselines3") is not None:
         say(f"C.1 friction scenario: extended-hybrid (learner {parse_spec(POLICIES['extended-hybrid']).folder}), "
             f"{episodes} episodes")
         r = run_episodes(_factory("extended-hybrid"), scenario_kwargs(), seeds)
-        report["done_when"]["mapped"]["extended-hybrid"] = _summary(score(r))
+        scenario["mapped"]["extended-hybrid"] = _summary(score(r))
     say(f"held-out seeds {held_out_seed}..: extended")
     r = run_episodes(_factory("extended"), scenario_kwargs(),
                      range(held_out_seed, held_out_seed + episodes))
-    report["done_when"]["mapped_held_out"] = {"extended": _summary(score(r)), "seeds": [held_out_seed,
-                                                                                       held_out_seed + episodes - 1]}
+    held_out = HeldOut(extended=_summary(score(r)), seeds=[held_out_seed, held_out_seed + episodes - 1])
     # RealAIGym's rig: the elbow's own motor cancels its friction (env option elbow_compensation,
     # 0.5 N m, held per control step): with the identified law as its model, and with each
     # episode's true friction (a perfectly identified motor)
-    comp = report["compensated_rig"] = {}
+    comp: dict[str, dict[str, EpisodeSummary]] = {}
     for label, spec in (("identified_model", True), ("exact_model", {"friction": "episode"})):
         comp[label] = {}
         for name in ("paper", "extended"):
@@ -357,24 +367,27 @@ def run_study(episodes: int = 100, seed: int = 0, held_out_seed: int = 1000, swe
             r = run_episodes(_factory(name), {**scenario_kwargs(), "elbow_compensation": spec},
                              seeds)
             comp[label][name] = _summary(score(r))
+    sweeps = {}
     for name in ("paper", "extended"):
         say(f"elbow sweep: {name}, {len(coulomb) + len(viscous)} levels x {sweep_episodes} episodes")
-        report["sweep"][name] = sweep(name, coulomb, viscous, sweep_episodes)
+        sweeps[name] = sweep(name, coulomb, viscous, sweep_episodes)
     say("balancing against a Coulomb elbow: limit cycles")
 
     lqr = ReferencePolicy(model, design="dfki_c1").balancer
-    margin = damping_margin(model, lqr.K)
-    report["evidence"] = {
-        "static_feedback_obstruction": {p: static_feedback_obstruction(NominalModel.from_params(p))
-                                        for p in ("eom2015", "dfki_c1")},
-        "lqr_damping_margin_Nms": margin,
-        "balance_limit_cycles": {name: balance_limit_cycles(name, BALANCE_COULOMB, balance_episodes)
-                                 for name in ("paper", "extended")},
+    evidence = Evidence(
+        static_feedback_obstruction={p: static_feedback_obstruction(NominalModel.from_params(p))
+                                     for p in ("eom2015", "dfki_c1")},
+        lqr_damping_margin_Nms=damping_margin(model, lqr.K),
+        balance_limit_cycles={name: balance_limit_cycles(name, BALANCE_COULOMB, balance_episodes)
+                              for name in ("paper", "extended")},
         # what a sticking elbow lets the shoulder do (N m -> rad/s^2 and rad), per Coulomb level
-        "stuck_authority": {
-            "levels": list(map(float, coulomb)),
-            "pump_per_rad": [float(c / (model.theta[1] + model.theta[2])) for c in coulomb],
-            "capture_band_rad": [float(0.8 * c / model.theta[4]) for c in coulomb],
-        },
-    }
+        stuck_authority=StuckAuthority(
+            levels=list(map(float, coulomb)),
+            pump_per_rad=[float(c / (model.theta[1] + model.theta[2])) for c in coulomb],
+            capture_band_rad=[float(0.8 * c / model.theta[4]) for c in coulomb],
+        ),
+    )
+    report = ElbowStudyReport(
+        done_when=ScenarioRuns(mapped=scenario["mapped"], unit_level=scenario["unit-level"], mapped_held_out=held_out),
+        sweep=sweeps, compensated_rig=comp, evidence=evidence)
     return report, traces

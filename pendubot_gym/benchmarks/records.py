@@ -6,7 +6,8 @@ converted, tuples written as lists) and :func:`from_json_dict` reads that dict b
 dataclass, checking every field against its type hint. A field declared with
 :func:`optional_field` is left out of the JSON while it is ``None`` (a count a category has only
 on some tasks); every other field is always written, ``None`` as ``null``. A field marked
-:func:`not_in_json` (arrays kept for the figures) is never written, and defaults when read.
+:func:`not_in_json` (arrays kept for the figures) is never written, and defaults when read; one
+made by :func:`json_key` stands in the JSON under another name (one no identifier can be).
 """
 
 from __future__ import annotations
@@ -17,12 +18,13 @@ import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar, Union
 
-__all__ = ["optional_field", "not_in_json", "to_json_dict", "from_json_dict"]
+__all__ = ["optional_field", "not_in_json", "json_key", "to_json_dict", "from_json_dict"]
 
 T = TypeVar("T")
 
 _OMIT_NONE = "omit_if_none"
 _NOT_IN_JSON = "not_in_json"
+_JSON_NAME = "json_name"
 
 
 def optional_field(default: Any = None) -> Any:
@@ -38,6 +40,15 @@ def not_in_json(default: Any = None, default_factory: Any = dataclasses.MISSING)
     return dataclasses.field(default=default, metadata={_NOT_IN_JSON: True})
 
 
+def json_key(name: str) -> Any:
+    """A (required) dataclass field written to and read from the JSON key ``name``."""
+    return dataclasses.field(metadata={_JSON_NAME: name})
+
+
+def _key(f: dataclasses.Field) -> str:
+    return f.metadata.get(_JSON_NAME, f.name)
+
+
 def to_json_dict(obj: Any) -> Any:
     """``obj`` as JSON-able plain data: a dataclass as a dict of its fields, recursively."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
@@ -46,7 +57,7 @@ def to_json_dict(obj: Any) -> Any:
             value = getattr(obj, f.name)
             if f.metadata.get(_NOT_IN_JSON) or (value is None and f.metadata.get(_OMIT_NONE)):
                 continue
-            out[f.name] = to_json_dict(value)
+            out[_key(f)] = to_json_dict(value)
         return out
     if isinstance(obj, Mapping):
         return {k: to_json_dict(v) for k, v in obj.items()}
@@ -61,18 +72,18 @@ def from_json_dict(cls: type[T], data: Mapping[str, Any], where: str = "") -> T:
     if not isinstance(data, Mapping):
         raise ValueError(f"{where or cls.__name__}: expected an object, got {type(data).__name__}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    fields = {_key(f): f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ValueError(f"{where or cls.__name__}: unknown field(s) {', '.join(unknown)}")
     kwargs = {}
-    for name, f in fields.items():
-        path = f"{where}.{name}" if where else name
-        if name not in data:
+    for key, f in fields.items():
+        path = f"{where}.{key}" if where else key
+        if key not in data:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
                 raise ValueError(f"{path}: missing")
             continue
-        kwargs[name] = _read(hints[name], data[name], path)
+        kwargs[f.name] = _read(hints[f.name], data[key], path)
     return cls(**kwargs)
 
 

@@ -13,10 +13,12 @@ results.json and four PNGs; the experiments live in pendubot_gym.benchmarks.elbo
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import time
 
+from pendubot_gym.benchmarks.elbow_results import StudyMeta
 from pendubot_gym.cli import common as cli
 
 __all__ = ["build_parser", "main"]
@@ -76,35 +78,34 @@ def main(argv: list[str]) -> int:
                                   balance_episodes=2 if args.quick else 10,
                                   progress=lambda msg: print(f"[{time.perf_counter() - t0:5.0f} s] {msg}",
                                                              flush=True))
-    report["meta"] = {"command": " ".join(cli.command_line("elbow-friction", argv)),
-                      "episodes": args.episodes, "seed": args.seed, "held_out_seed": args.held_out_seed,
-                      "sweep_episodes": args.sweep_episodes, "quick": args.quick}
-    report["meta"]["figures"] = make_figures(report, traces, args.out)
-    report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)
+    figures = make_figures(report, traces, args.out, args.sweep_episodes)
+    report = dataclasses.replace(report, meta=StudyMeta(
+        command=" ".join(cli.command_line("elbow-friction", argv)), episodes=args.episodes, seed=args.seed,
+        held_out_seed=args.held_out_seed, sweep_episodes=args.sweep_episodes, quick=args.quick, figures=figures,
+        wall_seconds=round(time.perf_counter() - t0, 1)))
     with open(args.out / "results.json", "w") as fh:
-        json.dump(report, fh, indent=2, default=cli.json_default)
+        json.dump(report.to_json(), fh, indent=2, default=cli.json_default)
 
-    for match, block in report["done_when"].items():
+    scenario = report.done_when
+    for match, block in (("mapped", scenario.mapped), ("unit-level", scenario.unit_level),
+                         ("mapped_held_out", {"extended": scenario.mapped_held_out.extended})):
         for name, s in block.items():
-            if name == "seeds":
-                continue
-            lc = s["limit_cycle_max_rad"]
-            print(f"scenario [{match:15s}] {name:8s}: {s['successes']}/{s['n']} swing up and balance "
-                  f"({100 * s['success_rate']:.0f} %), {s['good']} with no limit cycle above 5 mrad; "
+            lc = s.limit_cycle_max_rad
+            print(f"scenario [{match:15s}] {name:8s}: {s.successes}/{s.n} swing up and balance "
+                  f"({100 * s.success_rate:.0f} %), {s.good} with no limit cycle above 5 mrad; "
                   f"largest limit cycle {'-' if lc is None else f'{1e3 * lc:.3g} mrad'}")
-    for label, block in report["compensated_rig"].items():
+    for label, block in report.compensated_rig.items():
         for name, s in block.items():
-            print(f"compensated rig [{label:16s}] {name:8s}: {100 * s['success_rate']:.0f} % swing up and balance, "
-                  f"{100 * s['good_rate']:.0f} % with no limit cycle above 5 mrad")
-    for name, res in report["sweep"].items():
+            print(f"compensated rig [{label:16s}] {name:8s}: {100 * s.success_rate:.0f} % swing up and balance, "
+                  f"{100 * s.good_rate:.0f} % with no limit cycle above 5 mrad")
+    for name, res in report.sweep.items():
         for kind, row in res.items():
-            cells = "  ".join(f"{lv:g}: {100 * g:.0f}" for lv, g in zip(row["levels"], row["good"], strict=True))
+            cells = "  ".join(f"{lv:g}: {100 * g:.0f}" for lv, g in zip(row.levels, row.good, strict=True))
             print(f"sweep {name:8s} {kind:8s} (% good) {cells}")
-    ev = report["evidence"]
+    ev = report.evidence
     print(f"evidence: no static linear balance holds a free and a locked elbow: "
-          f"{all(v['conflict'] for v in ev['static_feedback_obstruction'].values())}; "
-          f"LQR damping margin {ev['lqr_damping_margin_Nms']:.3g} N m s/rad")
-    print(f"wrote {args.out / 'results.json'} and {', '.join(report['meta']['figures'])} "
-          f"in {report['meta']['wall_seconds']} s")
+          f"{all(v.conflict for v in ev.static_feedback_obstruction.values())}; "
+          f"LQR damping margin {ev.lqr_damping_margin_Nms:.3g} N m s/rad")
+    print(f"wrote {args.out / 'results.json'} and {', '.join(figures)} in {report.meta.wall_seconds} s")
     return 0
 

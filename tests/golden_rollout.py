@@ -289,7 +289,7 @@ def _comparison_outputs(m: SimpleNamespace) -> dict[str, str]:
     # whole episodes (successes and their times), and runs that diverge (the records after it)
     plant = c.PLANTS["eom2015"]
     env = gym.make(plant.env_id, **plant.env_kwargs)
-    policy = c.load_compare_policy("reference", env, plant.reference_overrides)
+    policy = m.compare_policy("reference", env, plant.reference_overrides)
     env.close()
     cats = c.build_categories(plant, episodes=2, levels=2, repeats=1, only=("nominal", "torque_noise", "balance"))
     for name, res in c.run_categories(policy, cats, plant, keep=10 ** 6).items():

@@ -106,27 +106,31 @@ def _wrap_state(x, shift) -> bool:
 
 
 @_jit
-def _step_outcome_wrap(x, status, a, p, task, falls, terms):
+def _step_outcome_wrap(x, status, a, p, task, falls):
     """:func:`step_outcome`, then (a finite step) angles past :data:`ANGLE_WRAP` reduced (see
-    :func:`_wrap_state`). The single env's step without the derivative filter: the same
-    arguments as :func:`step_outcome`, so its call costs no more."""
+    :func:`_wrap_state`): the single env's step without the derivative filter. Returns the
+    reward, upright flag, termination and the reward's terms as a tuple of six floats (order of
+    :data:`pendubot_gym.envs.task.REWARD_KEYS`): handed back as Python floats in the call's
+    result, they cost the step less than an output array read afterwards."""
+    terms = np.empty(6)
     reward, upright, terminated = step_outcome(x, status, a, p, task, falls, terms)
     if status == kernel.STATUS_OK and (abs(x[0]) > ANGLE_WRAP or abs(x[1]) > ANGLE_WRAP):
         _wrap_state(x, np.empty(2))
-    return reward, upright, terminated
+    return reward, upright, terminated, (terms[0], terms[1], terms[2], terms[3], terms[4], terms[5])
 
 
 @_jit
-def _step_outcome_wrap_shift(x, status, a, p, task, falls, terms, shift):
+def _step_outcome_wrap_shift(x, status, a, p, task, falls, shift):
     """:func:`_step_outcome_wrap` that also writes the multiples of ``2 pi`` taken off into
     ``shift`` ``(2,)`` (zeros when none), for the derivative filter to follow."""
+    terms = np.empty(6)
     reward, upright, terminated = step_outcome(x, status, a, p, task, falls, terms)
     if status == kernel.STATUS_OK:
         _wrap_state(x, shift)
     else:
         shift[0] = 0.0
         shift[1] = 0.0
-    return reward, upright, terminated
+    return reward, upright, terminated, (terms[0], terms[1], terms[2], terms[3], terms[4], terms[5])
 
 
 @_jit
@@ -395,7 +399,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
         # The compiled outcome of a step; with the derivative filter it also reports the multiples of
         # 2 pi an angle past ANGLE_WRAP lost, so that the filter follows (see _measure).
         self._shift = np.zeros(2)
-        self._terms = np.zeros(len(REWARD_INFO_KEYS))  # the last step's reward terms (REWARD_KEYS)
+        self._terms = (0.0,) * len(REWARD_INFO_KEYS)  # the last step's reward terms (REWARD_KEYS)
         self._compensating = cfg.elbow_compensation is not None
         self._outcome = _step_outcome_wrap
         if cfg.velocity_filter is not None:
@@ -473,8 +477,8 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
                 status = kernel.integrate(self._x, float(late) + ext_a, ext_u, ep.p, float(h2), int(n2),
                                           cfg.max_velocity)
             self._applied = float(late)
-        reward, upright, terminated = self._outcome(self._x, status, a, ep.p, self._task, cfg.terminate_on_fall,
-                                                    self._terms)
+        reward, upright, terminated, self._terms = self._outcome(self._x, status, a, ep.p, self._task,
+                                                                 cfg.terminate_on_fall)
         self._time += cfg.control_dt
         if status != kernel.STATUS_OK:
             # The state stays at the last finite one; the observation repeats.
@@ -558,7 +562,7 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
             info["elbow_compensation"] = self._compensation
         if reward_terms:  # a step's: the terms the compiled step wrote (the keys: REWARD_INFO_KEYS, tested)
             (info["reward_height"], info["reward_velocity"], info["reward_torque"], info["reward_upright"],
-             info["reward_diverged"], info["reward_fallen"]) = self._terms.tolist()
+             info["reward_diverged"], info["reward_fallen"]) = self._terms
         return info
 
 

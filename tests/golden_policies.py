@@ -82,7 +82,7 @@ def _builders(old: bool) -> tuple[tuple[Any, ...], tuple[str, ...]]:
     from pendubot_gym.benchmarks import elbow_study as elbow
     from pendubot_gym.benchmarks.realaigym import protocol as rp
     from pendubot_gym.benchmarks.realaigym.evaluation import DEFAULT_POLICIES
-    from pendubot_gym.cli.compare import default_policies
+    from pendubot_gym.cli.args.compare import default_policies
     from pendubot_gym.policies.spec import load_policy
 
     return ((proto.PLANTS, default_policies, lambda spec, plant: plant.policy(spec),

@@ -20,18 +20,17 @@ from types import SimpleNamespace
 import pytest
 
 from pendubot_gym.benchmarks import comparison, comparison_run
-from pendubot_gym.cli import (
-    benchmark,
-    compare,
-    elbow_friction,
-    evaluate,
-    identify,
-    realaigym_residual,
-    reproduce_paper,
-    rollout,
-    train,
-)
+from pendubot_gym.cli import benchmark, compare, evaluate, reproduce_paper, rollout, train
 from pendubot_gym.cli import common as cli
+from pendubot_gym.cli.args import benchmark as benchmark_args
+from pendubot_gym.cli.args import compare as compare_args
+from pendubot_gym.cli.args import elbow_friction as elbow_friction_args
+from pendubot_gym.cli.args import evaluate as evaluate_args
+from pendubot_gym.cli.args import identify as identify_args
+from pendubot_gym.cli.args import realaigym_residual as realaigym_residual_args
+from pendubot_gym.cli.args import reproduce_paper as reproduce_paper_args
+from pendubot_gym.cli.args import rollout as rollout_args
+from pendubot_gym.cli.args import train as train_args
 
 ROOT = Path(__file__).resolve().parents[1]
 SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
@@ -40,11 +39,14 @@ MODEL = ROOT / "models" / "ppo_PendubotSwingUp-v0"
 
 #: The commands behind scripts/<name>.py (benchmark_env.py: ``pendubot benchmark env``).
 SCRIPTS = {"train": train, "evaluate": evaluate, "rollout": rollout, "reproduce_paper": reproduce_paper,
-           "benchmark_env": SimpleNamespace(main=lambda argv: benchmark.main(["env", *argv]),
-                                            build_parser=benchmark.build_env_parser)}
-PARSERS = {**{name: m.build_parser() for name, m in SCRIPTS.items()}, "compare": compare.build_parser(),
-           "benchmark_startup": benchmark.build_startup_parser(), "identify": identify.build_parser(),
-           "elbow_friction": elbow_friction.build_parser(), "realaigym_residual": realaigym_residual.build_parser()}
+           "benchmark_env": SimpleNamespace(main=lambda argv: benchmark.main(["env", *argv]))}
+#: Their parsers, and those of the other commands (in the commands' argument modules).
+PARSERS = {"train": train_args.build_parser(), "evaluate": evaluate_args.build_parser(),
+           "rollout": rollout_args.build_parser(), "reproduce_paper": reproduce_paper_args.build_parser(),
+           "benchmark_env": benchmark_args.build_env_parser(), "compare": compare_args.build_parser(),
+           "benchmark_startup": benchmark_args.build_startup_parser(), "identify": identify_args.build_parser(),
+           "elbow_friction": elbow_friction_args.build_parser(),
+           "realaigym_residual": realaigym_residual_args.build_parser()}
 
 
 def run_main(main, argv, capsys) -> tuple[int, str]:
@@ -296,7 +298,7 @@ def test_compare_lists_the_valid_policies_and_the_models_it_found(capsys, tmp_pa
     code, err = run_main(compare.main, ["--policies", "reference", "bogus", "--out", str(tmp_path)], capsys)
     assert_one_line(code, err, "unknown policy 'bogus'", "reference, reference:lqr, reference:plain",
                     "hybrid:<model folder>")
-    for spec in compare.default_policies("eom2015")[3:]:  # every shipped model and the hybrid
+    for spec in compare_args.default_policies("eom2015")[3:]:  # every shipped model and the hybrid
         assert spec in err
     assert "models/ppo_PendubotSwingUp-v0" in err
 
@@ -354,7 +356,7 @@ def test_commands_exit_2_with_one_line():
 
 
 def test_compare_plant_choices_are_the_protocols_plants():
-    assert sorted(compare.PLANT_NAMES) == sorted(comparison.PLANTS)
+    assert sorted(compare_args.PLANT_NAMES) == sorted(comparison.PLANTS)
 
 
 def test_probe_output_dir_checks_and_leaves_nothing(tmp_path):

@@ -17,6 +17,7 @@ from pendubot_gym.benchmarks.realaigym.evaluation import DEFAULT_POLICIES
 from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli import compare
+from pendubot_gym.cli.args import compare as compare_args
 
 SHIPPED = "models/realaigym_trajopt_tvlqr"
 
@@ -58,11 +59,10 @@ def test_unknown_protocol_names_the_choices(capsys, no_runs):
 
 
 def test_dfki_plant_is_allowed_and_defaults_are_the_shipped_ones(tmp_path):
-    args = compare.build_parser().parse_args(["--protocol", "realaigym-v2", "--plant", "dfki_c1",
-                                              "--out", str(tmp_path)])
+    args = compare_args.parse(["--protocol", "realaigym-v2", "--plant", "dfki_c1", "--out", str(tmp_path)])
     assert compare.validate(args) == list(DEFAULT_POLICIES)
     assert set(args.built_policies) == set(DEFAULT_POLICIES)
-    assert compare.build_parser().parse_args([]).protocol == "project"  # the default stays the project's
+    assert compare_args.build_parser().parse_args([]).protocol == "project"  # the default stays the project's
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from agents.dfki_friction import HARDWARE
 from agents.extended import ExtendedReferencePolicy
 from pendubot_gym.benchmarks import comparison as proto
 from pendubot_gym.cli import common as cli
-from pendubot_gym.cli import compare
+from pendubot_gym.cli.args import compare as compare_args
 from pendubot_gym.policies.grammar import PolicySpec, parse_spec
 from pendubot_gym.policies.spec import load_policy
 from pendubot_gym.reporting import comparison as report
@@ -54,14 +54,14 @@ def test_hardware_friction_category_is_the_c1_friction_scenario_on_each_plant():
 
 
 def test_the_extended_reference_and_its_hybrid_run_on_dfki_c1_only():
-    dfki = compare.default_policies("dfki_c1")
-    assert "reference:extended" in dfki and "reference:extended" not in compare.default_policies("eom2015")
+    dfki = compare_args.default_policies("dfki_c1")
+    assert "reference:extended" in dfki and "reference:extended" not in compare_args.default_policies("eom2015")
     env = gym.make(proto.PLANTS["dfki_c1"].env_id, **proto.PLANTS["dfki_c1"].env_kwargs)
     assert isinstance(load_policy("reference:extended", env), ExtendedReferencePolicy)
     args = argparse.Namespace(protocol="project", plant="eom2015", policies=["reference:extended"], duration=None,
                               out="/tmp/x")
     with pytest.raises(cli.UsageError, match="dfki_c1"):
-        compare.validate(args)
+        compare_args.check(args)
     assert parse_spec("extended-hybrid:models/x") == PolicySpec("extended-hybrid", folder="models/x")
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -42,9 +43,60 @@ def test_import_pendubot_gym_loads_nothing_heavy():
 
 
 @pytest.mark.parametrize("name", sorted(cli_main.COMMANDS))
-def test_every_command_module_loads_nothing_heavy_before_its_checks(name):
-    module = cli_main.COMMANDS[name].module
-    assert loaded_after(f"import pendubot_gym.cli.{module}; pendubot_gym.cli.{module}.build_parser()") == []
+def test_every_commands_arguments_module_loads_nothing_heavy(name):
+    module = f"{cli_main.ARGS_PACKAGE}.{cli_main.COMMANDS[name].module}"
+    assert loaded_after(f"import pendubot_gym.cli.main, {module}; {module}.build_parser()") == []
+
+
+_MISTAKES = """
+import json, sys
+from pendubot_gym.benchmarks.startup import MISTAKES
+from pendubot_gym.cli.main import main
+codes = []
+for mistake in MISTAKES:
+    if mistake.kind != "bad env kwargs":  # the env's own checks: it loads to run them
+        try:
+            codes.append(main(list(mistake.argv)))
+        except SystemExit as exc:  # argparse's exit on a parse error
+            codes.append(exc.code)
+print(json.dumps({"codes": codes, "modules": sorted(sys.modules)}))
+"""
+
+
+def test_the_benchmarks_mistakes_are_answered_before_anything_heavy_loads(tmp_path):
+    """Each mistake ``pendubot benchmark startup`` times (but a bad env kwarg, which the env
+    checks) is answered, exit code 2, with no heavy module loaded: before any work module."""
+    out = subprocess.run([sys.executable, "-c", _MISTAKES], capture_output=True, text=True, check=True, cwd=tmp_path,
+                         env={**os.environ, "PENDUBOT_DEBUG": ""})
+    result = json.loads(out.stdout)
+    assert len(result["codes"]) >= 9 and set(result["codes"]) == {2}, out.stderr
+    assert sorted({m.split(".")[0] for m in result["modules"]} & set(HEAVY)) == []
+    work = {f"{cli_main.WORK_PACKAGE}.{c.module}" for c in cli_main.COMMANDS.values()}
+    assert not work & set(result["modules"])
+
+
+def _imports_inside_functions(path: Path) -> list[tuple[int, str]]:
+    """``(line, module)`` of each import statement inside a function of the file ``path``."""
+    found = []
+    for function in ast.walk(ast.parse(path.read_text())):
+        if isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(function):
+                if isinstance(node, ast.Import):
+                    found += [(node.lineno, alias.name) for alias in node.names]
+                elif isinstance(node, ast.ImportFrom):
+                    found.append((node.lineno, "." * node.level + (node.module or "")))
+    return found
+
+
+def test_no_project_module_is_imported_inside_a_function():
+    """Project modules are imported at the top of a module (only optional third-party packages
+    are imported where they are used); :mod:`pendubot_gym.cli.main` loads a command's modules by
+    name, after its checks."""
+    inside = [f"{path.relative_to(ROOT)}:{line}: {module}"
+              for package in ("pendubot_gym", "agents") for path in sorted((ROOT / package).rglob("*.py"))
+              for line, module in _imports_inside_functions(path)
+              if module.split(".")[0] in ("pendubot_gym", "agents") or module.startswith(".")]
+    assert inside == []
 
 
 def test_the_data_is_package_data():

@@ -189,7 +189,7 @@ def test_a_shipped_model_is_found_from_another_directory_through_the_variable(tm
 def test_the_shipped_defaults_resolve_from_an_empty_folder_in_a_fresh_interpreter(tmp_path):
     """As after ``pip install`` outside the checkout: no repository look-up, only the search path."""
     code = ("from pendubot_gym.benchmarks.realaigym import protocol as rp; "
-            "from pendubot_gym.cli.compare import default_policies; "
+            "from pendubot_gym.cli.args.compare import default_policies; "
             "specs = default_policies('eom2015'); assert 'models/ppo_PendubotSwingUp-v0' in specs, specs; "
             "print(type(rp.make_policy('models/realaigym_residual_ppo')).__name__)")
     env = dict(os.environ, PYTHONPATH=str(ROOT), PENDUBOT_MODELS=str(MODELS))
@@ -198,7 +198,7 @@ def test_the_shipped_defaults_resolve_from_an_empty_folder_in_a_fresh_interprete
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip() == "ResidualPolicy"
     env.pop("PENDUBOT_MODELS")
-    code = "from pendubot_gym.cli.compare import default_policies; print(default_policies('eom2015'))"
+    code = "from pendubot_gym.cli.args.compare import default_policies; print(default_policies('eom2015'))"
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
                          timeout=300)
     assert out.stdout.strip() == "['reference', 'reference:lqr', 'reference:plain']"  # no models found

@@ -9,6 +9,8 @@ import pytest
 
 from pendubot_gym.benchmarks.realaigym import scoring as sc
 from pendubot_gym.cli import realaigym, realaigym_optimize
+from pendubot_gym.cli.args import realaigym as realaigym_args
+from pendubot_gym.cli.args import realaigym_optimize as realaigym_optimize_args
 from pendubot_gym.training import trajopt
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -90,10 +92,10 @@ def test_benchmark_simulation_writes_their_layout(cli, tmp_path):
     assert res["success"] == 1.0 and "robustness_v2" not in json.loads(out.read_text())
 
 
-def test_help_documents_every_option(cli, optimize):
+def test_help_documents_every_option():
     import argparse
 
-    parsers = [optimize.build_parser(), cli.build_parser()]
+    parsers = [realaigym_optimize_args.build_parser(), realaigym_args.build_parser()]
     sub = next(a for a in parsers[1]._actions if isinstance(a, argparse._SubParsersAction))
     parsers += list(sub.choices.values())
     for parser in parsers:

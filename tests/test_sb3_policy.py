@@ -323,7 +323,7 @@ C1_FOLDER = ROOT / "models" / "sac_dfki_c1_PendubotSwingUp-v0"
 
 def test_the_dfki_c1_model_records_its_plant_and_at_least_80_percent():
     from pendubot_gym.benchmarks.comparison import PLANTS
-    from pendubot_gym.cli.compare import C1_MODELS, default_policies
+    from pendubot_gym.cli.args.compare import C1_MODELS, default_policies
 
     plant = PLANTS["dfki_c1"]
     record = json.loads((C1_FOLDER / "record.json").read_text())

@@ -15,6 +15,7 @@ from test_sb3_policy import ALLOWED_PICKLED, load_without, pickled_packages
 from pendubot_gym import data
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli import train as train_cli
+from pendubot_gym.cli.args import train as train_args
 from pendubot_gym.training import zoo
 from pendubot_gym.training.train import make_env
 
@@ -115,7 +116,7 @@ def test_configs_are_zoo_format_with_every_id(algo):
 def test_env_kwargs_merge_and_reach_the_env(tmp_path):
     settings, _ = zoo.split_hyperparams({"env_kwargs": {"reward_weights": {"upright": 2.0}}})
     assert settings["env_kwargs"] == {"reward_weights": {"upright": 2.0}}
-    args = train_cli.build_parser().parse_args(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
+    args = train_args.build_parser().parse_args(["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0",
                                             "--env-kwargs", '{"reward_weights": {"upright": 3}}'])
     assert args.env_kwargs == {"reward_weights": {"upright": 3}}
     venv, kind = make_env("pendubot_gym/PendubotBalance-v0", 2, 0, {"reward_weights": {"upright": 7.0}}, "dummy")

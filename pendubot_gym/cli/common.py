@@ -20,9 +20,9 @@
 A user's mistake raises :class:`UsageError`; any other exception is a bug and keeps its traceback.
 
 Start-up cost: a command checks its arguments before the layers below load (they import scipy,
-numba, python-control, torch: seconds), so the command modules import the modules that do the
-work inside ``main``, after the checks (the one place in the package that imports project modules
-inside functions; import-linter reads these imports as well).
+numba, python-control, torch: seconds). So this module and each command's arguments module
+(:mod:`pendubot_gym.cli.args`) import nothing heavy, and :mod:`pendubot_gym.cli.main` imports a
+command's work module only after its arguments are checked.
 """
 
 from __future__ import annotations
@@ -43,14 +43,18 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
+import yaml
+
 from pendubot_gym.policies.search import ENV_VAR, locate, use_models_dir
 
 __all__ = [
     "DEBUG_ENV", "EXTRAS", "add_episodes", "add_json", "add_models", "add_out", "add_seed", "ArgumentParser",
     "available", "check_env", "check_policy", "command_line", "env_id", "finite_float", "float_above",
     "HelpFormatter", "install_hint", "installed", "int_at_least", "json_default", "nonnegative_int", "one_line",
-    "output_dir", "output_file", "positive_float", "positive_int", "probe_output_dir", "quoted", "require", "run",
-    "UsageError", "use_models", "user_errors", "yaml_mapping",
+    "one_torch_thread", "output_dir", "output_file", "positive_float", "positive_int", "probe_output_dir", "quoted",
+    "require", "run", "UsageError", "use_models", "user_errors", "yaml_mapping",
 ]
 
 #: Environment variable that shows tracebacks of usage errors (like ``--debug``).
@@ -165,8 +169,6 @@ positive_float = float_above(0.0)
 
 def yaml_mapping(text: str) -> dict[str, Any]:
     """An argparse type: a YAML (or JSON) mapping such as ``'{reward_weights: {upright: 5}}'``."""
-    import yaml
-
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -181,9 +183,6 @@ def yaml_mapping(text: str) -> dict[str, Any]:
 
 def env_id(text: str) -> str:
     """An argparse type: a registered Gymnasium id (the pendubot ids are registered first)."""
-    import gymnasium as gym
-
-
     if text in gym.registry:
         return text
     ids = sorted(gym.registry)
@@ -263,9 +262,6 @@ def output_file(path: str | Path, flag: str) -> Path:
 def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str = "--env-kwargs") -> None:
     """Build and reset ``env_id`` once with ``env_kwargs``: a bad argument (the env's ``ValueError``
     or ``TypeError`` naming it) becomes a :class:`UsageError` before any long work."""
-    import gymnasium as gym
-
-
     try:
         env = gym.make(env_id, **(env_kwargs or {}))
         try:
@@ -286,6 +282,15 @@ def user_errors(*types: type[BaseException], prefix: str = "") -> Iterator[None]
     except types as exc:
         message = one_line(exc)
         raise UsageError(message if prefix and message.startswith(prefix) else f"{prefix}{message}") from exc
+
+
+def one_torch_thread() -> None:
+    """Run torch (when installed: the rl extra) on one thread: a learner's small network per step
+    is fastest so, and on few cores torch's threads fight the envs' for them."""
+    if installed("torch"):
+        import torch  # optional dependency (the rl extra)
+
+        torch.set_num_threads(1)
 
 
 # -- the shared options -----------------------------------------------------------------------------
@@ -348,7 +353,6 @@ def check_policy(spec: str, prefix: str = "") -> None:
 # -- running ----------------------------------------------------------------------------------------
 
 
-
 def command_line(name: str, argv: Sequence[str]) -> list[str]:
     """The command that was run: its invocation (``pendubot <name>`` unless :func:`run` was told
     another, e.g. ``python scripts/train.py`` by a script) and ``argv``, as a list of words."""
@@ -393,8 +397,6 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
 
 def json_default(obj: Any) -> Any:
     """``json.dump(..., default=json_default)``: numpy scalars as Python numbers, arrays as lists."""
-    import numpy as np
-
     if isinstance(obj, np.generic):
         return obj.item()
     if isinstance(obj, np.ndarray):

@@ -9,193 +9,55 @@ Writes ``report.md``, ``results.json``, ``summary.csv``, ``robustness.csv``,
 ``robustness_success.csv``, ``levels.csv`` and PNG plots into ``--out``. The protocol is
 ``pendubot_gym.benchmarks.comparison`` (every run of a category batched, one ``predict`` per step on
 the whole batch: the swing-up categories in one batch, the seven robustness categories in
-another); the report is ``pendubot_gym.reporting.comparison``.
+another); the report is ``pendubot_gym.reporting.comparison``. The arguments and their checks:
+:mod:`pendubot_gym.cli.args.compare`.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
+import sys
 import time
 
-from pendubot_gym.benchmarks.comparison_results import (
-    ComparisonResults,
-)
+from pendubot_gym.benchmarks import comparison as proto
+from pendubot_gym.benchmarks.comparison_results import ComparisonResults
+from pendubot_gym.benchmarks.comparison_run import ComparisonRun, run_comparison
+from pendubot_gym.benchmarks.realaigym import evaluation
 from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults
 from pendubot_gym.cli import common as pcli
-from pendubot_gym.policies.grammar import PolicySpec, parse_spec
-from pendubot_gym.policies.search import ENV_VAR, candidates, locate, model_folders
+from pendubot_gym.cli.args import compare as command_args
+from pendubot_gym.reporting import realaigym as rr
+from pendubot_gym.reporting.comparison import write_report
 
-REFERENCE_SPECS = ["reference", "reference:lqr", "reference:plain"]
-#: ``--plant`` choices: the names of ``pendubot_gym.benchmarks.comparison.PLANTS`` (a test keeps them
-#: equal), written out so that the arguments are checked before that module loads.
-PLANT_NAMES = ("dfki_c1", "eom2015")
-#: ``--protocol`` choices, the default first.
-PROTOCOLS = ("project", "realaigym-v2")
-#: Options fixed by ``--protocol realaigym-v2`` (their levels, repeats, plant and run length).
-_REALAIGYM_FIXED = ("plant", "episodes", "levels", "repeats", "pulse_runs", "duration")
-#: The extended reference and the models trained on the C.1 rig: dfki_c1 only.
-C1_MODELS = ("ppo_PendubotC1SwingUpFriction-v0", "sac_dfki_c1_PendubotSwingUp-v0")
-#: The learner of the default hybrid (eom2015).
-HYBRID_LEARNER = "ppo_PendubotSwingUp-v0"
-
-
-def default_policies(plant: str) -> list[str]:
-    """The reference, its ablations, each model folder on the search path
-    (:mod:`pendubot_gym.policies.search`, named ``models/<name>``) and the hybrid (eom2015 only
-    for the learners trained there at 10 ms); on dfki_c1 also the extended reference, the models
-    trained on the C.1 rig and their extended hybrid."""
-    specs = list(REFERENCE_SPECS)
-    names = list(model_folders())
-    if plant == "eom2015":
-        specs += [f"models/{name}" for name in names if name not in C1_MODELS]
-        if HYBRID_LEARNER in names:
-            specs.append(f"hybrid:models/{HYBRID_LEARNER}")
-    if plant == "dfki_c1":
-        specs.append("reference:extended")
-        for name in names:
-            if name in C1_MODELS:
-                specs += [f"models/{name}", f"extended-hybrid:models/{name}"]
-    return specs
-
-
-DESCRIPTION = """Compare the project's policies under one seeded protocol and write the report.
-
-  python scripts/compare.py --out results/compare           # all policies on eom2015
-  python scripts/compare.py --plant dfki_c1 --out results/compare_dfki
-  python scripts/compare.py --quick --out /tmp/cmp          # a tiny budget (smoke test)
-  python scripts/compare.py --policies reference models/ppo_PendubotSwingUp-v0 --out results/two
-  python scripts/compare.py --protocol realaigym-v2 --out results/realaigym
-
-Policies: reference (the paper's controller), reference:lqr (no observer), reference:plain (the
-plain energy swing-up and LQR), a model folder with model.zip (models/<name>, or <folder>:best for
-best_model.zip), hybrid:<model folder> (the learner's swing-up, the reference's balancing);
-on --plant dfki_c1 also reference:extended (the extended reference for friction on the elbow) and
-extended-hybrid:<model folder> (the learner in its energy mode). A folder is looked for as written,
-then in --models DIR, in each directory of $PENDUBOT_MODELS and in ./models; the default policies
-are the model folders found there.
-Writes report.md, results.json, CSV tables and PNG plots into --out. The protocol (nominal and
-randomised-friction swing-ups, then the robustness benchmark) is
-pendubot_gym/benchmarks/comparison.py; the report pendubot_gym/reporting/comparison.py.
-
---protocol realaigym-v2 runs RealAIGym's simulation and robustness leaderboards v2 exactly
-(pendubot_gym/benchmarks/realaigym; their plant, levels, repeats and success rules, so --plant, --episodes,
---levels, --repeats, --pulse-runs and --duration do not apply) and puts the policies in one table
-with the published leaderboard rows; its default policies are reference,
-models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo; with --quick the robustness
-benchmark runs a sample of each category (marked: not the leaderboard's scores)."""
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The command line of ``pendubot-compare`` / ``scripts/compare.py``."""
-    p = pcli.ArgumentParser(prog="pendubot compare", description=DESCRIPTION)
-    pcli.add_out(p, "results/compare")
-    p.add_argument("--protocol", choices=PROTOCOLS, default=PROTOCOLS[0],
-                   help="project: this project's protocol on --plant; realaigym-v2: RealAIGym's simulation and "
-                        "robustness leaderboards v2 as published (their C.1 plant), beside their published rows")
-    p.add_argument("--plant", choices=PLANT_NAMES, default="eom2015",
-                   help="the plant and success rule of the protocol")
-    p.add_argument("--policies", nargs="+", default=None, metavar="SPEC",
-                   help="policy specs (default: reference, reference:lqr, reference:plain, every models/* folder "
-                        "and hybrid:models/ppo_PendubotSwingUp-v0; the learners on eom2015 only; realaigym-v2: "
-                        "reference, models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo)")
-    pcli.add_episodes(p, help="episodes of the nominal and of the randomised-friction swing-up")
-    p.add_argument("--levels", type=pcli.int_at_least(2), default=21, help="levels per robustness sweep")
-    p.add_argument("--repeats", type=pcli.positive_int, default=10, help="runs per noise level")
-    p.add_argument("--pulse-runs", type=pcli.positive_int, default=50, help="runs with random torque pulses")
-    pcli.add_seed(p, help="seed of the first run of each category")
-    p.add_argument("--duration", type=pcli.positive_float, default=None,
-                   help="episode length in s (default: the plant's, 10 s)")
-    p.add_argument("--loop-runs", type=pcli.positive_int, default=14,
-                   help="runs stepped one env at a time to time the batched speed-up (and, realaigym-v2, to check "
-                        "its successes)")
-    p.add_argument("--quick", action="store_true",
-                   help="tiny budget: 3 episodes, 3 levels, 2 repeats, 2 pulse runs, 5 s episodes (realaigym-v2: 2 "
-                        "robustness runs per category, marked as a sample)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    pcli.add_models(p)
-    p.add_argument("--serial", action="store_true",
-                   help="step the batched envs serially (otherwise each env measures whether numba's threads "
-                        "are faster and uses them if so; --protocol realaigym-v2 always steps serially: its one RK4 "
-                        "step per row and control step is too short for threads)")
-    return p
-
-
-def _located(spec: str, plant: str) -> PolicySpec:
-    """``spec`` parsed and its folder found (:func:`pendubot_gym.policies.search.locate`), or a
-    :class:`pendubot_gym.cli.common.UsageError` naming the valid specs, the models found and
-    every place looked."""
-    try:
-        parsed = parse_spec(spec)
-    except ValueError as exc:
-        raise pcli.UsageError(pcli.one_line(exc)) from exc
-    if parsed.kind == "reference" and parsed.variant == "extended" and parsed.design is None and plant != "dfki_c1":
-        raise pcli.UsageError(f"policy {spec!r} has gains for --plant dfki_c1 only (got {plant})")
-    try:
-        return locate(parsed)
-    except FileNotFoundError as exc:
-        found = sorted({s for pl in PLANT_NAMES for s in default_policies(pl)
-                        if s not in REFERENCE_SPECS and s != "reference:extended"})
-        looked = ", ".join(str(p) for p in candidates(parsed.folder))
-        raise pcli.UsageError(
-            f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, reference:extended, a model "
-            f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
-            f"{', '.join(found) or 'none'}; looked for {parsed.folder!r} in {looked} (add a directory to "
-            f"{ENV_VAR} or pass --models DIR)") from exc
+__all__ = ["main", "run", "validate"]
 
 
 def validate(args: argparse.Namespace) -> list[str]:
-    """Every check that needs no policy run, before any: the policy specs (each policy built once),
-    the duration, the optional packages, the output folder. Returns the policy specs to run;
-    raises :class:`pendubot_gym.cli.common.UsageError` with one line naming the problem."""
-    pcli.use_models(args)
+    """The checks that need the protocol, after :func:`pendubot_gym.cli.args.compare.check` and
+    before any policy runs: the duration against the plant's success rule and each policy built
+    once (``--protocol realaigym-v2``: its default policies, kept as ``built_policies``); then the
+    output folder is made. Returns the policy specs to run; raises
+    :class:`pendubot_gym.cli.common.UsageError` with one line naming the problem."""
     if args.protocol == "realaigym-v2":
-        return _validate_realaigym(args)
-    specs = list(args.policies) if args.policies else default_policies(args.plant)
-    located = [_located(spec, args.plant) for spec in specs]
-    learned = [spec for spec, found in zip(specs, located, strict=True) if found.kind != "reference"]
-    pcli.probe_output_dir(args.out)
-    pcli.available("matplotlib", "for the report's plots")
-    if learned:
-        pcli.available("stable_baselines3", f"to run {learned[0]}")
-    from pendubot_gym.benchmarks import comparison as proto  # after the checks (cli.common: start-up cost)
-
+        specs = list(args.policies) if args.policies else list(evaluation.DEFAULT_POLICIES)
+        with pcli.user_errors(FileNotFoundError, ValueError):
+            args.built_policies = evaluation.build_policies(specs)
+        pcli.output_dir(args.out)
+        return specs
     plant = proto.PLANTS[args.plant]
     if args.duration is not None and args.duration <= max(plant.hold, 0.3):
         raise pcli.UsageError(f"--duration must be longer than {max(plant.hold, 0.3):g} s (the success rule holds "
-                             f"the last {plant.hold:g} s), got {args.duration:g}")
-    for spec, found in zip(specs, located, strict=True):
+                              f"the last {plant.hold:g} s), got {args.duration:g}")
+    for spec, found in zip(args.specs, args.located, strict=True):
         with pcli.user_errors(FileNotFoundError, ValueError, prefix=f"policy {spec!r}: "):
             plant.policy(found)
     pcli.output_dir(args.out)
-    return specs
+    return list(args.specs)
 
 
-def _validate_realaigym(args: argparse.Namespace) -> list[str]:
-    """``validate`` for ``--protocol realaigym-v2``: no fixed option changed, every policy builds."""
-
-    parser = build_parser()
-    for name in _REALAIGYM_FIXED:
-        if getattr(args, name) != parser.get_default(name) and not (name == "plant" and args.plant == "dfki_c1"):
-            raise pcli.UsageError(f"--{name.replace('_', '-')} does not apply to --protocol realaigym-v2 (its plant, "
-                                  "levels, repeats and run length are RealAIGym's)")
-    pcli.available("matplotlib", "for the report's plots")
-    from pendubot_gym.benchmarks.realaigym import evaluation  # after the checks (cli.common: start-up cost)
-
-    specs = list(args.policies) if args.policies else list(evaluation.DEFAULT_POLICIES)
-    with pcli.user_errors(FileNotFoundError, ValueError):
-        args.built_policies = evaluation.build_policies(specs)
-    pcli.output_dir(args.out)
-    return specs
-
-
-def _main_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str] | None) -> RealAIGymResults:
+def _run_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str]) -> RealAIGymResults:
     """``--protocol realaigym-v2``: both leaderboards v2 on every policy, one report beside the
     published rows (``pendubot_gym.reporting.realaigym``)."""
-    # after the checks (cli.common: start-up cost)
-    from pendubot_gym.benchmarks.realaigym import evaluation
-    from pendubot_gym.reporting import realaigym as rr
-
     t0 = time.perf_counter()
     data = evaluation.evaluate(args.built_policies, seed=args.seed, parallel=False, progress=not args.no_progress,
                                sample=2 if args.quick else None,
@@ -205,41 +67,32 @@ def _main_realaigym(args: argparse.Namespace, specs: list[str], argv: list[str] 
         overall = float("nan") if e.robustness is None else e.robustness.overall
         print(f"{spec}: simulation v2 {e.simulation.score_v2:.3f}, robustness v2 {overall:.3f}"
               f"{' (sample)' if e.sampled else ''} ({e.wall_s:.1f} s)", flush=True)
-    command = pcli.quoted(pcli.command_line("compare", argv or []))
+    command = pcli.quoted(pcli.command_line("compare", argv))
     path = rr.write_report(data, args.out, command=command)
     print(f"wrote {path} ({total:.1f} s)")
     return data.with_command(command)
 
 
-def main(argv: list[str] | None = None) -> ComparisonResults | RealAIGymResults:
-    """Run the comparison (or ``--protocol realaigym-v2``) and write the report; returns the results."""
-    args = build_parser().parse_args(argv)
-    if args.protocol == "realaigym-v2":
-        specs = validate(args)
-        if importlib.util.find_spec("torch") is not None:
-            import torch
-
-            torch.set_num_threads(1)  # as below: a small network per step is fastest on one thread
-        return _main_realaigym(args, specs, argv)
-    if args.quick:
-        args.episodes, args.levels, args.repeats, args.pulse_runs = 3, 3, 2, 2
-        args.duration = args.duration or 5.0
-        args.loop_runs = min(args.loop_runs, 7)
+def run(args: argparse.Namespace, argv: list[str]) -> ComparisonResults | RealAIGymResults:
+    """The comparison (or ``--protocol realaigym-v2``) of checked ``args``
+    (:func:`pendubot_gym.cli.args.compare.parse`), :func:`validate`-d first; writes the report and
+    returns the results."""
     specs = validate(args)
-    # after the checks (cli.common: start-up cost)
-    from pendubot_gym.benchmarks.comparison_run import ComparisonRun, run_comparison
-    from pendubot_gym.reporting.comparison import write_report
-
-    if importlib.util.find_spec("torch") is not None:
-        import torch
-
-        torch.set_num_threads(1)  # two cores here: torch's threads fight the env's for them
-    run = ComparisonRun(
+    pcli.one_torch_thread()  # two cores here: torch's threads fight the env's for them
+    if args.protocol == "realaigym-v2":
+        return _run_realaigym(args, specs, argv)
+    setup = ComparisonRun(
         specs=tuple(specs), plant=args.plant, episodes=args.episodes, levels=args.levels, repeats=args.repeats,
         pulse_runs=args.pulse_runs, seed=args.seed, duration=args.duration, loop_runs=args.loop_runs,
         serial=args.serial, progress=not args.no_progress,
-        command=pcli.quoted(pcli.command_line("compare", argv or [])), c1_models=C1_MODELS)
-    data = run_comparison(run, log=lambda line: print(line, flush=True))
+        command=pcli.quoted(pcli.command_line("compare", argv)), c1_models=command_args.C1_MODELS)
+    data = run_comparison(setup, log=lambda line: print(line, flush=True))
     path = write_report(data, args.out)
     print(f"wrote {path} ({data.timing.total_s:.1f} s)")
     return data
+
+
+def main(argv: list[str] | None = None) -> ComparisonResults | RealAIGymResults:
+    """``pendubot compare ARGV`` (default: ``sys.argv[1:]``): parse and check, then run; returns the results."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return run(command_args.parse(argv), argv)

@@ -1,71 +1,26 @@
-"""Friction on the passive joint: the paper's controller and the extended reference.
-
-    pendubot elbow-friction --out results/elbow          # full run, about 45 s on 2 cores
-    pendubot elbow-friction --out /tmp/elbow --quick     # smoke test
-
-Runs, on RealAIGym's pendubot C.1 (dfki_c1, 6 N m, 2 ms): the C.1 friction scenario (DFKI's
-identified friction on both joints, every coefficient x log-U[0.5, 2] per episode; both readings
-of the friction mapping; held-out seeds), the sweep of the elbow's Coulomb and viscous friction,
-and the evidence of what linear balancing cannot do against a Coulomb elbow. Writes
-results.json and four PNGs; the experiments live in pendubot_gym.benchmarks.elbow_study.
-"""
+"""``pendubot elbow-friction``'s work: the elbow-friction study (:mod:`pendubot_gym.benchmarks.elbow_study`),
+its figures (:mod:`pendubot_gym.reporting.elbow`), results.json and the numbers printed. Its
+arguments and their checks: :mod:`pendubot_gym.cli.args.elbow_friction`."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import json
-import math
 import time
 
+from pendubot_gym.benchmarks import elbow_study as fs
 from pendubot_gym.benchmarks.elbow_results import StudyMeta
 from pendubot_gym.cli import common as cli
+from pendubot_gym.cli.args import elbow_friction as command_args
+from pendubot_gym.reporting.elbow import make_figures
 
-__all__ = ["build_parser", "main"]
-
-
-def _levels(text: str) -> tuple[float, ...]:
-    """An argparse type: comma-separated non-negative finite numbers."""
-    try:
-        values = tuple(float(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be comma-separated numbers, got {text!r}") from None
-    if not values or any(not math.isfinite(v) or v < 0 for v in values):
-        raise argparse.ArgumentTypeError(f"must be non-negative finite numbers, got {text!r}")
-    return values
+__all__ = ["main", "run"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = cli.ArgumentParser(prog="pendubot elbow-friction", description=__doc__)
-    cli.add_out(parser, "results/elbow")
-    cli.add_episodes(parser, help="seeded episodes of the C.1 friction scenario per policy (seeds SEED..)")
-    cli.add_seed(parser, help="first seed of the C.1 friction scenario")
-    parser.add_argument("--held-out-seed", type=cli.nonnegative_int, default=1000,
-                        help="first seed of the held-out repetition")
-    parser.add_argument("--sweep-episodes", type=cli.positive_int, default=20, help="episodes per sweep level")
-    parser.add_argument("--coulomb", type=_levels, default=None,
-                        help="elbow Coulomb levels g4 (N m), comma-separated (default: the study's, "
-                             "pendubot_gym.benchmarks.elbow_study.COULOMB_LEVELS)")
-    parser.add_argument("--viscous", type=_levels, default=None,
-                        help="elbow viscous levels g6 (N m s/rad), comma-separated (default: the study's, "
-                             "pendubot_gym.benchmarks.elbow_study.VISCOUS_LEVELS)")
-    parser.add_argument("--quick", action="store_true", help="4 episodes and 2 per sweep level (smoke test)")
-    return parser
-
-
-def main(argv: list[str]) -> int:
-    args = build_parser().parse_args(argv)
-    cli.available("matplotlib", "for the figures")
-    cli.output_dir(args.out)
-    # after the checks (cli.common: start-up cost)
-    from pendubot_gym.benchmarks import elbow_study as fs
-    from pendubot_gym.reporting.elbow import make_figures
-
-    if cli.installed("torch"):
-        import torch  # optional dependency (the rl extra)
-
-        torch.set_num_threads(1)  # the learner of the extended hybrid: torch's threads fight the env's
-
+def run(args: argparse.Namespace, argv: list[str]) -> int:
+    """The study of checked ``args`` (:func:`pendubot_gym.cli.args.elbow_friction.parse`)."""
+    cli.one_torch_thread()  # the learner of the extended hybrid
     if args.quick:
         args.episodes, args.sweep_episodes = 4, 2
         args.coulomb, args.viscous = (0.0, 0.01, 0.1, 0.2), (1e-3,)
@@ -109,3 +64,8 @@ def main(argv: list[str]) -> int:
     print(f"wrote {args.out / 'results.json'} and {', '.join(figures)} in {report.meta.wall_seconds} s")
     return 0
 
+
+
+def main(argv: list[str]) -> int:
+    """``pendubot elbow-friction ARGV``: parse and check, then run."""
+    return run(command_args.parse(argv), argv)

@@ -1,95 +1,31 @@
-"""Identify a pendubot from recordings of a real rig: a model file gym.make loads, and a report.
-
-    pendubot identify ../shared/data/dfki_c1_sysid/*.csv --splits \\
-        --compare dfki_c1_model_1.0 --out results/sysid
-    pendubot identify --benchmark
-
-Fits (pendubot_gym.sysid.identify) on the recordings given (minus --test ones) with the
-commanded and the measured torque as the input and writes identified.yaml (commanded: the
-env's action) and identified_measured.yaml; --splits also holds each recording out in
-turn (fit on the others) and scores every model on it; report.md with figures and
-results.json go beside them. --benchmark times the batched replay of 1,000 windows of
-0.5 s (synthetic, jittered, torques on both joints) and exits. --compare and --prior take
-model files, RealAIGym model_parameters.yml files, or a shipped model's name (dfki_c1_model_1.0).
-"""
+"""``pendubot identify``'s work: the study (:mod:`pendubot_gym.sysid.workflow`) fitted, scored and
+written with its report (:mod:`pendubot_gym.reporting.sysid`), or the replay benchmark
+(:mod:`pendubot_gym.sysid.benchmark`). Its arguments and their checks:
+:mod:`pendubot_gym.cli.args.identify`."""
 
 from __future__ import annotations
 
 import argparse
 import time
-from typing import Any
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.cli.args import identify as command_args
 from pendubot_gym.dynamics.params import PRESETS
+from pendubot_gym.reporting.sysid import write_study_report
+from pendubot_gym.sysid.benchmark import replay_benchmark
+from pendubot_gym.sysid.identify import BASE_NAMES, Options
+from pendubot_gym.sysid.workflow import Study, load_compare_model, load_prior, run_study
 
-__all__ = ["build_parser", "main"]
-
-
-def build_parser() -> argparse.ArgumentParser:
-    p = cli.ArgumentParser(prog="pendubot identify", description=__doc__)
-    p.add_argument("data", nargs="*", help="recording CSV files, or folders of them (RealAIGym experiment_records: "
-                                           "<name>/trajectory.csv)")
-    p.add_argument("--test", nargs="*", default=[], help="recordings held out for scoring only")
-    p.add_argument("--splits", action="store_true", help="also hold out each recording in turn (fit on the others)")
-    p.add_argument("--halves", action="store_true",
-                   help="also fit on the first half of every recording and score on the second halves, and back")
-    p.add_argument("--layout", default="dfki", help="CSV layout name (pendubot_gym.sysid.recordings.LAYOUTS)")
-    p.add_argument("--prior", default="dfki_c1_hw",
-                   help="the rig's geometry, g, gear ratios, shoulder rotor and masses: a preset ("
-                        + ", ".join(sorted(PRESETS)) + "), a model file or a RealAIGym model_parameters.yml")
-    p.add_argument("--torque", choices=["commanded", "measured", "both"], default="both",
-                   help="recorded torque used as the input")
-    p.add_argument("--compare", nargs="*", default=[],
-                   help="models to compare: model files, RealAIGym model_parameters.yml, or preset:NAME")
-    p.add_argument("--baseline", default="dfki_c1",
-                   help="frictionless preset compared as the rigid body only ('' for none)")
-    cli.add_out(p, "results/sysid")
-    p.add_argument("--name", default="identified", help="model name (file identified.yaml)")
-    p.add_argument("--cutoff", type=cli.positive_float, default=20.0,
-                   help="filter cutoff of the angles before differentiating (Hz)")
-    p.add_argument("--parallel-cutoff", type=cli.float_above(0.0, inclusive=True), default=8.0,
-                   help="second filter on regressors and torques (Hz; 0 for none)")
-    p.add_argument("--bootstrap", type=cli.nonnegative_int, default=200,
-                   help="block-bootstrap resamples for the uncertainty")
-    p.add_argument("--no-refine", action="store_true", help="skip the simulation-error refinement")
-    p.add_argument("--refine-horizon", type=cli.positive_float, default=0.5, help="window length of the refinement (s)")
-    p.add_argument("--refine-warmup", type=cli.positive_float, nargs="*", default=[0.1, 0.25], metavar="S",
-                   help="horizons (s) below --refine-horizon refined first, each fit starting the next "
-                        "(none: just --refine-horizon)")
-    p.add_argument("--refine-state-cutoff", type=cli.float_above(0.0, inclusive=True), default=8.0,
-                   help="filter cutoff (Hz) of the refinement windows' start states, as the scoring's (0: --cutoff)")
-    p.add_argument("--max-nfev", type=cli.positive_int, default=20, help="refinement's evaluations at most")
-    p.add_argument("--eval-stride", type=cli.positive_float, default=0.1, help="seconds between scored windows")
-    p.add_argument("--horizons", type=cli.positive_float, nargs="+", default=[0.1, 0.25, 0.5, 1.0],
-                   help="horizons of the rollout error (s); windows are as long as the largest")
-    p.add_argument("--fix", nargs="*", default=[], metavar="NAME",
-                   help="base parameters taken from the prior instead of fitted (M11 M12 dM22 m2lc2 th4)")
-    cli.add_seed(p, help="bootstrap seed")
-    p.add_argument("--benchmark", action="store_true", help="time the replay of 1,000 windows of 0.5 s and exit")
-    return p
+__all__ = ["main", "run"]
 
 
-def _study(args: argparse.Namespace, argv: list[str]) -> Any:
-    """The study the arguments ask for, every input checked (a :class:`cli.UsageError` otherwise)."""
-    # after the argument checks (cli.common: start-up cost)
-    from pendubot_gym.sysid.identify import BASE_NAMES, Options
-    from pendubot_gym.sysid.recordings import resolve_layout
-    from pendubot_gym.sysid.workflow import Study, find_recordings, load_compare_model, load_prior
-
-    if not args.data:
-        raise cli.UsageError("give recordings (CSV files or folders), or --benchmark")
-    with cli.user_errors(ValueError):
-        data = find_recordings(args.data)
-        test = find_recordings(args.test) if args.test else []
-    test_set = {p.resolve() for p in test}
-    train = [p for p in data if p.resolve() not in test_set]
-    if not train:
-        raise cli.UsageError("no recording left to fit on after --test")
+def _study(args: argparse.Namespace, argv: list[str]) -> Study:
+    """The study checked ``args`` ask for, the inputs that need the fitting modules checked too
+    (models to compare, the prior, ``--fix``; a :class:`pendubot_gym.cli.common.UsageError` otherwise)."""
     with cli.user_errors(ValueError):
         for spec in args.compare:
             load_compare_model(spec)
         prior = args.prior if args.prior in PRESETS else load_prior(args.prior)
-        resolve_layout(args.layout)
     bad = sorted(set(args.fix) - set(BASE_NAMES))
     if bad:
         raise cli.UsageError(f"--fix: unknown base parameter(s) {bad}; known: {list(BASE_NAMES)}")
@@ -99,26 +35,21 @@ def _study(args: argparse.Namespace, argv: list[str]) -> Any:
                       refine_state_cutoff=args.refine_state_cutoff or None,
                       refine_max_nfev=args.max_nfev, seed=args.seed, fixed=tuple(args.fix))
     torques = ("commanded", "measured") if args.torque == "both" else (args.torque,)
-    return Study(train=train, test=test, layout=args.layout, prior=prior, torques=torques,
+    return Study(train=args.train_files, test=args.test_files, layout=args.layout, prior=prior, torques=torques,
                  splits=args.splits, halves=args.halves, compare=list(args.compare),
                  baseline=args.baseline or None,
                  options=options, eval_stride=args.eval_stride, horizons=tuple(sorted(args.horizons)),
                  name=args.name, command=cli.quoted(cli.command_line("identify", argv)))
 
 
-def main(argv: list[str]) -> int:
-    args = build_parser().parse_args(argv)
+def run(args: argparse.Namespace, argv: list[str]) -> int:
+    """Identify (or time the replay, ``--benchmark``) on checked ``args``
+    (:func:`pendubot_gym.cli.args.identify.parse`)."""
     if args.benchmark:
-        from pendubot_gym.sysid.benchmark import replay_benchmark  # after the checks (cli.common: start-up cost)
-
         for k, v in replay_benchmark().items():
             print(f"replay 1000 windows x 0.5 s ({k.replace('_', ' ')}): {v:.3f} s  (target <= 1 s)")
         return 0
     study = _study(args, argv)
-    # after the checks (cli.common: start-up cost)
-    from pendubot_gym.reporting.sysid import write_study_report
-    from pendubot_gym.sysid.workflow import run_study
-
     cli.output_dir(args.out)
     t0 = time.perf_counter()
     with cli.user_errors(ValueError):  # bad data found while reading or fitting
@@ -127,3 +58,8 @@ def main(argv: list[str]) -> int:
     print(f"wrote {report}, results.json and the figures in {args.out}")
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return 0
+
+
+def main(argv: list[str]) -> int:
+    """``pendubot identify ARGV``: parse and check, then run."""
+    return run(command_args.parse(argv), argv)

@@ -4,9 +4,19 @@
     pendubot <command> --help           # a command's options and their defaults
     pendubot compare --quick --out /tmp/cmp
 
-Only the chosen command's module is imported (by name, from :data:`COMMANDS`), so a mistake in
-its arguments is answered before any other command's dependencies load. ``scripts/<name>.py`` run
-the same commands through :func:`script`.
+A command is two modules, both named after it in :data:`COMMANDS` (``compare``):
+
+* its arguments, :mod:`pendubot_gym.cli.args.compare`: the parser and every check that needs no
+  heavy layer (``parse(argv)`` returns the arguments parsed and checked); it imports nothing that
+  takes seconds (no scipy, numba, python-control, matplotlib, torch);
+* its work, :mod:`pendubot_gym.cli.compare`: imports the layers it runs at its top and runs the
+  command on the checked arguments (``run(args, argv)``: the checks that need those layers first,
+  then the work and what it prints).
+
+:func:`run_command` imports the first by name, parses and checks, and only then imports the
+second by name: a mistake in the arguments is answered in one line before the layers below load.
+This dispatch by name is the one place that imports a project module inside a function.
+``scripts/<name>.py`` run the same commands through :func:`script`.
 """
 
 from __future__ import annotations
@@ -18,16 +28,23 @@ import sys
 from collections.abc import Sequence
 from importlib.metadata import version
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from pendubot_gym.cli import common as cli
 
-__all__ = ["COMMANDS", "main", "script", "compare_alias", "sweep_alias"]
+__all__ = ["ARGS_PACKAGE", "COMMANDS", "WORK_PACKAGE", "Command", "main", "run_command", "script", "compare_alias",
+           "sweep_alias"]
+
+
+#: The package of the commands' argument modules (``parse(argv)``) and of their work modules (``run(args, argv)``).
+ARGS_PACKAGE = "pendubot_gym.cli.args"
+WORK_PACKAGE = "pendubot_gym.cli"
 
 
 class Command(NamedTuple):
-    """A subcommand: the module of :mod:`pendubot_gym.cli` that runs it (its ``main(argv)``), one
-    line of help, and environment variables set (unless already set) before the module loads."""
+    """A subcommand: the name of its two modules (its arguments in :data:`ARGS_PACKAGE`, its work
+    in :data:`WORK_PACKAGE`), one line of help, and environment variables set (unless already
+    set) before either loads."""
 
     module: str
     summary: str
@@ -73,8 +90,14 @@ def run_command(name: str, argv: Sequence[str], prog: str, invocation: Sequence[
     command = COMMANDS[name]
     for key, value in command.environment:
         os.environ.setdefault(key, value)
-    module = importlib.import_module(f"pendubot_gym.cli.{command.module}")
-    return cli.run(module.main, list(argv), prog=prog, invocation=invocation)
+    arguments = importlib.import_module(f"{ARGS_PACKAGE}.{command.module}")
+
+    def main(words: list[str]) -> Any:
+        args = arguments.parse(words)  # a mistake: UsageError (or argparse's exit 2) before the work loads
+        work = importlib.import_module(f"{WORK_PACKAGE}.{command.module}")
+        return work.run(args, words)
+
+    return cli.run(main, list(argv), prog=prog, invocation=invocation)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,46 +1,23 @@
-"""Reproduce the paper's section V on our env: five figures and results.json.
-
-  pendubot reproduce-paper --out results/paper          # full run, a few minutes on 2 cores
-  pendubot reproduce-paper --out /tmp/paper --quick     # smoke test, a few episodes
-
-Claims (figures 1-4), the headline success rate of the reference policy on
-PendubotSwingUpRandomized-v0 at 1 ms (100 seeded episodes), the control-period sweep, the
-elbow-friction report and the measured-angles option (figure 5 summarises the sweep and the elbow
-report). The experiments live in pendubot_gym.benchmarks.paper, the figures in
-pendubot_gym.reporting.paper; this command runs them and prints the numbers. The figures need the
-render extra (matplotlib).
-"""
+"""``pendubot reproduce-paper``'s work: the paper's experiments (:mod:`pendubot_gym.benchmarks.paper`),
+their figures (:mod:`pendubot_gym.reporting.paper`), results.json and the numbers printed. Its
+arguments and their checks: :mod:`pendubot_gym.cli.args.reproduce_paper`."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
+import time
 
+from pendubot_gym.benchmarks import paper
 from pendubot_gym.cli import common as cli
+from pendubot_gym.cli.args import reproduce_paper as command_args
+from pendubot_gym.reporting.paper import make_figures
 
-__all__ = ["build_parser", "main"]
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = cli.ArgumentParser(prog="pendubot reproduce-paper", description=__doc__)
-    cli.add_out(parser, None, required=True)
-    parser.add_argument("--quick", action="store_true", help="a few episodes per experiment (smoke test)")
-    parser.add_argument("--workers", type=cli.positive_int, default=min(2, os.cpu_count() or 1),
-                        help="worker processes (at most 2, the CPU cores if fewer)")
-    return parser
+__all__ = ["main", "run"]
 
 
-def main(argv: list[str]) -> int:
-    args = build_parser().parse_args(argv)
-    cli.available("matplotlib", "for the figures")
-    cli.output_dir(args.out)
-    # after the checks (cli.common: start-up cost)
-    import time
-
-    from pendubot_gym.benchmarks import paper
-    from pendubot_gym.reporting.paper import make_figures
-
+def run(args: argparse.Namespace, argv: list[str]) -> int:
+    """The experiments of checked ``args`` (:func:`pendubot_gym.cli.args.reproduce_paper.parse`)."""
     t0 = time.perf_counter()
     results, report = paper.reproduce(quick=args.quick, workers=args.workers)
     figures = make_figures(results, report, args.out)
@@ -86,3 +63,8 @@ def main(argv: list[str]) -> int:
               f"{100 * v['swing_up_success_rate']:.0f} % of {v['swing_up_n']}")
     print(f"wrote {args.out / 'results.json'} and {', '.join(figures)} in {report['meta']['wall_seconds']} s")
     return 0
+
+
+def main(argv: list[str]) -> int:
+    """``pendubot reproduce-paper ARGV``: parse and check, then run."""
+    return run(command_args.parse(argv), argv)

@@ -1,55 +1,27 @@
-"""A short rollout of a pendubot env: prints what happened and saves a picture of it.
-
-  pendubot rollout --env pendubot_gym/PendubotSwingUpRandomized-v0 --policy reference --out rollout.png
-
---policy is anything pendubot_gym.policies.spec.load_policy takes: reference (the paper's controller, the
-default), reference:lqr, a model folder such as models/ppo_PendubotSwingUp-v0, or hybrid:<folder>.
-The picture holds a strip of rendered frames above the angles and torque over time (needs the
-render extra: matplotlib and pygame).
-"""
+"""``pendubot rollout``'s work: one traced episode of the policy, what happened printed, the
+picture saved. Its arguments and their checks: :mod:`pendubot_gym.cli.args.rollout`."""
 
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
+import gymnasium as gym
+import numpy as np
+
 from pendubot_gym.cli import common as cli
+from pendubot_gym.cli.args import rollout as command_args
+from pendubot_gym.policies.spec import load_policy
+from pendubot_gym.reporting.rollout import save_rollout_figure
+from pendubot_gym.rollout.episode import trace_episode
+from pendubot_gym.rollout.metrics import time_to_stay
 
-__all__ = ["build_parser", "main"]
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = cli.ArgumentParser(prog="pendubot rollout", description=__doc__)
-    parser.add_argument("--env", type=cli.env_id, default="pendubot_gym/PendubotSwingUpRandomized-v0",
-                        help="registered env id")
-    parser.add_argument("--policy", default="reference",
-                        help="reference, reference:lqr, a model folder or hybrid:<folder>")
-    parser.add_argument("--seconds", type=cli.positive_float, default=5.0, help="length of the rollout (s)")
-    cli.add_seed(parser, help="seed of the episode")
-    parser.add_argument("--frames", type=cli.positive_int, default=8, help="frames in the picture's strip")
-    cli.add_out(parser, "rollout.png", help="the picture (PNG)")
-    cli.add_models(parser)
-    return parser
+__all__ = ["main", "run"]
 
 
-def main(argv: list[str]) -> int:
-    args = build_parser().parse_args(argv)
-    cli.use_models(args)
-    cli.check_policy(args.policy, prefix=f"--policy {args.policy!r}: ")
-    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    cli.available("pygame", "to render the frames")
-    cli.available("matplotlib", "for the picture")
-    cli.output_file(args.out, "--out")
-    # after the checks (cli.common: start-up cost)
-    import gymnasium as gym
-    import numpy as np
-
-    from pendubot_gym.policies.spec import load_policy
-    from pendubot_gym.reporting.rollout import save_rollout_figure
-    from pendubot_gym.rollout.episode import trace_episode
-    from pendubot_gym.rollout.metrics import time_to_stay
-
+def run(args: argparse.Namespace, argv: list[str]) -> int:
+    """The rollout of checked ``args`` (:func:`pendubot_gym.cli.args.rollout.parse`); a model file
+    that does not load: :class:`pendubot_gym.cli.common.UsageError`."""
     env = gym.make(args.env, render_mode="rgb_array")
     try:
         with cli.user_errors(FileNotFoundError, ValueError, prefix=f"--policy {args.policy!r}: "):
@@ -70,3 +42,8 @@ def main(argv: list[str]) -> int:
     out = save_rollout_figure(trace, f"{args.env}: {args.policy}", Path(args.out))
     print(f"saved {out}")
     return 0
+
+
+def main(argv: list[str]) -> int:
+    """``pendubot rollout ARGV``: parse and check, then run."""
+    return run(command_args.parse(argv), argv)

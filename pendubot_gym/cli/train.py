@@ -1,24 +1,6 @@
-r"""Train a Stable-Baselines3 learner on a pendubot id, with RL Zoo hyperparameter files.
-
-  pendubot train --algo ppo --env pendubot_gym/PendubotBalanceRandomized-v0 --seed 0 \
-      --out runs/ppo_PendubotBalanceRandomized-v0
-
-The config is an RL Zoo YAML file (one top-level key per env id; the same file drives
-python -m rl_zoo3.train -conf ...): a path, or the name of a shipped one (ppo, sac, td3; the
-default is the shipped file of --algo). Its entry for --env gives n_timesteps, policy, n_envs,
-normalize, env_kwargs, policy_kwargs (a Python string as in the zoo), lin_<x> schedules,
-noise_type / noise_std and the algorithm's own arguments. The command line overrides --n-envs and
---total-steps, merges --hyperparams over the entry and --env-kwargs over its env_kwargs.
-
-The out folder receives: model.zip (final), best_model.zip (best periodic evaluation),
-vecnormalize.pkl and best_vecnormalize.pkl (when normalising), checkpoints/, tb/ (TensorBoard),
-evaluations.npz and record.json (exact command, versions, seed, hyperparameters, wall time, final
-evaluation). The saved zips pickle only SB3, torch, numpy, Gymnasium and standard-library objects:
-they load with the rl extra alone.
-
-Vectorisation (--vec-env): auto and adapter use the batched adapter pendubot_gym.envs.sb3, dummy
-SB3's make_vec_env with a DummyVecEnv (subprocess envs only cost on a few cores).
-"""
+"""``pendubot train``'s work: the training prepared and run (:mod:`pendubot_gym.training.train`), its
+figures printed; :func:`parse_options`, a ``pendubot train`` command line as the training's
+options (the sweep's cells). Its arguments and their checks: :mod:`pendubot_gym.cli.args.train`."""
 
 from __future__ import annotations
 
@@ -28,50 +10,14 @@ from collections.abc import Sequence
 from typing import Any
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.cli.args import train as command_args
 from pendubot_gym.training import zoo
+from pendubot_gym.training.train import TrainOptions, prepare, train
 
-__all__ = ["build_parser", "parse_options", "main"]
-
-
-def build_parser(prog: str = "pendubot train") -> argparse.ArgumentParser:
-    p = cli.ArgumentParser(prog=prog, description=__doc__)
-    p.add_argument("--algo", required=True, choices=zoo.ALGOS, help="the SB3 algorithm (tqc: sb3_contrib)")
-    p.add_argument("--env", required=True, type=cli.env_id, help="registered id, e.g. pendubot_gym/PendubotBalance-v0")
-    p.add_argument("--env-kwargs", type=cli.yaml_mapping, default=None,
-                   help="YAML/JSON mapping merged over the config's env_kwargs (default: none)")
-    p.add_argument("--config", default=None,
-                   help="RL Zoo YAML file, or a shipped one's name: ppo, sac, td3 "
-                        "(default: the shipped file of --algo)")
-    p.add_argument("--eval-env-kwargs", type=cli.yaml_mapping, default=None,
-                   help="YAML/JSON mapping for the evaluation env (default: the training env's kwargs; "
-                        "'{}' evaluates a model trained from random starts on the plain task)")
-    p.add_argument("--hyperparams", type=cli.yaml_mapping, default=None,
-                   help="YAML/JSON mapping merged over the config entry, e.g. '{gamma: 0.995, n_envs: 16}' "
-                        "(default: none)")
-    cli.add_seed(p, help="seed of the model and the envs")
-    p.add_argument("--n-envs", type=cli.positive_int, default=None, help="parallel envs (default: the config's n_envs)")
-    p.add_argument("--total-steps", type=cli.positive_int, default=None,
-                   help="env steps to train (default: the config's n_timesteps)")
-    cli.add_out(p, None, help="output folder (default: runs/<algo>_<EnvName>_s<seed>)")
-    p.add_argument("--vec-env", choices=("auto", "adapter", "dummy"), default="auto",
-                   help="auto, adapter: the batched pendubot_gym.envs.sb3 adapter; dummy: SB3's DummyVecEnv")
-    p.add_argument("--eval-freq", type=cli.nonnegative_int, default=20_000,
-                   help="env steps between evaluations (0: none)")
-    p.add_argument("--eval-episodes", type=cli.positive_int, default=10, help="episodes per periodic evaluation")
-    p.add_argument("--final-eval-episodes", type=cli.nonnegative_int, default=20,
-                   help="episodes of the final evaluation (0: none)")
-    p.add_argument("--checkpoint-freq", type=cli.nonnegative_int, default=100_000,
-                   help="env steps between checkpoints (0: none)")
-    p.add_argument("--threads", type=cli.positive_int, default=1,
-                   help="torch threads (1 leaves the other cores to the envs)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--verbose", type=int, choices=(0, 1, 2), default=0, help="SB3's verbosity")
-    return p
+__all__ = ["main", "parse_options", "run"]
 
 
-def _options(args: argparse.Namespace, command: Sequence[str] | None) -> Any:
-    from pendubot_gym.training.train import TrainOptions  # after the checks (cli.common: start-up cost)
-
+def _options(args: argparse.Namespace, command: Sequence[str] | None) -> TrainOptions:
     return TrainOptions(
         algo=args.algo, env=args.env, env_kwargs=args.env_kwargs, config=args.config,
         eval_env_kwargs=args.eval_env_kwargs, hyperparams=args.hyperparams, seed=args.seed, n_envs=args.n_envs,
@@ -81,11 +27,12 @@ def _options(args: argparse.Namespace, command: Sequence[str] | None) -> Any:
         verbose=args.verbose, command=None if command is None else tuple(command))
 
 
-def parse_options(argv: Sequence[str], command: Sequence[str] | None = None, prog: str = "pendubot train") -> Any:
+def parse_options(argv: Sequence[str], command: Sequence[str] | None = None, prog: str = "pendubot train"
+                  ) -> TrainOptions:
     """The :class:`pendubot_gym.training.train.TrainOptions` of a ``pendubot train`` command line
     (a bad option raises :class:`pendubot_gym.cli.common.UsageError`, not ``SystemExit``);
     ``command``: the words recorded as the run's command."""
-    parser = build_parser(prog)
+    parser = command_args.build_parser(prog)
 
     def refuse(message: str) -> None:
         raise cli.UsageError(cli.one_line(message))
@@ -94,33 +41,19 @@ def parse_options(argv: Sequence[str], command: Sequence[str] | None = None, pro
     return _options(parser.parse_args(list(argv)), command)
 
 
-def _quick_checks(args: argparse.Namespace) -> None:
-    """The checks that cost milliseconds, before the training modules load: the packages, the out
-    folder, the config file and the env kwargs (the env is built once)."""
-    cli.available("stable_baselines3", "to train")
-    cli.available("torch", "to train")
-    if args.algo == "tqc":
-        cli.available("sb3_contrib", "for tqc")
-    name = args.env.split("/")[-1]
-    cli.output_dir(args.out or f"runs/{args.algo}_{name}_s{args.seed}")
-    with cli.user_errors(zoo.ConfigError):
-        config = zoo.resolve_config(args.config, args.algo)
-        entry = zoo.load_zoo_entry(config, args.env) if config else {}
-    entry = {**entry, **(args.hyperparams or {})}
-    env_kwargs = {**dict(entry.get("env_kwargs") or {}), **(args.env_kwargs or {})}
-    cli.check_env(args.env, env_kwargs, "--env-kwargs" if args.env_kwargs else "env kwargs")
-
-
-def main(argv: list[str] | None = None) -> dict[str, Any]:
-    argv = list(argv or [])
-    args = build_parser().parse_args(argv)
-    _quick_checks(args)
-    # after the checks (cli.common: start-up cost)
-    from pendubot_gym.training.train import prepare, train
-
+def run(args: argparse.Namespace, argv: list[str]) -> dict[str, Any]:
+    """Train on checked ``args`` (:func:`pendubot_gym.cli.args.train.parse`); a config entry the
+    training refuses (a hyperparameter of no algorithm, a bad schedule):
+    :class:`pendubot_gym.cli.common.UsageError` before the first step. Returns the run's record."""
     with cli.user_errors(zoo.ConfigError):
         plan = prepare(_options(args, cli.command_line("train", argv)))
         record = train(plan)
     print(json.dumps({k: record[k] for k in ("wall_time_s", "steps_per_s")}
                      | {"final_evaluation": record.get("final_evaluation")}, indent=2))
     return record
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """``pendubot train ARGV``: parse and check, then run."""
+    argv = list(argv or [])
+    return run(command_args.parse(argv), argv)

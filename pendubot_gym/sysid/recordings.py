@@ -38,7 +38,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Layout", "LAYOUTS", "Recording", "resolve_layout", "load_recording", "write_recording", "record_episode"]
+__all__ = ["Layout", "LAYOUTS", "Recording", "find_recordings", "resolve_layout", "load_recording", "write_recording",
+           "record_episode"]
 
 #: The quantities a layout maps to columns; the first three are required.
 QUANTITIES: tuple[str, ...] = (
@@ -227,6 +228,23 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
             except ValueError:
                 raise ValueError(f"{path}: line {k} has a field that is not a number") from None
     return header, np.array(rows, dtype=np.float64).reshape(-1, len(header))
+
+
+def find_recordings(paths: Sequence[str | Path]) -> list[Path]:
+    """CSV files from paths that are files, or folders holding ``trajectory.csv`` (RealAIGym's
+    ``experiment_records`` layout, named after the folder) or ``*.csv`` files."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_file():
+            out.append(p)
+        elif p.is_dir():
+            found = sorted(p.rglob("trajectory.csv")) or sorted(p.glob("*.csv"))
+            if not found:
+                raise ValueError(f"{p}: no trajectory.csv or *.csv inside")
+            out.extend(found)
+        else:
+            raise ValueError(f"{p}: no such file or folder")
+    return out
 
 
 def load_recording(path: str | Path, layout: str | Mapping[str, Any] | Layout = "dfki",

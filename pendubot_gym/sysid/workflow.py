@@ -36,24 +36,7 @@ from pendubot_gym.sysid.evaluate import HORIZONS, rollout_errors, torque_residua
 from pendubot_gym.sysid.identify import Identified, Options, identify
 from pendubot_gym.sysid.recordings import Recording, load_recording
 
-__all__ = ["Study", "StudyOutcome", "find_recordings", "load_compare_model", "load_prior", "run_study"]
-
-
-def find_recordings(paths: Sequence[str | Path]) -> list[Path]:
-    """CSV files from paths that are files, or folders holding ``trajectory.csv`` (RealAIGym's
-    ``experiment_records`` layout, named after the folder) or ``*.csv`` files."""
-    out: list[Path] = []
-    for p in map(Path, paths):
-        if p.is_file():
-            out.append(p)
-        elif p.is_dir():
-            found = sorted(p.rglob("trajectory.csv")) or sorted(p.glob("*.csv"))
-            if not found:
-                raise ValueError(f"{p}: no trajectory.csv or *.csv inside")
-            out.extend(found)
-        else:
-            raise ValueError(f"{p}: no such file or folder")
-    return out
+__all__ = ["Study", "StudyOutcome", "load_compare_model", "load_prior", "run_study"]
 
 
 def _recording_name(path: Path) -> str:

@@ -63,6 +63,7 @@ from agents.policy import as_policy
 from pendubot_gym.benchmarks.comparison import PLANTS
 from pendubot_gym.benchmarks.realaigym import scoring
 from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics.angles import wrap
 from pendubot_gym.dynamics.realaigym_params import DT, LEADERBOARD, RealAIGymParams, to_theirs
 from pendubot_gym.envs.realism import Actuator, DelayLine
 from pendubot_gym.rollout.loop import run_batch
@@ -273,7 +274,7 @@ def final_state_success(x_final: np.ndarray) -> np.ndarray:
     x = np.asarray(x_final, dtype=np.float64)
     with np.errstate(invalid="ignore"):
         q1 = x[..., 0] % (2 * np.pi)
-        q2 = (x[..., 1] + np.pi) % (2 * np.pi) - np.pi
+        q2 = wrap(x[..., 1])
         return ((np.abs(q1 - GOAL[0]) < EPSILON[0]) & (np.abs(q2 - GOAL[1]) < EPSILON[1])
                 & (np.abs(x[..., 2] - GOAL[2]) < EPSILON[2]) & (np.abs(x[..., 3] - GOAL[3]) < EPSILON[3]))
 

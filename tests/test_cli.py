@@ -140,7 +140,7 @@ def test_extras_table_matches_pyproject():
         for req in requirements:
             name = re.split(r"[<>=!~\[; ]", req, maxsplit=1)[0].lower().replace("_", "-")
             module = module_of.get(name, name.replace("-", "_"))
-            if module == "ruff":  # a command, not a module
+            if module in ("ruff", "import_linter"):  # commands (ruff, lint-imports), not modules
                 continue
             assert cli.EXTRAS.get(module) == extra, (module, extra)
     assert set(cli.EXTRAS.values()) <= set(extras)

@@ -1,9 +1,9 @@
 """Write the comparison report: ``report.md``, ``results.json``, one CSV per table, PNG plots.
 
 :func:`write_report` takes the :class:`~pendubot_gym.benchmarks.comparison_results.ComparisonResults`
-that :mod:`pendubot_gym.cli.compare` builds (the plant, the protocol's settings and words, the
-categories, each policy's summary with the tasks it was run on, the trajectories, the timing and
-the speed-up) and writes everything into one folder; ``results.json`` is its
+that :func:`pendubot_gym.benchmarks.comparison_run.run_comparison` builds (the plant, the
+protocol's settings and words, the categories, each policy's summary with the tasks it was run
+on, the trajectories, the timing and the speed-up) and writes everything into one folder; ``results.json`` is its
 :meth:`~pendubot_gym.benchmarks.comparison_results.ComparisonResults.to_json`.
 
 What a reader needs is in ``report.md`` itself: the protocol in words, every table's columns

@@ -119,7 +119,7 @@ def _list(data: dict[str, Any], key: str, kind: type, source: str, default: Any 
 
 def grid_from_mapping(data: Any, source: str = "grid") -> Grid:
     """A :class:`Grid` from a parsed YAML mapping; ``ValueError`` naming the field otherwise. The
-    algorithms, env ids and configs are checked by :func:`pendubot_gym.cli.sweep` (they need SB3)."""
+    algorithms, env ids and configs are checked by :func:`pendubot_gym.cli.sweep.check_grid` (they need SB3)."""
     if not isinstance(data, dict):
         raise ValueError(f"{source}: not a mapping of grid fields")
     unknown = sorted(set(data) - _KEYS)

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from pendubot_gym.benchmarks import comparison as proto
@@ -70,7 +71,6 @@ def _load() -> float | None:
 
 def machine() -> dict[str, Any]:
     """What the timings ran on: ``cores`` (logical), ``numba_threads``, ``torch_threads``."""
-    import numba
     import torch  # optional dependency (the rl extra): the comparison runs learners
 
     return {"cores": os.cpu_count(), "numba_threads": int(numba.get_num_threads()),

@@ -16,6 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.wrappers import RecordVideo
 
 from pendubot_gym.policies.spec import load_policy
 from pendubot_gym.rollout.batch import LockstepEnvs
@@ -79,8 +80,6 @@ def evaluate(spec: Any, env_id: str, episodes: int = 100, seed: int = 0, env_kwa
 
 def record_video(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[str, Any], folder: str) -> str:
     """Render ``seeds``' episodes to mp4 files in ``folder`` (needs moviepy and pygame)."""
-    from gymnasium.wrappers import RecordVideo
-
     env = RecordVideo(gym.make(env_id, render_mode="rgb_array", **env_kwargs), folder,
                       episode_trigger=lambda _: True, name_prefix=env_id.split("/")[-1], disable_logger=True)
     try:

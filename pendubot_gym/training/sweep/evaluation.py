@@ -15,8 +15,11 @@ Success is the protocol's rule for the plant (eom2015: upright box held for the 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 from pendubot_gym.benchmarks import comparison as pr
 from pendubot_gym.benchmarks.comparison import PLANTS
@@ -59,8 +62,6 @@ class EvalSet:
         levels = kw["friction_levels"]
         if not isinstance(levels, list | tuple) or not levels:
             raise ValueError(f"{source}.friction_levels: must be a non-empty list of scales >= 0")
-        import math
-
         for v in levels:
             if not isinstance(v, int | float) or isinstance(v, bool) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"{source}.friction_levels: every level must be a finite number >= 0, got {v!r}")
@@ -104,8 +105,6 @@ def evaluate_model(folder: str, evalset: EvalSet) -> dict[str, Any]:
     """Every category of ``evalset`` for the model in ``folder`` (scripts/train.py's out folder),
     in one batch: ``{category: {"runs", "successes", "success", "time_to_balance_median" (s, over
     successes, None without), "levels": [{"level", "runs", "successes"}]}}``."""
-    import numpy as np
-
     plant = pr.PLANTS[evalset.plant]
     policy = plant.policy(folder)
     cats = evalset.categories()

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from pendubot_gym import data
+from pendubot_gym.benchmarks.startup import MISTAKES
 from pendubot_gym.cli import main as cli_main
 from pendubot_gym.dynamics.friction import atan_law_coefficients
 from pendubot_gym.dynamics.model_file import load_model, model_path
@@ -69,7 +70,8 @@ def test_the_benchmarks_mistakes_are_answered_before_anything_heavy_loads(tmp_pa
     out = subprocess.run([sys.executable, "-c", _MISTAKES], capture_output=True, text=True, check=True, cwd=tmp_path,
                          env={**os.environ, "PENDUBOT_DEBUG": ""})
     result = json.loads(out.stdout)
-    assert len(result["codes"]) >= 9 and set(result["codes"]) == {2}, out.stderr
+    assert len(result["codes"]) == sum(m.kind != "bad env kwargs" for m in MISTAKES), out.stderr
+    assert set(result["codes"]) == {2}, out.stderr
     assert sorted({m.split(".")[0] for m in result["modules"]} & set(HEAVY)) == []
     work = {f"{cli_main.WORK_PACKAGE}.{c.module}" for c in cli_main.COMMANDS.values()}
     assert not work & set(result["modules"])

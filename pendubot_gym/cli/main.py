@@ -1,4 +1,4 @@
-"""The ``pendubot`` command: one subcommand per module of :mod:`pendubot_gym.cli`.
+"""The ``pendubot`` command and its subcommands (:data:`COMMANDS`).
 
     pendubot --help                     # the commands
     pendubot <command> --help           # a command's options and their defaults
@@ -15,7 +15,8 @@ A command is two modules, both named after it in :data:`COMMANDS` (``compare``):
 
 :func:`run_command` imports the first by name, parses and checks, and only then imports the
 second by name: a mistake in the arguments is answered in one line before the layers below load.
-This dispatch by name is the one place that imports a project module inside a function.
+This dispatch by name is the one place of the command lines that imports a project module inside a
+function.
 ``scripts/<name>.py`` run the same commands through :func:`script`.
 """
 

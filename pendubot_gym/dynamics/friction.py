@@ -133,6 +133,8 @@ def _atan_shape(u_max: float) -> tuple[float, float, float, float, float, float]
     ``(g1, g2, g3, g4, g5, max error)`` for ``cf = k = 1`` (the law scales: ``g1, g4`` with
     ``cf``, ``g2, g3, g5`` with ``k``). Least squares on a grid dense near 0, the nonlinear
     ``g2, g3, g5`` in log space, ``g1, g4 >= 0`` by NNLS; the max error on a fine uniform grid."""
+    # scipy.optimize costs a second at import and this module loads with every `import pendubot_gym`
+    # (the registry's friction): only the fit needs it
     from scipy.optimize import least_squares, nnls
 
     u = np.concatenate([[0.0], np.geomspace(1e-3, u_max, 600)])

@@ -8,6 +8,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.stats import bootstrap, norm, trim_mean
 
 __all__ = ["mean", "iqm", "bootstrap_ci", "wilson"]
 
@@ -19,8 +20,6 @@ def mean(x: Sequence[float]) -> float:
 def iqm(x: Sequence[float]) -> float:
     """Interquartile mean: the mean of the middle 50 % (``scipy.stats.trim_mean(x, 0.25)``; with
     fewer than 4 values nothing is trimmed, so it equals the mean)."""
-    from scipy.stats import trim_mean
-
     return float(trim_mean(np.asarray(x, dtype=float), 0.25)) if len(x) else math.nan
 
 
@@ -29,8 +28,6 @@ def bootstrap_ci(x: Sequence[float], statistic: str = "mean", level: float = 0.9
     """Percentile-bootstrap ``level`` interval of ``statistic`` (``"mean"`` or ``"iqm"``) over the
     values ``x`` (one per seed), resampled with a seeded Generator (``scipy.stats.bootstrap``);
     ``(nan, nan)`` with fewer than 2 values, ``(v, v)`` when all values are equal."""
-    from scipy.stats import bootstrap, trim_mean
-
     a = np.asarray(x, dtype=float)
     if a.size < 2:
         return math.nan, math.nan
@@ -45,8 +42,6 @@ def bootstrap_ci(x: Sequence[float], statistic: str = "mean", level: float = 0.9
 
 def wilson(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a binomial fraction ``successes / n`` (``(nan, nan)`` for ``n = 0``)."""
-    from scipy.stats import norm
-
     if n <= 0:
         return math.nan, math.nan
     z = float(norm.ppf(0.5 + level / 2))

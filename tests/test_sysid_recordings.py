@@ -11,7 +11,7 @@ import pytest
 
 import pendubot_gym  # noqa: F401
 from pendubot_gym.sysid import LAYOUTS, Recording, load_recording, record_episode, write_recording
-from pendubot_gym.sysid.recordings import resolve_layout
+from pendubot_gym.sysid.recordings import ROUND_TRIP_ULPS, resolve_layout
 
 EXCERPT = Path(__file__).parent / "data" / "dfki_c1_excerpt" / "20230629-143601_rows1500-2099.csv"
 
@@ -82,11 +82,21 @@ def test_conventions_degrees_horizontal_absolute(tmp_path):
     ("text", "match"),
     [
         ("time,pos_meas1\n0,1\n", r"pos_meas2"),
-        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n0,1,1,0\n", r"time must increase.*row 1"),
-        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n1,nan,1,0\n", r"q has non-finite.*row 1"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n0,1,1,0\n", r"time must increase strictly; at line 3 it repeats 0.0 s"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n1,nan,1,0\n", r"line 3, column 'pos_meas1': not finite"),
         ("time,pos_meas1,pos_meas2,tau_con1\n0,1,x,0\n", r"line 2.*not a number"),
         ("time,pos_meas1,pos_meas2\n0,1,1\n1,1,1\n", r"tau_cmd or tau_meas"),
         ("", r"empty"),
+        ("\n\n \n", r"empty file \(no header line\)"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n", r"no data rows"),
+        ("time,pos_meas1,pos_meas1,pos_meas2,tau_con1\n0,1,1,1,0\n", r"column 'pos_meas1' appears twice"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n0,1_0,1,0\n0.1,1,1,0\n", r"line 2, column 'pos_meas1': '1_0' is not"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n0,\u0661,1,0\n0.1,1,1,0\n", r"line 2.*is not a number"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n0.002,1,1,0\n0.001,1,1,0\n",
+         r"at line 4 it goes back from 0.002 s"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n0.002,1,1,0\ninf,1,1,0\n", r"line 4, column 'time': not fin"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n" + "".join(f"{0.002 * k},1,1,0\n" for k in range(20)) + "1e6,1,1,0\n",
+         r"line 22 comes 1e\+06 s after .* median interval 0.002 s"),
     ],
 )
 def test_bad_files_raise_naming_the_problem(tmp_path, text, match):
@@ -130,3 +140,71 @@ def test_record_episode_writes_the_env_in_dfki_layout(tmp_path):
     np.testing.assert_allclose(back.q, rec.q, atol=1e-14)
     np.testing.assert_array_equal(back.tau_cmd, rec.tau_cmd)
     np.testing.assert_array_equal(back.tau_meas, rec.tau_meas)
+
+
+def test_a_column_the_mapping_names_must_be_in_the_file(tmp_path):
+    """A preset's own optional columns may be missing; one the mapping names itself may not."""
+    with pytest.raises(ValueError, match=r"20230629-143601_rows1500-2099.csv: missing column.*'tau_command1'"):
+        load_recording(EXCERPT, {"preset": "dfki", "columns": {"tau_cmd_a": "tau_command1"}})
+    with pytest.raises(ValueError, match=r"missing column.*'speed'"):
+        load_recording(EXCERPT, {"columns": {"time": "time", "qa": "pos_meas1", "qu": "pos_meas2",
+                                             "tau_cmd_a": "tau_con1", "dqa": "speed"}})
+    # the preset's tau_meas columns are optional: a file without them reads
+    rec = load_recording(EXCERPT)
+    path = write_recording(Recording(rec.t, rec.q, rec.tau_cmd, dq=rec.dq), tmp_path / "x.csv", "dfki")
+    assert load_recording(path, "dfki").tau_meas is None
+    with pytest.raises(ValueError, match=r"layout.optional"):
+        resolve_layout({"preset": "dfki", "optional": ["time"]})
+
+
+def test_encodings_byte_order_mark_and_broken_files(tmp_path):
+    text = "time,pos_meas1,pos_meas2,tau_con1\n0,1,2,3\n0.1,1,2,3\n"
+    (tmp_path / "bom.csv").write_text("\ufeff" + text, encoding="utf-8")
+    assert load_recording(tmp_path / "bom.csv").n == 2
+    (tmp_path / "latin.csv").write_bytes((text + "0.2,1,2,3 \u00e9\n").encode("latin-1"))
+    (tmp_path / "binary.csv").write_bytes(bytes(range(256)) * 4)
+    (tmp_path / "fake.csv.gz").write_text(text)
+    (tmp_path / "long.csv").write_text("time,pos_meas1,pos_meas2,tau_con1\n" + "1" * 200_000 + ",1,2,3\n")
+    for name, match in (("latin.csv", "not a UTF-8 text file"), ("binary.csv", "not a UTF-8 text file"),
+                        ("fake.csv.gz", "not a gzip file"), ("long.csv", "not a readable CSV")):
+        with pytest.raises(ValueError, match=rf"{name}: {match}"):
+            load_recording(tmp_path / name)
+    with pytest.raises(ValueError, match="a folder"):
+        load_recording(tmp_path)
+
+
+def test_write_refuses_what_it_could_not_read_back(tmp_path):
+    rec = load_recording(EXCERPT)
+    huge = Recording(rec.t, rec.q * 1e307, rec.tau_cmd, dq=rec.dq)
+    with pytest.raises(ValueError, match=r"qa at row 0 is not finite in layout column 'pos_meas1'"):
+        write_recording(huge, tmp_path / "deg.csv", {"preset": "dfki", "unit": "deg"})
+    wide = Recording(rec.t, np.full((rec.n, 2), 1e308), rec.tau_cmd)
+    with pytest.raises(ValueError, match=r"qu at row 0 is not finite in layout column 'qu'"):
+        write_recording(wide, tmp_path / "abs.csv", {"preset": "pendubot_gym", "elbow": "absolute"})
+    assert not (tmp_path / "deg.csv").exists() and not (tmp_path / "abs.csv").exists()
+
+
+def test_converting_layouts_round_trip_within_the_documented_ulps(tmp_path):
+    """rad / s / horizontal / relative is exact; every conversion within ROUND_TRIP_ULPS of the
+    magnitudes it is computed from (write_recording's docstring)."""
+    rng = np.random.default_rng(3)
+    n = 2000
+    t = np.cumsum(rng.uniform(1e-3, 3e-3, n)) * 1e3
+    q = rng.uniform(-30, 30, (n, 2))
+    dq = rng.uniform(-80, 80, (n, 2))
+    rec = Recording(t, q, rng.normal(size=(n, 2)), dq=dq)
+    for layout in ({"preset": "pendubot_gym", "unit": "deg"}, {"preset": "pendubot_gym", "time_unit": "ms"},
+                   {"preset": "pendubot_gym", "time_unit": "us"}, {"preset": "pendubot_gym", "elbow": "absolute"},
+                   {"preset": "dfki", "unit": "deg", "elbow": "absolute", "time_unit": "us"}):
+        back = load_recording(write_recording(rec, tmp_path / "r.csv", layout), layout)
+        lay = resolve_layout(layout)
+        q1 = np.abs(q[:, 0]) + lay.offset
+        size_q = np.column_stack([q1, q1 + np.abs(q[:, 1])])
+        size_dq = np.column_stack([np.abs(dq[:, 0]), np.abs(dq).sum(axis=1)])
+        assert np.all(np.abs(back.t - t) <= ROUND_TRIP_ULPS * np.spacing(t)), layout
+        assert np.all(np.abs(back.q - q) <= ROUND_TRIP_ULPS * np.spacing(size_q)), layout
+        assert np.all(np.abs(back.dq - dq) <= ROUND_TRIP_ULPS * np.spacing(size_dq)), layout
+        np.testing.assert_array_equal(back.tau_cmd, rec.tau_cmd)
+    exact = load_recording(write_recording(rec, tmp_path / "e.csv", "pendubot_gym"), "pendubot_gym")
+    assert exact.t.tobytes() == t.tobytes() and exact.q.tobytes() == q.tobytes()
+    assert exact.dq.tobytes() == dq.tobytes()

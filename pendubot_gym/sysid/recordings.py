@@ -31,6 +31,8 @@ import csv
 import dataclasses
 import gzip
 import math
+import re
+import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,6 +49,42 @@ QUANTITIES: tuple[str, ...] = (
 )
 _REQUIRED = ("time", "qa", "qu")
 _TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+#: A sample interval longer than this many median intervals is a gap, not jitter: refused (split
+#: the recording there), since replaying across it would integrate the whole gap.
+MAX_GAP = 100.0
+#: Round-trip bound of a converting layout (see :func:`write_recording`): units in the last place.
+ROUND_TRIP_ULPS = 4.0
+#: A field of a recording CSV: a decimal number in ASCII (``nan`` / ``inf`` too, refused later as
+#: non-finite with the row); Python's ``float`` would also take ``1_0``, non-ASCII digits and more.
+_NUMBER = re.compile(r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|nan|inf|infinity)\s*",
+                     re.IGNORECASE | re.ASCII)
+
+
+def check_times(t: np.ndarray, where: str, rows: np.ndarray | None = None) -> None:
+    """Refuse sample times ``t`` (s, ``(n,)``) that are non-finite, do not increase strictly, or
+    have an interval over :data:`MAX_GAP` median intervals; ``ValueError`` starting with ``where``
+    and naming the row (``rows[k]``, e.g. the file's line numbers, else the sample index ``k``)."""
+    def row(k: int) -> str:
+        return f"line {int(rows[k])}" if rows is not None else f"row {k}"
+
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        raise ValueError(f"{where}: time is not finite at {row(bad[0])} ({float(t[bad[0]])!r})")
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        k = int(bad[0]) + 1
+        word = "repeats" if dt[k - 1] == 0 else "goes back from"
+        raise ValueError(f"{where}: time must increase strictly; at {row(k)} it {word} {float(t[k - 1])!r} s "
+                         f"(to {float(t[k])!r} s)")
+    if dt.size:
+        median = float(np.median(dt))
+        bad = np.flatnonzero(dt > MAX_GAP * median)
+        if bad.size:
+            k = int(bad[0]) + 1
+            raise ValueError(f"{where}: time stamps too irregular: {row(k)} comes {float(dt[k - 1]):.6g} s after "
+                             f"the one before, over {MAX_GAP:g} times the median interval {median:.6g} s "
+                             "(a gap: split the recording there)")
 
 
 @dataclass(frozen=True)
@@ -59,6 +97,9 @@ class Layout:
     ``"horizontal"`` (the paper's). ``unit``: ``"rad"`` or ``"deg"`` (angles and velocities).
     ``elbow``: ``"relative"`` (to link 1, the paper's) or ``"absolute"`` (link 2 from the same zero
     as link 1). ``time_unit``: ``"s"``, ``"ms"`` or ``"us"``. Angles are counter-clockwise positive.
+    ``optional``: quantities whose column a file may lack (read as absent, a missing torque column
+    as zeros beside a present one); every other column named must be in the file. The named
+    layouts make all but ``time``, ``qa``, ``qu`` optional; columns a mapping names itself are not.
     """
 
     columns: Mapping[str, str]
@@ -66,8 +107,11 @@ class Layout:
     unit: str = "rad"
     elbow: str = "relative"
     time_unit: str = "s"
+    optional: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if not isinstance(self.columns, Mapping):
+            raise ValueError(f"layout.columns must be a mapping of quantities to columns, got {self.columns!r}")
         columns = dict(self.columns)
         unknown = sorted(set(columns) - set(QUANTITIES))
         if unknown:
@@ -80,6 +124,13 @@ class Layout:
                 raise ValueError(f"layout.columns.{q} must be a column name, got {name!r}")
         if len(set(columns.values())) != len(columns):
             raise ValueError(f"layout.columns: one column mapped to two quantities: {columns}")
+        if isinstance(self.optional, str) or not all(isinstance(q, str) for q in self.optional):
+            raise ValueError(f"layout.optional must be a list of quantities, got {self.optional!r}")
+        optional = tuple(self.optional)
+        bad = sorted(set(optional) - (set(columns) - set(_REQUIRED)))
+        if bad:
+            raise ValueError(f"layout.optional: {bad} are not optional columns of this layout")
+        object.__setattr__(self, "optional", optional)
         choices = (("zero", self.zero, ("hanging", "horizontal")), ("unit", self.unit, ("rad", "deg")),
                    ("elbow", self.elbow, ("relative", "absolute")), ("time_unit", self.time_unit, tuple(_TIME_UNITS)))
         for name, value, allowed in choices:
@@ -104,9 +155,9 @@ LAYOUTS: dict[str, Layout] = {
         columns={"time": "time", "qa": "pos_meas1", "qu": "pos_meas2", "dqa": "vel_meas1", "dqu": "vel_meas2",
                  "tau_cmd_a": "tau_con1", "tau_cmd_u": "tau_con2", "tau_meas_a": "tau_meas1",
                  "tau_meas_u": "tau_meas2"},
-        zero="hanging",
+        zero="hanging", optional=QUANTITIES[3:],
     ),
-    "pendubot_gym": Layout(columns={q: q for q in QUANTITIES}),
+    "pendubot_gym": Layout(columns={q: q for q in QUANTITIES}, optional=QUANTITIES[3:]),
 }
 
 
@@ -128,7 +179,13 @@ def resolve_layout(layout: str | Mapping[str, Any] | Layout) -> Layout:
             raise ValueError(f"unknown layout key(s) {unknown}; known: {[f.name for f in dataclasses.fields(Layout)]}")
         if base is not None:
             if "columns" in spec:
-                spec["columns"] = {**base.columns, **dict(spec["columns"])}
+                if not isinstance(spec["columns"], Mapping):
+                    raise ValueError(f"layout.columns must be a mapping of quantities to columns, "
+                                     f"got {spec['columns']!r}")
+                given = dict(spec["columns"])
+                spec["columns"] = {**base.columns, **given}
+                # a column the mapping names itself must be in the file
+                spec.setdefault("optional", tuple(q for q in base.optional if q not in given))
             return dataclasses.replace(base, **spec)
         if "columns" not in spec:
             raise ValueError("layout mapping needs 'columns' (or 'preset')")
@@ -153,12 +210,7 @@ class Recording:
         t = np.array(self.t, dtype=np.float64)
         if t.ndim != 1 or t.size < 2:
             raise ValueError(f"{self.name}: t must be 1-D with at least 2 samples, got shape {t.shape}")
-        if not np.all(np.isfinite(t)):
-            raise ValueError(f"{self.name}: t has non-finite values (row {int(np.flatnonzero(~np.isfinite(t))[0])})")
-        bad = np.flatnonzero(np.diff(t) <= 0)
-        if bad.size:
-            raise ValueError(f"{self.name}: time must increase strictly; row {bad[0] + 1} "
-                             f"({t[bad[0] + 1]!r} s) follows {t[bad[0]]!r} s")
+        check_times(t, self.name)
         object.__setattr__(self, "t", t)
         for name in ("q", "tau_cmd", "tau_meas", "dq"):
             value = getattr(self, name)
@@ -204,30 +256,54 @@ class Recording:
 
 
 def _open(path: Path, mode: str):
-    """``path`` as a text file; a ``.gz`` file through gzip (RealAIGym ships recordings compressed)."""
+    """``path`` as a UTF-8 text file (a byte-order mark skipped when reading); a ``.gz`` file
+    through gzip (RealAIGym ships recordings compressed)."""
+    encoding = "utf-8-sig" if mode == "r" else "utf-8"
     if path.suffix == ".gz":
-        return gzip.open(path, mode + "t", newline="")
-    return open(path, mode, newline="")
+        return gzip.open(path, mode + "t", newline="", encoding=encoding)
+    return open(path, mode, newline="", encoding=encoding)
 
 
-def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
-    with _open(path, "r") as fh:
-        reader = csv.reader(fh)
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise ValueError(f"{path}: empty file") from None
-        rows = []
-        for k, row in enumerate(reader, start=2):
-            if not row or all(not c.strip() for c in row):
-                continue
-            if len(row) != len(header):
-                raise ValueError(f"{path}: line {k} has {len(row)} fields, the header {len(header)}")
-            try:
+def _read_csv(path: Path) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """The header, the numbers ``(n, columns)`` and each data row's line number in the file;
+    ``ValueError`` naming the file (and the line) for anything that is not such a CSV."""
+    try:
+        with _open(path, "r") as fh:
+            reader = csv.reader(fh)
+            header: list[str] = []
+            for row in reader:  # blank lines before the header are skipped, as between rows
+                if row and any(c.strip() for c in row):
+                    header = [h.strip() for h in row]
+                    break
+            if not header:
+                raise ValueError(f"{path}: empty file (no header line)")
+            seen: set[str] = set()
+            for h in header:
+                if h in seen:
+                    raise ValueError(f"{path}: column {h!r} appears twice in the header")
+                seen.add(h)
+            rows, lines = [], []
+            for row in reader:
+                if not row or all(not c.strip() for c in row):
+                    continue
+                k = reader.line_num
+                if len(row) != len(header):
+                    raise ValueError(f"{path}: line {k} has {len(row)} fields, the header {len(header)}")
+                for c, h in zip(row, header, strict=True):
+                    if not _NUMBER.fullmatch(c):
+                        raise ValueError(f"{path}: line {k}, column {h!r}: {c[:40]!r} is not a number")
                 rows.append([float(c) for c in row])
-            except ValueError:
-                raise ValueError(f"{path}: line {k} has a field that is not a number") from None
-    return header, np.array(rows, dtype=np.float64).reshape(-1, len(header))
+                lines.append(k)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a UTF-8 text file (byte {exc.object[exc.start]:#04x} at offset "
+                         f"{exc.start} cannot be decoded)") from None
+    except csv.Error as exc:
+        raise ValueError(f"{path}: not a readable CSV ({exc})") from None
+    except (gzip.BadGzipFile, EOFError, zlib.error) as exc:
+        raise ValueError(f"{path}: not a gzip file ({exc or type(exc).__name__})") from None
+    if not rows:
+        raise ValueError(f"{path}: no data rows after the header")
+    return header, np.array(rows, dtype=np.float64), np.array(lines, dtype=np.int64)
 
 
 def find_recordings(paths: Sequence[str | Path]) -> list[Path]:
@@ -256,45 +332,53 @@ def load_recording(path: str | Path, layout: str | Mapping[str, Any] | Layout = 
     """
     path = Path(path)
     lay = resolve_layout(layout)
-    header, data = _read_csv(path)
-    missing = [f"{q} ({c!r})" for q, c in lay.columns.items() if c not in header and q in _REQUIRED]
+    if path.is_dir():
+        raise ValueError(f"{path}: a folder, not a recording file")
+    header, data, lines = _read_csv(path)
+    missing = [f"{q} ({c!r})" for q, c in lay.columns.items() if c not in header and q not in lay.optional]
     if missing:
         raise ValueError(f"{path}: missing column(s) {missing}; the file has {header}")
+    for i, h in enumerate(header):
+        bad = np.flatnonzero(~np.isfinite(data[:, i]))
+        if bad.size and h in lay.columns.values():
+            raise ValueError(f"{path}: line {int(lines[bad[0]])}, column {h!r}: "
+                             f"not finite ({float(data[bad[0], i])!r})")
 
-    def col(q: str) -> np.ndarray | None:
-        c = lay.columns.get(q)
-        if c is None or c not in header:
-            return None
-        return data[:, header.index(c)]
-
-    def pair(a: str, b: str, scale: float = 1.0) -> np.ndarray | None:
-        xa, xb = col(a), col(b)
-        if xa is None and xb is None:
-            return None
-        return scale * np.column_stack([np.zeros(len(data)) if xa is None else xa,
-                                        np.zeros(len(data)) if xb is None else xb])
-
-    s = lay.angle_scale
-    q1, q2 = s * col("qa"), s * col("qu")
-    if lay.elbow == "absolute":
-        q2 = q2 - q1
-    q = np.column_stack([q1 - lay.offset, q2])
-    dq = None
-    if col("dqa") is not None and col("dqu") is not None:
-        dq = s * np.column_stack([col("dqa"), col("dqu")])
-        if lay.elbow == "absolute":
-            dq[:, 1] -= dq[:, 0]
-    tau_cmd, tau_meas = pair("tau_cmd_a", "tau_cmd_u"), pair("tau_meas_a", "tau_meas_u")
-    t = col("time") * _TIME_UNITS[lay.time_unit]
+    columns = {q: data[:, header.index(c)] for q, c in lay.columns.items() if c in header}
+    t, q, dq, tau_cmd, tau_meas = _from_file(columns, lay)
+    check_times(t, str(path), rows=lines)
     return Recording(t, q, tau_cmd, tau_meas, dq, name=name or path.stem,
                      meta={"source": str(path), "layout": dataclasses.asdict(lay)})
 
 
-def write_recording(rec: Recording, path: str | Path, layout: str | Mapping[str, Any] | Layout = "dfki") -> Path:
-    """Write ``rec`` as a CSV file in ``layout`` (the inverse of :func:`load_recording`); quantities
-    the recording lacks are left out. Numbers are written with 17 significant digits (exact)."""
-    path = Path(path)
-    lay = resolve_layout(layout)
+def _from_file(columns: Mapping[str, np.ndarray], lay: Layout) -> tuple[np.ndarray, ...]:
+    """``(t, q, dq, tau_cmd, tau_meas)`` in the paper's coordinates from a file's columns
+    (``{quantity: (n,) values}`` in ``lay``'s units; ``dq`` and the torques ``None`` when absent,
+    a missing torque column beside a present one zeros)."""
+    n = len(columns["time"])
+
+    def pair(a: str, b: str) -> np.ndarray | None:
+        xa, xb = columns.get(a), columns.get(b)
+        if xa is None and xb is None:
+            return None
+        return np.column_stack([np.zeros(n) if xa is None else xa, np.zeros(n) if xb is None else xb])
+
+    s = lay.angle_scale
+    q1, q2 = s * columns["qa"], s * columns["qu"]
+    if lay.elbow == "absolute":
+        q2 = q2 - q1
+    q = np.column_stack([q1 - lay.offset, q2])
+    dq = None
+    if "dqa" in columns and "dqu" in columns:
+        dq = s * np.column_stack([columns["dqa"], columns["dqu"]])
+        if lay.elbow == "absolute":
+            dq[:, 1] -= dq[:, 0]
+    t = columns["time"] * _TIME_UNITS[lay.time_unit]
+    return t, q, dq, pair("tau_cmd_a", "tau_cmd_u"), pair("tau_meas_a", "tau_meas_u")
+
+
+def _file_values(rec: Recording, lay: Layout) -> dict[str, np.ndarray]:
+    """``rec``'s quantities in ``lay``'s units and conventions (the columns to write)."""
     s = lay.angle_scale
     q1 = rec.q[:, 0] + lay.offset
     # an absolute elbow angle is link 2's from the same zero as link 1's
@@ -306,12 +390,43 @@ def write_recording(rec: Recording, path: str | Path, layout: str | Mapping[str,
     for key, tau in (("tau_cmd", rec.tau_cmd), ("tau_meas", rec.tau_meas)):
         if tau is not None:
             values[f"{key}_a"], values[f"{key}_u"] = tau[:, 0], tau[:, 1]
+    return values
+
+
+def write_recording(rec: Recording, path: str | Path, layout: str | Mapping[str, Any] | Layout = "dfki") -> Path:
+    """Write ``rec`` as a CSV file in ``layout`` (the inverse of :func:`load_recording`); quantities
+    the recording lacks are left out. Numbers are written as the shortest decimal that reads back
+    as the same float64, so a layout in this package's conventions (rad, s, ``"horizontal"`` zero,
+    ``"relative"`` elbow, e.g. ``"pendubot_gym"``) round-trips to the bit. A conversion (deg,
+    ms, us, the ``"hanging"`` zero, the ``"absolute"`` elbow) is one rounded floating-point
+    operation each way: a value comes back within :data:`ROUND_TRIP_ULPS` units in the last place
+    of the largest magnitude it is computed from (``|t|``; ``|qa| + pi/2`` for a hanging zero;
+    ``|q_link1| + |q_link2|`` for an absolute elbow), e.g. 2e-15 rad for angles under 2 pi.
+    ``ValueError`` for a value the file cannot hold (non-finite after the conversion), naming
+    the quantity and row."""
+    path = Path(path)
+    lay = resolve_layout(layout)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused below, naming the row
+        values = _file_values(rec, lay)
     names = [q for q in QUANTITIES if q in values and q in lay.columns]
     # a passive elbow's zero torque may go without a column: the loader reads it back as zeros
     lost = sorted(q for q in set(values) - set(names) if not (q.endswith("_u") and q.startswith("tau")
                                                               and not np.any(values[q])))
     if lost:
         raise ValueError(f"layout has no column for {lost}; add them to layout.columns")
+    for q in names:
+        bad = np.flatnonzero(~np.isfinite(values[q]))
+        if bad.size:
+            raise ValueError(f"{rec.name}: {q} at row {int(bad[0])} is not finite in layout column "
+                             f"{lay.columns[q]!r} (a value too large for its conversion)")
+    # what the loader will make of the file: refused here rather than written unreadable
+    with np.errstate(over="ignore", invalid="ignore"):
+        back = _from_file({q: values[q] for q in names}, lay)
+    check_times(back[0], f"{rec.name}: written in this layout")
+    for q, arr in zip(("q", "dq"), back[1:3], strict=True):
+        if arr is not None and not np.all(np.isfinite(arr)):
+            row = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
+            raise ValueError(f"{rec.name}: {q} at row {row} would read back non-finite in this layout")
     path.parent.mkdir(parents=True, exist_ok=True)
     with _open(path, "w") as fh:
         w = csv.writer(fh)

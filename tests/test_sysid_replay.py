@@ -143,3 +143,80 @@ def test_window_starts_and_errors():
         replay_windows(P, recs, window_starts(recs, 0.25), np.zeros((len(window_starts(recs, 0.25)), 4)), delay=0.004)
     with pytest.raises(ValueError, match="x0"):
         simulate(P, np.full((1, 4), math.nan), np.array([[0.0, 1.0]]), np.array([[0.0, 1.0]]), np.zeros((1, 2, 2)))
+
+
+def test_argument_types_are_cast_once_so_the_kernel_compiles_once():
+    """np.float32 / np.int32 / int numbers and float32 / int arrays give the float64 run's numbers
+    and add no compiled signature to the kernel (each would take a minute to compile)."""
+    rng = np.random.default_rng(5)
+    x0, times, tau = _inputs(3, 20, rng)
+    ref = simulate(P, x0, times, times, tau, sim_dt=float(np.float32(1e-3)))
+    before = len(kernel.integrate_batch.signatures)
+    for v_max in (np.float32(1e3), np.int32(1000), 1000, np.float64(1e3)):
+        sim = simulate(list(P), x0, times, times, tau, sim_dt=np.float32(1e-3), v_max=v_max, delay=np.int64(0))
+        np.testing.assert_array_equal(sim.states, ref.states)
+    sim = simulate(list(P), x0.tolist(), times, times, tau.astype(np.float32).astype(np.float64))
+    assert np.all(np.isfinite(sim.states))
+    assert len(kernel.integrate_batch.signatures) == before
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"v_max": 0}, r"v_max \(rad/s\) must be a number > 0"),
+        ({"v_max": -1.0}, r"v_max"),
+        ({"v_max": math.nan}, r"v_max"),
+        ({"v_max": True}, r"v_max \(rad/s\) must be a real number"),
+        ({"v_max": "1e3"}, r"v_max"),
+        ({"sim_dt": 1e-12}, r"sim_dt 1e-12 s needs .* RK4 substeps"),
+        ({"sim_dt": 0.0}, r"sim_dt"),
+        ({"sim_dt": math.inf}, r"sim_dt"),
+        ({"delay": math.nan}, r"delay"),
+        ({"delay": -0.001}, r"delay"),
+        ({"x0": "complex"}, r"x0 must be an array of real numbers"),
+        ({"torques": "bool"}, r"torques must be an array of real numbers"),
+        ({"times": "nan"}, r"times and torque_times must be finite"),
+    ],
+)
+def test_nonsense_arguments_are_refused_naming_them(kwargs, match):
+    rng = np.random.default_rng(6)
+    x0, times, tau = _inputs(2, 10, rng)
+    args = {"x0": x0, "times": times, "torques": tau}
+    if kwargs.get("x0") == "complex":
+        kwargs["x0"] = x0 + 0j
+    if kwargs.get("torques") == "bool":
+        kwargs["torques"] = tau > 0
+    if kwargs.get("times") == "nan":
+        kwargs["times"] = np.where(np.arange(10) == 3, np.nan, times)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        simulate(P, args.pop("x0"), args.pop("times"), times, args.pop("torques"), **args)
+
+
+def test_v_max_inf_counts_only_non_finite_states_as_diverged():
+    rng = np.random.default_rng(7)
+    x0, times, tau = _inputs(2, 10, rng)
+    sim = simulate(P, x0, times, times, tau, v_max=math.inf)
+    assert not sim.diverged.any()
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        ((math.nan,), r"window duration \(s\) must be a finite number > 0"),
+        ((math.inf,), r"window duration"),
+        ((0.5, math.nan), r"window stride"),
+        ((0.5, math.inf), r"window stride"),
+        ((0.5, None, math.nan), r"window margin"),
+        ((0.5, None, -1.0), r"window margin"),
+        ((1e-9,), r"under half a sample period"),
+        ((1e9,), r"no window of 1e\+09 s"),
+    ],
+)
+def test_bad_window_starts_are_refused_naming_them(args, match):
+    env = gym.make("pendubot_gym/PendubotSwingUp-v0", control_dt=0.002, max_episode_steps=200)
+    rec = record_episode(env, np.zeros((100, 1), np.float32), seed=0)
+    with pytest.raises(ValueError, match=match):
+        window_starts([rec], *args)
+    with pytest.raises(ValueError, match="non-empty sequence of Recording"):
+        window_starts([], 0.1)

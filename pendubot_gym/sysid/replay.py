@@ -16,6 +16,8 @@ into equal RK4 substeps of at most ``sim_dt`` and short enough for the friction'
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -31,6 +33,19 @@ __all__ = ["Simulation", "Plan", "plan", "run", "simulate", "Windows", "window_s
 _MERGE = 1e-9
 #: ``h * lambda`` bound of the substeps (as :func:`pendubot_gym.dynamics.kernel.substeps_for`'s default).
 _MAX_H_LAMBDA = 2.0
+
+
+def _real(name: str, value: object, minimum: float = 0.0, inclusive: bool = False, allow_inf: bool = False) -> float:
+    """``value`` as a Python float (so the compiled kernel sees one argument type whatever the
+    caller passed: ``np.float32``, ``np.int32``, ``int``), ``> minimum`` (``>=`` with
+    ``inclusive``), finite unless ``allow_inf``; else a ``ValueError`` naming ``name``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    x = float(value)
+    if math.isnan(x) or (math.isinf(x) and not allow_inf) or x < minimum or (x == minimum and not inclusive):
+        bound = f"{'>=' if inclusive else '>'} {minimum:g}"
+        raise ValueError(f"{name} must be a {'' if allow_inf else 'finite '}number {bound}, got {value!r}")
+    return x
 
 
 @dataclass(frozen=True)
@@ -62,11 +77,22 @@ class Plan:
                     np.tile(self.torques, (reps, 1, 1)), np.tile(self.ends, (reps, 1)))
 
 
+def _floats(name: str, value: object) -> np.ndarray:
+    """``value`` as a C-contiguous float64 array; ``ValueError`` naming ``name`` for what is not
+    an array of real numbers (complex, bool, strings, objects)."""
+    arr = np.asarray(value) if not isinstance(value, np.ndarray) else value
+    if arr.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
+    return np.array(arr, dtype=np.float64, order="C")
+
+
 def plan(times: np.ndarray, torque_times: np.ndarray, torques: np.ndarray, delay: float = 0.0) -> Plan:
     """The segments of :func:`simulate`'s windows (see there for the arguments)."""
-    times = np.asarray(times, dtype=np.float64)
-    torque_times = np.asarray(torque_times, dtype=np.float64)
-    torques = np.asarray(torques, dtype=np.float64)
+    times = _floats("times", times)
+    torque_times = _floats("torque_times", torque_times)
+    torques = _floats("torques", torques)
+    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(torque_times))):
+        raise ValueError("times and torque_times must be finite")
     if times.ndim != 2 or times.shape[1] < 2:
         raise ValueError(f"times must be (W, K) with K >= 2 samples, got {times.shape}")
     w_count, k_count = times.shape
@@ -77,8 +103,7 @@ def plan(times: np.ndarray, torque_times: np.ndarray, torques: np.ndarray, delay
         raise ValueError("times and torque_times must increase strictly along each window")
     if not np.all(np.isfinite(torques)):
         raise ValueError("torques must be finite")
-    if not (np.isfinite(delay) and delay >= 0):
-        raise ValueError(f"delay must be >= 0 s, got {delay!r}")
+    delay = _real("delay (s)", delay, inclusive=True)
     per_window = []
     for w in range(w_count):
         t = times[w]
@@ -119,13 +144,20 @@ def run(segments: Plan, p: np.ndarray, x0: np.ndarray, sim_dt: float = 1e-3, v_m
     lengths, ends = segments.lengths, segments.ends
     w_count, s_count = lengths.shape
     k_count = ends.shape[1] + 1
-    x = np.array(x0, dtype=np.float64, order="C")
+    x = _floats("x0", x0)
     if x.shape != (w_count, 4) or not np.all(np.isfinite(x)):
         raise ValueError(f"x0 must be ({w_count}, 4) finite, got shape {x.shape}")
-    if not (np.isfinite(sim_dt) and sim_dt > 0):
-        raise ValueError(f"sim_dt must be > 0 s, got {sim_dt!r}")
-    p = np.asarray(p, dtype=np.float64)
-    p = np.ascontiguousarray(np.broadcast_to(p, (w_count, kernel.NP)) if p.ndim == 1 else p)
+    sim_dt = _real("sim_dt (s)", sim_dt)
+    v_max = _real("v_max (rad/s)", v_max, allow_inf=True)
+    if isinstance(max_substeps, (bool, np.bool_)) or not isinstance(max_substeps, numbers.Integral) or max_substeps < 1:
+        raise ValueError(f"max_substeps must be an integer >= 1, got {max_substeps!r}")
+    longest = float(lengths.max(initial=0.0))
+    if longest / sim_dt > max_substeps:
+        raise ValueError(f"sim_dt {sim_dt:g} s needs {math.ceil(longest / sim_dt)} RK4 substeps for a segment of "
+                         f"{longest:g} s, over max_substeps = {max_substeps}: use a larger sim_dt")
+    p = _floats("p", p)
+    if p.ndim == 1 and p.shape == (kernel.NP,):
+        p = np.ascontiguousarray(np.broadcast_to(p, (w_count, kernel.NP)))
     if p.shape != (w_count, kernel.NP) or not np.all(np.isfinite(p)):
         raise ValueError(f"p must be finite, ({kernel.NP},) or ({w_count}, {kernel.NP}), got {p.shape}")
     lam = np.array([kernel.stiffness_bound(row) for row in p])
@@ -149,7 +181,7 @@ def run(segments: Plan, p: np.ndarray, x0: np.ndarray, sim_dt: float = 1e-3, v_m
     bounds = np.concatenate([[0], np.cumsum(np.bincount(flat, minlength=s_count))])
     w_of, k_of = order // (k_count - 1), order % (k_count - 1) + 1  # window, sample
     diverged_at = np.where(too_stiff, 0, s_count)  # the segment in which a window diverged
-    step = kernel.integrate_batch_parallel if parallel else kernel.integrate_batch
+    step = kernel.integrate_batch_parallel if bool(parallel) else kernel.integrate_batch
     for s in range(s_count):
         step(x, ua_c[s], uu_c[s], p, h_c[s], n_sub_c[s], v_max, status)
         new = (status != kernel.STATUS_OK) & (diverged_at == s_count)
@@ -183,11 +215,15 @@ def simulate(
     ``torque_times`` ``(W, J)`` increasing times of the commands and ``torques`` ``(W, J, 2)``
     the commands (N m; column 1 the elbow, zero on a passive one); ``delay`` (s, ``>= 0``): the
     command of ``torque_times[w, j]`` acts from ``torque_times[w, j] + delay``, and some command
-    must act at ``times[w, 0]``. ``sim_dt``: largest RK4 substep (s). ``parallel``: numba's
-    threads (the same numbers).
+    must act at ``times[w, 0]``. ``sim_dt``: largest RK4 substep (s; at most 1,000 substeps a
+    segment, else ``ValueError``). ``v_max`` (rad/s, ``> 0``; ``inf``: only non-finite states
+    count): a window faster than this has diverged. ``parallel``: numba's threads (the same
+    numbers). Numbers of any real type are taken (cast once here, so the kernel compiles once);
+    NaN, a non-positive ``sim_dt`` / ``v_max``, complex or boolean arrays raise ``ValueError``
+    naming the argument.
     """
-    x0 = np.asarray(x0, dtype=np.float64)
-    if x0.ndim != 2 or x0.shape[1] != 4 or np.asarray(times).shape[:1] != x0.shape[:1]:
+    x0 = _floats("x0", x0)
+    if x0.ndim != 2 or x0.shape[1] != 4 or np.shape(times)[:1] != x0.shape[:1]:
         raise ValueError(f"x0 must be (W, 4) with one row per window of times, got {x0.shape}")
     return run(plan(times, torque_times, torques, delay), p, x0, sim_dt, v_max, parallel)
 
@@ -211,12 +247,19 @@ def window_starts(recordings: Sequence[Recording], duration: float, stride: floa
     the same for all) every ``stride`` seconds (default: ``duration``, no overlap), each starting
     at least ``margin`` seconds after its recording's start (room for an actuation delay's torque
     history and the filter's edge)."""
-    if duration <= 0:
-        raise ValueError(f"window duration must be > 0 s, got {duration!r}")
-    stride = duration if stride is None else float(stride)
-    if stride <= 0:
-        raise ValueError(f"window stride must be > 0 s, got {stride!r}")
+    duration = _real("window duration (s)", duration)
+    stride = duration if stride is None else _real("window stride (s)", stride)
+    margin = _real("window margin (s)", margin, inclusive=True)
+    recordings = list(recordings)
+    if not recordings or not all(isinstance(r, Recording) for r in recordings):
+        raise ValueError("window_starts needs a non-empty sequence of Recording")
     dt = float(np.median(np.concatenate([np.diff(r.t) for r in recordings])))
+    if duration < dt / 2:
+        raise ValueError(f"window duration {duration:g} s is under half a sample period ({dt:g} s)")
+    longest = max(r.duration for r in recordings)
+    if duration > longest or margin > longest:
+        raise ValueError(f"no window of {duration:g} s (margin {margin:g} s) fits into the recordings "
+                         f"(the longest lasts {longest:g} s)")
     length = int(round(duration / dt)) + 1
     step = max(1, int(round(stride / dt)))
     first = int(np.ceil(margin / dt))

@@ -111,3 +111,24 @@ def test_help_documents_every_option():
             else:
                 assert f"(default: {action.default})" in flat, action.dest
         assert "``" not in flat and ":func:" not in flat
+
+
+def test_score_of_huge_torques_exits_2_before_writing_json(cli, tmp_path, capsys):
+    huge = tmp_path / "huge.csv"
+    rows = "".join(f"{0.002 * k},0.1,0.2,0,0,{1e200 if k == 5 else 0.1},0\n" for k in range(30))
+    huge.write_text("time,pos_meas1,pos_meas2,vel_meas1,vel_meas2,tau_con1,tau_con2\n" + rows)
+    out = tmp_path / "s.json"
+    code, err = _run(cli.main, ["score", str(huge), "--json", str(out)], capsys)
+    assert code == 2 and err.count("\n") == 1 and "huge.csv: u holds 1e+200" in err, err
+    assert not out.exists()
+
+
+def test_json_is_never_written_with_non_finite_numbers(cli, tmp_path, capsys, monkeypatch):
+    """Should a score ever be non-finite, no invalid JSON (NaN, Infinity) is written."""
+    f = DATA / "MC-PILCO_experiment02_trajectory.csv.gz"
+    real = sc.score_csv(f)
+    monkeypatch.setattr(sc, "score_csv", lambda path: {**real, "energy": float("nan"), "tau_cost": float("inf")})
+    out = tmp_path / "s.json"
+    code, err = _run(cli.main, ["score", str(f), "--json", str(out)], capsys)
+    assert code == 2 and err.count("\n") == 1 and "non-finite numbers" in err and "energy" in err, err
+    assert not out.exists()

@@ -225,3 +225,33 @@ def test_written_trajectory_reads_back_bit_for_bit(tmp_path):
         sc.write_trajectory_csv(tmp_path / "bad.csv", t, x[:, :3], u)
     with pytest.raises(ValueError, match="one trajectory per file"):
         sc.write_trajectory_csv(tmp_path / "bad.csv", t, x[None], u[None])
+
+
+def _hanging_run(n: int = 50) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(9)
+    return 0.002 * np.arange(n), rng.normal(size=(n, 4)), rng.normal(size=(n, 2))
+
+
+@pytest.mark.parametrize("field, value", [("u", 1e200), ("u", 1.7e308), ("u", -1e31), ("x", 1e200), ("x", -1e308)])
+def test_huge_inputs_are_refused_never_scored_inf_or_nan(field, value):
+    t, x, u = _hanging_run()
+    arrays = {"t": t, "x": x, "u": u}
+    arrays[field] = arrays[field].copy()
+    arrays[field][3, 1] = value
+    with pytest.raises(ValueError, match=rf"{field} holds .*over the 1e\+30"):
+        sc.score_trajectory(**arrays)
+    # at the bound every criterion and score is finite
+    arrays[field][3, 1] = 1e30 if value > 0 else -1e30
+    res = sc.score_trajectory(**arrays)
+    assert all(np.isfinite(v) for v in res.values())
+
+
+def test_complex_and_boolean_inputs_are_refused():
+    t, x, u = _hanging_run()
+    with pytest.raises(ValueError, match=r"x must be an array of real numbers, got dtype complex128"):
+        sc.score_trajectory(t, x + 1e-3j, u)
+    with pytest.raises(ValueError, match=r"u must be an array of real numbers, got dtype bool"):
+        sc.score_trajectory(t, x, u > 0)
+    with pytest.raises(ValueError, match=r"t must be an array of real numbers"):
+        sc.score_trajectory([str(v) for v in t], x, u)
+    assert sc.score_trajectory(t, x.astype(np.float32), (10 * u).astype(np.int64))["max_tau"] > 0

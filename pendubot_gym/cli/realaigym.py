@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -69,8 +70,22 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict[str, Any]:
     """Score or benchmark on checked ``args`` (:func:`pendubot_gym.cli.args.realaigym.parse`)."""
     out = cmd_score(args) if args.command == "score" else cmd_benchmark(args)
     if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        try:  # strict JSON: NaN and Infinity are no JSON numbers, and readers reject them
+            text = json.dumps(out, indent=2, allow_nan=False)
+        except ValueError:
+            bad = [k for k, v in _flat(out) if isinstance(v, float) and not math.isfinite(v)]
+            raise cli.UsageError(f"--json {args.json}: not written, the results hold non-finite numbers "
+                                 f"({', '.join(bad[:5])})") from None
+        Path(args.json).write_text(text + "\n")
     return out
+
+
+def _flat(d: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    """``(dotted key, value)`` of every leaf of nested dicts and lists."""
+    items = d.items() if isinstance(d, dict) else enumerate(d) if isinstance(d, (list, tuple)) else None
+    if items is None:
+        return [(prefix, d)]
+    return [kv for k, v in items for kv in _flat(v, f"{prefix}.{k}" if prefix else str(k))]
 
 
 def main(argv: list[str]) -> dict[str, Any]:

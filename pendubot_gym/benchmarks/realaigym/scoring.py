@@ -56,6 +56,9 @@ __all__ = [
     "V1_WEIGHTS",
     "V1_NORMALISERS",
     "LINK_LENGTHS",
+    "MAX_STATE",
+    "MAX_TIME",
+    "MAX_TORQUE",
     "end_effector_height",
     "swingup_time",
     "criteria",
@@ -92,6 +95,12 @@ V1_NORMALISERS: dict[str, float] = {
     "tau_smoothness": 12.0, "velocity_cost": 1000.0,
 }
 
+#: Bounds of the inputs (s, rad or rad/s, N m), orders of magnitude beyond any rig's, so that
+#: every criterion (sums of squares over up to 10^9 samples) stays finite: larger values are refused.
+MAX_TIME = 1e9
+MAX_STATE = 1e30
+MAX_TORQUE = 1e30
+
 #: Link lengths ``(l1, l2)`` (m) of design C.1, for the end-effector height.
 LINK_LENGTHS = (0.2, 0.3)
 
@@ -105,9 +114,14 @@ def _checked(t: Any, x: Any, u: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray
     arrays = {}
     for name, value in (("t", t), ("x", x), ("u", u)):
         try:
-            arrays[name] = np.asarray(value, dtype=np.float64)
+            raw = np.asarray(value)
         except (TypeError, ValueError):
-            raise ValueError(f"{name} must be an array of numbers, got {type(value).__name__}") from None
+            raw = np.asarray(None)
+        # complex parts would be dropped and booleans read as 0/1 torques: neither is a trajectory
+        if raw.dtype.kind not in "fiu":
+            raise ValueError(f"{name} must be an array of real numbers, got "
+                             f"{'dtype ' + str(raw.dtype) if raw.dtype.kind != 'O' else type(value).__name__}")
+        arrays[name] = np.asarray(raw, dtype=np.float64)
     t, x, u = arrays["t"], arrays["x"], arrays["u"]
     if x.ndim < 2 or x.shape[-1] != 4:
         raise ValueError(f"x must have shape (..., N, 4) (q1, q2, dq1, dq2), got {x.shape}")
@@ -125,6 +139,11 @@ def _checked(t: Any, x: Any, u: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray
             raise ValueError(f"{name} contains non-finite values")
     if np.any(np.diff(t, axis=-1) < 0.0):
         raise ValueError("t must be non-decreasing")
+    for name, arr, limit in (("t", t, MAX_TIME), ("x", x, MAX_STATE), ("u", u, MAX_TORQUE)):
+        big = np.abs(arr).max(initial=0.0)
+        if big > limit:
+            raise ValueError(f"{name} holds {big:.3g}, over the {limit:g} a trajectory's criteria are computed "
+                             f"for (|{name}| <= {limit:g})")
     return t, x, u
 
 

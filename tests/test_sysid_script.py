@@ -136,3 +136,52 @@ def test_prior_from_a_realaigym_yml(tmp_path, capsys):
 def test_benchmark_runs_the_replay(capsys):
     res = _script().benchmark(n_windows=50, repeats=1)
     assert set(res) == {"delay_0ms", "delay_4ms"} and all(v > 0 for v in res.values())
+
+
+def _excerpt_variant(path: Path, rows: int | None = None, constant: bool = False) -> Path:
+    lines = EXCERPT.read_text().splitlines()
+    body = lines[1:rows + 1] if rows else lines[1:]
+    if constant:
+        body = [",".join([r.split(",")[0]] + ["0.1"] * (len(r.split(",")) - 1)) for r in body]
+    path.write_text("\n".join([lines[0], *body]) + "\n")
+    return path
+
+
+def test_bad_inputs_one_line_exit_2_before_the_fit(tmp_path, capsys):
+    """Each answered in one line naming the problem (and the file), before any fitting."""
+    (tmp_path / "bad.yaml").write_text("a: [1,\n")
+    (tmp_path / "binary.yaml").write_bytes(bytes(range(256)) * 4)
+    (tmp_path / "fake.csv.gz").write_text("time\n")
+    (tmp_path / "latin.csv").write_bytes("time,pos_meas1,pos_meas2,tau_con1\n0,1,2,3 \u00e9\n".encode("latin-1"))
+    (tmp_path / "long.csv").write_text("time,pos_meas1,pos_meas2,tau_con1\n" + "1" * 200_000 + ",1,2,3\n")
+    (tmp_path / "a_file").write_text("")
+    short = _excerpt_variant(tmp_path / "short.csv", rows=40)
+    still = _excerpt_variant(tmp_path / "still.csv", constant=True)
+    out = str(tmp_path / "out")
+    cases = [
+        ([str(EXCERPT), "--prior", str(tmp_path / "bad.yaml")], "bad.yaml: not valid YAML"),
+        ([str(EXCERPT), "--compare", str(tmp_path / "bad.yaml")], "bad.yaml: not valid YAML"),
+        ([str(EXCERPT), "--compare", str(tmp_path / "binary.yaml")], "binary.yaml: not a UTF-8 text file"),
+        ([str(tmp_path / "fake.csv.gz")], "fake.csv.gz: not a gzip file"),
+        ([str(tmp_path / "latin.csv")], "latin.csv: not a UTF-8 text file"),
+        ([str(tmp_path / "long.csv")], "long.csv: not a readable CSV"),
+        ([str(EXCERPT), "--splits"], "--splits holds out each recording in turn: it needs at least two"),
+        ([str(short)], "recording short is too short: 40 samples"),
+        ([str(still)], "the angles never change in still"),
+        ([str(EXCERPT), "--refine-horizon", "inf"], "--refine-horizon: must be finite"),
+        ([str(EXCERPT), "--eval-stride", "inf"], "--eval-stride: must be finite"),
+        ([str(EXCERPT), "--horizons", "0.1", "inf"], "--horizons: must be finite"),
+    ]
+    for args, match in cases:
+        assert _script().main([*args, "--out", out]) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and match in err and "Traceback" not in err, (args, err)
+        assert not Path(out).exists(), args  # refused before the output folder is made
+    for args in (["--out", str(tmp_path / "a_file")], ["--out", "/proc/x"]):
+        assert _script().main([str(EXCERPT), *args]) == 2
+        assert "--out" in capsys.readouterr().err
+
+
+def test_identify_has_debug_for_the_traceback(tmp_path):
+    with pytest.raises(cli.UsageError, match="--splits"):
+        cli.run(identify.main, [str(EXCERPT), "--splits", "--debug", "--out", str(tmp_path / "o")], prog="identify.py")

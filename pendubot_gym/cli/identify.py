@@ -14,7 +14,7 @@ from pendubot_gym.dynamics.params import PRESETS
 from pendubot_gym.reporting.sysid import write_study_report
 from pendubot_gym.sysid.benchmark import replay_benchmark
 from pendubot_gym.sysid.identify import BASE_NAMES, Options
-from pendubot_gym.sysid.workflow import Study, load_compare_model, load_prior, run_study
+from pendubot_gym.sysid.workflow import Study, load_compare_model, load_inputs, load_prior, run_study
 
 __all__ = ["main", "run"]
 
@@ -50,10 +50,12 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
             print(f"replay 1000 windows x 0.5 s ({k.replace('_', ' ')}): {v:.3f} s  (target <= 1 s)")
         return 0
     study = _study(args, argv)
-    cli.output_dir(args.out)
     t0 = time.perf_counter()
-    with cli.user_errors(ValueError):  # bad data found while reading or fitting
-        outcome = run_study(study, args.out)
+    with cli.user_errors(ValueError):  # bad recordings or models, before the output folder is made
+        inputs = load_inputs(study)
+    cli.output_dir(args.out)
+    with cli.user_errors(ValueError):  # bad data found while fitting
+        outcome = run_study(study, args.out, inputs=inputs)
         report = write_study_report(args.out, outcome)
     print(f"wrote {report}, results.json and the figures in {args.out}")
     print(f"done in {time.perf_counter() - t0:.1f} s")

@@ -67,7 +67,7 @@ from pendubot_gym.sysid.derivatives import Smoothed, smooth
 from pendubot_gym.sysid.recordings import Recording
 from pendubot_gym.sysid.replay import Plan, plan_windows, run, window_starts
 
-__all__ = ["Options", "FrictionShape", "Identified", "identify", "base_to_model_vector", "base_to_params",
+__all__ = ["Options", "check_data", "FrictionShape", "Identified", "identify", "base_to_model_vector", "base_to_params",
            "BASE_NAMES", "LINEAR_NAMES"]
 
 BASE_NAMES: tuple[str, ...] = ("M11", "M12", "dM22", "m2lc2", "th4")
@@ -508,6 +508,28 @@ class _Refiner:
         return np.vstack([e[1:] - e[0], ed - e[0]]).T / (sign * steps)[None, :]
 
 
+#: Fewest samples a recording keeps after its filter edges (more than the regression's columns).
+MIN_ROWS = 20
+
+
+def check_data(recordings: Sequence[Recording], opts: Options) -> None:
+    """Refuse recordings that cannot determine a model, with the reason: too short once the
+    filter's edges (``opts.edge`` s at each end) are dropped, angles that never move, or a torque
+    input that is zero throughout."""
+    for r in recordings:
+        kept = int(np.count_nonzero((r.t >= r.t[0] + opts.edge) & (r.t <= r.t[-1] - opts.edge)))
+        if kept < MIN_ROWS:
+            raise ValueError(f"recording {r.name} is too short: {r.n} samples over {r.duration:.3g} s leave {kept} "
+                             f"after dropping {opts.edge:g} s at each end (the filter's edges); "
+                             f"at least {MIN_ROWS} are needed")
+    if all(np.ptp(r.q, axis=0).max() < 1e-9 for r in recordings):
+        raise ValueError(f"the angles never change in {', '.join(r.name for r in recordings)}: "
+                         "a rig at rest determines no model; record it moving")
+    if all(not np.any(r.torque(opts.torque)) for r in recordings):
+        raise ValueError(f"the {opts.torque} torque is zero throughout {', '.join(r.name for r in recordings)}: "
+                         "without an input no model can be fitted")
+
+
 def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfki_c1_hw",
              options: Options | None = None, **kwargs: Any) -> Identified:
     """Identify a model from ``recordings`` (see the module docstring for the method).
@@ -528,6 +550,7 @@ def identify(recordings: Sequence[Recording], prior: str | PendubotParams = "dfk
         raise ValueError(f"refine_state_cutoff must be > 0 Hz or None, got {opts.refine_state_cutoff!r}")
     for r in recordings:
         r.torque(opts.torque)
+    check_data(recordings, opts)
     prior = resolve_params(prior)
     elbow_rotor = prior.Ir2 > 0 if opts.elbow_rotor is None else bool(opts.elbow_rotor)
     t_start = time.perf_counter()

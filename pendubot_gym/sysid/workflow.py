@@ -33,10 +33,10 @@ from pendubot_gym.dynamics.model_file import ModelFile, load_model, model_from_d
 from pendubot_gym.dynamics.params import PRESETS, PendubotParams, resolve_params
 from pendubot_gym.sysid.derivatives import smooth
 from pendubot_gym.sysid.evaluate import HORIZONS, rollout_errors, torque_residuals
-from pendubot_gym.sysid.identify import Identified, Options, identify
+from pendubot_gym.sysid.identify import Identified, Options, check_data, identify
 from pendubot_gym.sysid.recordings import Recording, load_recording
 
-__all__ = ["Study", "StudyOutcome", "load_compare_model", "load_prior", "run_study"]
+__all__ = ["Study", "StudyInputs", "StudyOutcome", "load_compare_model", "load_inputs", "load_prior", "run_study"]
 
 
 def _recording_name(path: Path) -> str:
@@ -56,12 +56,20 @@ def load_compare_model(spec: str) -> ModelFile:
         path = Path(spec)
     if not path.is_file():
         raise ValueError(f"compare model {spec!r}: no such file (or use preset:NAME)")
-    data = yaml.safe_load(path.read_text()) or {}
-    if isinstance(data, Mapping) and "params" not in data and "m1" in data:
-        model = model_from_dfki_yaml(path)
-        return ModelFile(model.params, model.friction, 0.0, f"{path.stem} (RealAIGym yml)", None,
-                         dict(model.identification))
-    return load_model(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        if isinstance(data, Mapping) and "params" not in data and "m1" in data:
+            model = model_from_dfki_yaml(path)
+            return ModelFile(model.params, model.friction, 0.0, f"{path.stem} (RealAIGym yml)", None,
+                             dict(model.identification))
+        return load_model(path)
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a UTF-8 text file (a model file or a RealAIGym yml)") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ValueError(f"{path}: not valid YAML ({problem}{where})") from None
 
 
 def load_prior(spec: str) -> PendubotParams:
@@ -136,12 +144,35 @@ class StudyOutcome:
     eval_cutoff: float
 
 
-def run_study(study: Study, out: Path, log=print) -> StudyOutcome:
-    """Run the workflow; write the model files and ``results.json`` into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
+@dataclass
+class StudyInputs:
+    """What a study reads before any fitting: the training and held-out recordings and the
+    compared models (by name)."""
+
+    train: list[Recording]
+    test: list[Recording]
+    compared: dict[str, ModelFile]
+
+
+def load_inputs(study: Study) -> StudyInputs:
+    """Read and check the study's recordings and compared models (``ValueError`` naming the file
+    and the problem), in about a second: bad inputs are refused before the fits."""
+    if study.splits and len(study.train) < 2:
+        raise ValueError("--splits needs at least two recordings")
     train = [load_recording(p, study.layout, name=_recording_name(p)) for p in study.train]
     test = [load_recording(p, study.layout, name=_recording_name(p)) for p in study.test]
     compared = {m.name: m for m in (load_compare_model(s) for s in study.compare)}
+    for torque in study.torques:
+        check_data(train, Options(**{**study.options.__dict__, "torque": torque}))
+    return StudyInputs(train, test, compared)
+
+
+def run_study(study: Study, out: Path, log=print, inputs: StudyInputs | None = None) -> StudyOutcome:
+    """Run the workflow (on ``inputs`` from :func:`load_inputs`, read here if not given); write
+    the model files and ``results.json`` into ``out``."""
+    inputs = inputs or load_inputs(study)
+    train, test, compared = inputs.train, inputs.test, dict(inputs.compared)
+    out.mkdir(parents=True, exist_ok=True)
     if study.baseline:
         base = load_compare_model(f"preset:{study.baseline}")
         compared = {base.name: base, **compared}
@@ -174,8 +205,6 @@ def run_study(study: Study, out: Path, log=print) -> StudyOutcome:
     if test:
         split_sets.append((train, test, None))
     if study.splits:
-        if len(train) < 2:
-            raise ValueError("--splits needs at least two recordings")
         split_sets += [([r for j, r in enumerate(train) if j != i], [train[i]], None) for i in range(len(train))]
     if study.halves:
         halves = [(r.slice(0, r.n // 2), r.slice(r.n // 2, r.n)) for r in train]

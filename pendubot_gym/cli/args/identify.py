@@ -85,5 +85,8 @@ def parse(argv: list[str]) -> argparse.Namespace:
     args.train_files = [p for p in data if p.resolve() not in test_set]
     if not args.train_files:
         raise cli.UsageError("no recording left to fit on after --test")
+    if args.splits and len(args.train_files) < 2:
+        raise cli.UsageError(f"--splits holds out each recording in turn: it needs at least two to fit on, "
+                             f"got {len(args.train_files)}")
     cli.probe_output_dir(args.out)
     return args

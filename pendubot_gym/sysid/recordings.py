@@ -380,13 +380,14 @@ def _from_file(columns: Mapping[str, np.ndarray], lay: Layout) -> tuple[np.ndarr
 def _file_values(rec: Recording, lay: Layout) -> dict[str, np.ndarray]:
     """``rec``'s quantities in ``lay``'s units and conventions (the columns to write)."""
     s = lay.angle_scale
-    q1 = rec.q[:, 0] + lay.offset
+    q1 = rec.q[:, 0] + lay.offset if lay.offset else rec.q[:, 0]  # (-0.0 + 0.0 would lose a sign)
     # an absolute elbow angle is link 2's from the same zero as link 1's
-    q2 = rec.q[:, 1] + (q1 if lay.elbow == "absolute" else 0.0)
+    absolute = lay.elbow == "absolute"
+    q2 = rec.q[:, 1] + q1 if absolute else rec.q[:, 1]
     values: dict[str, np.ndarray] = {"time": rec.t / _TIME_UNITS[lay.time_unit], "qa": q1 / s, "qu": q2 / s}
     if rec.dq is not None:
         values["dqa"] = rec.dq[:, 0] / s
-        values["dqu"] = (rec.dq[:, 1] + (rec.dq[:, 0] if lay.elbow == "absolute" else 0.0)) / s
+        values["dqu"] = (rec.dq[:, 1] + rec.dq[:, 0] if absolute else rec.dq[:, 1]) / s
     for key, tau in (("tau_cmd", rec.tau_cmd), ("tau_meas", rec.tau_meas)):
         if tau is not None:
             values[f"{key}_a"], values[f"{key}_u"] = tau[:, 0], tau[:, 1]

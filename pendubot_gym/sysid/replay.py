@@ -80,7 +80,10 @@ class Plan:
 def _floats(name: str, value: object) -> np.ndarray:
     """``value`` as a C-contiguous float64 array; ``ValueError`` naming ``name`` for what is not
     an array of real numbers (complex, bool, strings, objects)."""
-    arr = np.asarray(value) if not isinstance(value, np.ndarray) else value
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):  # ragged nested lists
+        raise ValueError(f"{name} must be an array of real numbers, got {type(value).__name__}") from None
     if arr.dtype.kind not in "fiu":
         raise ValueError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
     return np.array(arr, dtype=np.float64, order="C")
@@ -157,7 +160,8 @@ def run(segments: Plan, p: np.ndarray, x0: np.ndarray, sim_dt: float = 1e-3, v_m
                          f"{longest:g} s, over max_substeps = {max_substeps}: use a larger sim_dt")
     p = _floats("p", p)
     if p.ndim == 1 and p.shape == (kernel.NP,):
-        p = np.ascontiguousarray(np.broadcast_to(p, (w_count, kernel.NP)))
+        # a copy: a broadcast view is read-only, and numba compiles read-only arrays separately
+        p = np.array(np.broadcast_to(p, (w_count, kernel.NP)), order="C")
     if p.shape != (w_count, kernel.NP) or not np.all(np.isfinite(p)):
         raise ValueError(f"p must be finite, ({kernel.NP},) or ({w_count}, {kernel.NP}), got {p.shape}")
     lam = np.array([kernel.stiffness_bound(row) for row in p])

@@ -1,7 +1,7 @@
 """Recordings of a pendubot: load a CSV layout into the paper's coordinates, and write one back.
 
 A :class:`Recording` holds one run in this package's conventions: time ``t`` (s, strictly
-increasing, jitter allowed), angles ``q = (qa, qu)`` (rad; ``qa`` the shoulder link from the
+increasing, jitter allowed, no interval over :data:`MAX_GAP` median intervals), angles ``q = (qa, qu)`` (rad; ``qa`` the shoulder link from the
 horizontal, ``qu`` the elbow relative to link 1, counter-clockwise positive), optionally the
 rig's own velocities ``dq`` (rad/s), the **commanded** joint torques ``tau_cmd = (tau_a, tau_u)``
 (N m; zero on a passive elbow) and optionally the **measured** ones ``tau_meas``. Row ``k``
@@ -40,8 +40,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Layout", "LAYOUTS", "Recording", "find_recordings", "resolve_layout", "load_recording", "write_recording",
-           "record_episode"]
+__all__ = ["Layout", "LAYOUTS", "MAX_GAP", "ROUND_TRIP_ULPS", "Recording", "check_times", "find_recordings",
+           "resolve_layout", "load_recording", "write_recording", "record_episode"]
 
 #: The quantities a layout maps to columns; the first three are required.
 QUANTITIES: tuple[str, ...] = (
@@ -327,8 +327,12 @@ def load_recording(path: str | Path, layout: str | Mapping[str, Any] | Layout = 
                    name: str | None = None) -> Recording:
     """Read a CSV file written in ``layout`` into a :class:`Recording` in the paper's coordinates.
 
-    Raises ``ValueError`` naming the file and the column for a missing column, a non-number, a
-    non-finite value or time that does not increase.
+    Raises ``ValueError`` naming the file (and the line and column where there is one) for
+    a file that is not UTF-8 text (a byte-order mark is skipped) or not gzip though ``.gz``, no
+    header or no rows, a repeated header column, a column the layout names that the file lacks
+    (unless in ``layout.optional``), a field that is not a decimal number, a non-finite value,
+    and time stamps that are not finite, do not increase strictly or leave a gap
+    (:func:`check_times`).
     """
     path = Path(path)
     lay = resolve_layout(layout)

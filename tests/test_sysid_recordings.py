@@ -82,7 +82,8 @@ def test_conventions_degrees_horizontal_absolute(tmp_path):
     ("text", "match"),
     [
         ("time,pos_meas1\n0,1\n", r"pos_meas2"),
-        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n0,1,1,0\n", r"time must increase strictly; at line 3 it repeats 0.0 s"),
+        ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n0,1,1,0\n",
+         r"time must increase strictly; at line 3 it repeats 0.0 s"),
         ("time,pos_meas1,pos_meas2,tau_con1\n0,1,1,0\n1,nan,1,0\n", r"line 3, column 'pos_meas1': not finite"),
         ("time,pos_meas1,pos_meas2,tau_con1\n0,1,x,0\n", r"line 2.*not a number"),
         ("time,pos_meas1,pos_meas2\n0,1,1\n1,1,1\n", r"tau_cmd or tau_meas"),

@@ -1,12 +1,12 @@
 """Recordings of a pendubot: load a CSV layout into the paper's coordinates, and write one back.
 
 A :class:`Recording` holds one run in this package's conventions: time ``t`` (s, strictly
-increasing, jitter allowed, no interval over :data:`MAX_GAP` median intervals), angles ``q = (qa, qu)`` (rad; ``qa`` the shoulder link from the
-horizontal, ``qu`` the elbow relative to link 1, counter-clockwise positive), optionally the
-rig's own velocities ``dq`` (rad/s), the **commanded** joint torques ``tau_cmd = (tau_a, tau_u)``
-(N m; zero on a passive elbow) and optionally the **measured** ones ``tau_meas``. Row ``k``
-holds the state sampled at ``t[k]`` and the torque commanded from ``t[k]`` on (held until
-``t[k + 1]``).
+increasing, jitter allowed, no interval over :data:`MAX_GAP` median intervals), angles ``q = (qa,
+qu)`` (rad; ``qa`` the shoulder link from the horizontal, ``qu`` the elbow relative to link 1,
+counter-clockwise positive), optionally the rig's own velocities ``dq`` (rad/s), the **commanded**
+joint torques ``tau_cmd = (tau_a, tau_u)`` (N m; zero on a passive elbow) and optionally the
+**measured** ones ``tau_meas``. Row ``k`` holds the state sampled at ``t[k]`` and the torque
+commanded from ``t[k]`` on (held until ``t[k + 1]``).
 
 A :class:`Layout` says how a CSV file stores these: which column holds which quantity, where the
 shoulder angle's zero is (``"hanging"`` straight down, as RealAIGym's rigs, or ``"horizontal"``,

@@ -40,11 +40,14 @@ def _real(name: str, value: object, minimum: float = 0.0, inclusive: bool = Fals
     caller passed: ``np.float32``, ``np.int32``, ``int``), ``> minimum`` (``>=`` with
     ``inclusive``), finite unless ``allow_inf``; else a ``ValueError`` naming ``name``."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    x = float(value)
+        raise ValueError(f"{name} must be a real number, got {repr(value)[:40]}")
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond float64
+        x = math.inf if value > 0 else -math.inf
     if math.isnan(x) or (math.isinf(x) and not allow_inf) or x < minimum or (x == minimum and not inclusive):
         bound = f"{'>=' if inclusive else '>'} {minimum:g}"
-        raise ValueError(f"{name} must be a {'' if allow_inf else 'finite '}number {bound}, got {value!r}")
+        raise ValueError(f"{name} must be a {'' if allow_inf else 'finite '}number {bound}, got {repr(value)[:40]}")
     return x
 
 
@@ -156,7 +159,7 @@ def run(segments: Plan, p: np.ndarray, x0: np.ndarray, sim_dt: float = 1e-3, v_m
         raise ValueError(f"max_substeps must be an integer >= 1, got {max_substeps!r}")
     longest = float(lengths.max(initial=0.0))
     if longest / sim_dt > max_substeps:
-        raise ValueError(f"sim_dt {sim_dt:g} s needs {math.ceil(longest / sim_dt)} RK4 substeps for a segment of "
+        raise ValueError(f"sim_dt {sim_dt:g} s needs {longest / sim_dt:.3g} RK4 substeps for a segment of "
                          f"{longest:g} s, over max_substeps = {max_substeps}: use a larger sim_dt")
     p = _floats("p", p)
     if p.ndim == 1 and p.shape == (kernel.NP,):

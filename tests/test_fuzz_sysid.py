@@ -236,7 +236,8 @@ def test_replay_refuses_naming_the_argument_or_stays_finite_and_compiles_once(
     x0 = {"ok": x0, "huge": x0 * 1e300, "complex": x0 + 0j, "nan": x0 * np.nan, "ragged": [[1.0], [1.0, 2.0]],
           "bool": x0 > 0, "str": x0.astype(str)}[x0_kind]
     if isinstance(v_max, float):
-        v_max = cast(v_max)
+        with np.errstate(over="ignore"):  # 1e300 as float32 is inf: a value to try too
+            v_max = cast(v_max)
     _compiled()
     before = len(kernel.integrate_batch.signatures)
     try:
@@ -269,8 +270,9 @@ def test_scoring_refuses_naming_the_input_or_is_finite(n, seed, t_kind, x_scale,
     t = 0.002 * np.arange(n)
     t = {"ok": t, "decreasing": t[::-1], "nan": t * np.nan, "huge": t * 1e300, "str": t.astype(str),
          "bool": t > 0, "short": t[:-1]}[t_kind]
-    x = rng.normal(size=(*batch, n, 4)) * x_scale
-    u = rng.normal(size=(*batch, n, 2)) * u_scale
+    with np.errstate(over="ignore"):  # overflowing values are the scorer's to refuse
+        x = rng.normal(size=(*batch, n, 4)) * x_scale
+        u = rng.normal(size=(*batch, n, 2)) * u_scale
     x = {"ok": x, "complex": x + 1e-3j, "bool": x > 0, "ragged": [[1.0] * 4, [1.0] * 3], "3cols": x[..., :3],
          "junk": "x"}[x_kind]
     u = {"ok": u, "complex": u + 0j, "bool": u > 0, "ragged": [[1.0], [1.0, 2.0]], "1col": u[..., :1], "junk": None,

@@ -157,6 +157,8 @@ def test_bad_inputs_one_line_exit_2_before_the_fit(tmp_path, capsys):
     (tmp_path / "a_file").write_text("")
     short = _excerpt_variant(tmp_path / "short.csv", rows=40)
     still = _excerpt_variant(tmp_path / "still.csv", constant=True)
+    lines = EXCERPT.read_text().splitlines()
+    (tmp_path / "gap.csv").write_text("\n".join([*lines[:-1], "1e6" + lines[-1][lines[-1].index(","):]]) + "\n")
     out = str(tmp_path / "out")
     cases = [
         ([str(EXCERPT), "--prior", str(tmp_path / "bad.yaml")], "bad.yaml: not valid YAML"),
@@ -168,6 +170,7 @@ def test_bad_inputs_one_line_exit_2_before_the_fit(tmp_path, capsys):
         ([str(EXCERPT), "--splits"], "--splits holds out each recording in turn: it needs at least two"),
         ([str(short)], "recording short is too short: 40 samples"),
         ([str(still)], "the angles never change in still"),
+        ([str(tmp_path / "gap.csv")], "gap.csv: time stamps too irregular: line 601 comes 999996 s after"),
         ([str(EXCERPT), "--refine-horizon", "inf"], "--refine-horizon: must be finite"),
         ([str(EXCERPT), "--eval-stride", "inf"], "--eval-stride: must be finite"),
         ([str(EXCERPT), "--horizons", "0.1", "inf"], "--horizons: must be finite"),

@@ -261,7 +261,12 @@ def output_file(path: str | Path, flag: str) -> Path:
 
 def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str = "--env-kwargs") -> None:
     """Build and reset ``env_id`` once with ``env_kwargs``: a bad argument (the env's ``ValueError``
-    or ``TypeError`` naming it) becomes a :class:`UsageError` before any long work."""
+    or ``TypeError`` naming it) becomes a :class:`UsageError` before any long work.
+    ``max_episode_steps`` (Gymnasium's own argument) must be an integer >= 1: Gymnasium reads a
+    negative one as no limit, and the evaluations need episodes that end."""
+    steps = (env_kwargs or {}).get("max_episode_steps")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
+        raise UsageError(f"{flag}: max_episode_steps must be an integer >= 1 (the steps of an episode), got {steps!r}")
     try:
         env = gym.make(env_id, **(env_kwargs or {}))
         try:

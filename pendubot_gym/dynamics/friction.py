@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from pendubot_gym.dynamics.checks import has_bool
+
 __all__ = [
     "COEFFICIENT_NAMES",
     "PAPER_LIKE",
@@ -47,6 +49,8 @@ def validate_coefficients(coefficients: Sequence[float] | np.ndarray, name: str 
     negative, or when a Stribeck hump (``g1 > 0``) has ``g2 < g3`` (which would make the law
     non-dissipative at low speed).
     """
+    if has_bool(coefficients):  # numpy would read [True, 0, ...] as 1.0, 0.0, ...
+        raise ValueError(f"{name} must be numbers g1..g6, not booleans: {coefficients!r}")
     try:
         raw = np.asarray(coefficients)
     except (TypeError, ValueError):  # ragged

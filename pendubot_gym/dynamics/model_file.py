@@ -17,6 +17,14 @@ Layout (keys other than ``params`` and ``friction`` are optional)::
     torque_lag: 0.0          # s: the recorded torque trails the acting one (a measured torque's filter)
     torque_input: commanded  # which recorded torque the model was fitted to
     identification: {...}    # provenance and uncertainty, free-form
+    notes: ...               # free-form
+
+Reading (:func:`read_yaml`, which :func:`load_model` and :func:`model_from_dfki_yaml` share):
+UTF-8 text of at most :data:`MAX_MODEL_BYTES` bytes and :data:`MAX_MODEL_NODES` YAML nodes, with
+libyaml's parser when PyYAML has it, so that ``gym.make`` never spends seconds in a model file; no
+anchors or aliases; a number with an exponent and no dot (``6e-5``) is a float, as in YAML 1.2
+(YAML 1.1 reads it as a string). Every error a file's contents cause is a ``ValueError`` naming
+the file (and the field).
 
 :func:`model_from_dfki_yaml` reads RealAIGym's ``model_parameters.yml`` (their plant: inertias
 about the joints, one motor type with ``Ir`` and ``gr`` at both joints, friction
@@ -27,6 +35,8 @@ about the joints, one motor type with ``Ir`` and ``gr`` at both joints, friction
 from __future__ import annotations
 
 import math
+import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +46,7 @@ import numpy as np
 import yaml
 
 from pendubot_gym import data
-from pendubot_gym.dynamics import kernel
+from pendubot_gym.dynamics import checks, kernel
 from pendubot_gym.dynamics.friction import (
     JOINTS,
     atan_law_coefficients,
@@ -44,13 +54,85 @@ from pendubot_gym.dynamics.friction import (
     friction_torque,
     resolve_friction,
 )
-from pendubot_gym.dynamics.params import PendubotParams, resolve_params
+from pendubot_gym.dynamics.params import PendubotParams, plant_problem, resolve_params
 
-__all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_dfki_yaml", "FORMAT"]
+__all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_dfki_yaml", "read_yaml", "FORMAT",
+           "MAX_MODEL_BYTES", "MAX_MODEL_NODES"]
 
 FORMAT = "pendubot_gym.model/1"
 _KEYS = {"format", "name", "params", "friction", "actuation_delay", "torque_lag", "torque_input", "identification",
          "notes"}
+#: Largest model file read (bytes); a rig's model is a few kB.
+MAX_MODEL_BYTES = 1 << 20
+#: Most YAML nodes (scalars, lists, mappings) read from one file: building each costs Python time
+#: (about 10 us under load), so this bounds a load to a fraction of a second; a rig's model has a
+#: few hundred.
+MAX_MODEL_NODES = 20_000
+
+#: A float with an exponent and no dot (``6e-5``, ``1E+3``): YAML 1.2 reads it as a number, YAML 1.1
+#: (PyYAML) as a string.
+_EXPONENT_FLOAT = re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when PyYAML was built with it
+
+
+class _TooLarge(yaml.YAMLError):
+    """A file with more than :data:`MAX_MODEL_NODES` nodes."""
+
+
+class _Loader(_BaseLoader):
+    """PyYAML's safe loader with exponent floats, a node budget and no aliases."""
+
+    def __init__(self, stream: Any) -> None:
+        super().__init__(stream)
+        self.nodes = 0
+
+    def resolve(self, kind: Any, value: Any, implicit: Any) -> Any:
+        # called once per node as the parser builds it: the place to stop a huge file early
+        self.nodes += 1
+        if self.nodes > MAX_MODEL_NODES:
+            raise _TooLarge(f"more than {MAX_MODEL_NODES} YAML values")
+        return super().resolve(kind, value, implicit)
+
+    def construct_object(self, node: Any, deep: bool = False) -> Any:
+        # a node met twice is an alias: walking the data would repeat it (exponentially, nested)
+        if node in self.constructed_objects:
+            raise yaml.constructor.ConstructorError(None, None, "anchors and aliases (*name) are not supported",
+                                                    node.start_mark)
+        return super().construct_object(node, deep)
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789"))
+
+
+def read_yaml(path: str | os.PathLike, what: str = "model file") -> Any:
+    """The YAML document of the file ``path`` (see the module docstring for the limits); a
+    ``ValueError`` starting ``"{what} {path}"`` when it cannot be read or parsed."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_MODEL_BYTES + 1)
+    except FileNotFoundError:
+        raise ValueError(f"{what} {path} does not exist") from None
+    except IsADirectoryError:
+        raise ValueError(f"{what} {path} is a directory, not a file") from None
+    except OSError as exc:
+        raise ValueError(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_MODEL_BYTES:
+        raise ValueError(f"{what} {path} is larger than {MAX_MODEL_BYTES} bytes (a rig's model is a few kB)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{what} {path} is not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r})"
+                         ) from None
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a safe loader)
+    except _TooLarge as exc:
+        raise ValueError(f"{what} {path} holds {exc}") from None
+    except RecursionError:
+        raise ValueError(f"{what} {path} is nested too deeply") from None
+    except Exception as exc:  # noqa: BLE001 - PyYAML's constructors raise more than YAMLError (int digits, dates)
+        message = " ".join(str(exc).split())
+        raise ValueError(f"{what} {path} is not valid YAML: {message}") from None
 
 
 @dataclass(frozen=True)
@@ -67,6 +149,12 @@ class ModelFile:
     torque_input: str | None = None
     identification: Mapping[str, Any] = field(default_factory=dict)
     torque_lag: float = 0.0
+    path: Path | None = None  # the file it was read from (None: built in code)
+
+    @property
+    def source(self) -> str:
+        """How errors name this model: ``"model file <path>"``, or ``"model <name>"`` without a file."""
+        return f"model file {self.path}" if self.path is not None else f"model {self.name}"
 
     @property
     def replay_delay(self) -> float:
@@ -84,10 +172,21 @@ class ModelFile:
         return kernel.model_vector(self.params.theta, self.friction, self.params.rotor)
 
 
+def _spec_path(spec: Any) -> Path:
+    """A model spec as a path: ``TypeError`` unless a string or a path, ``ValueError`` when empty."""
+    if not isinstance(spec, (str, os.PathLike)):
+        raise TypeError(f"a model is the path of a model file or a shipped model's name, got {type(spec).__name__}: "
+                        f"{spec!r}")
+    if not os.fspath(spec):
+        raise ValueError("model file path is empty")
+    return Path(spec)
+
+
 def model_path(spec: str | Path) -> Path:
     """The file of a model spec: a path, or the name of a shipped model (``dfki_c1_identified``)
-    when no such file exists; ``ValueError`` naming the shipped models otherwise."""
-    path = Path(spec)
+    when no such file exists; ``ValueError`` naming the shipped models otherwise (``TypeError``
+    for a spec that is not a string or a path)."""
+    path = _spec_path(spec)
     if path.exists():
         return path
     shipped = data.model_file(str(spec)) if path.name == str(spec) else None
@@ -96,40 +195,53 @@ def model_path(spec: str | Path) -> Path:
     raise ValueError(f"model file {path} does not exist (the shipped models are {', '.join(data.model_names())})")
 
 
+def _seconds(path: Path, doc: Mapping, key: str) -> float:
+    v = doc.get(key, 0.0)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+        raise ValueError(f"model file {path}: {key} must be a number of seconds >= 0, got {v!r}")
+    return float(v)
+
+
 def load_model(path: str | Path) -> ModelFile:
     """Read a model file (a path or a shipped model's name, :func:`model_path`); ``ValueError``
-    naming the file and the field for anything wrong."""
+    naming the file and the field for anything wrong (``TypeError`` when ``path`` is neither a
+    string nor a path)."""
     path = model_path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ValueError(f"model file {path} does not exist") from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"model file {path} is not valid YAML: {exc}") from None
-    if not isinstance(data, Mapping):
-        raise ValueError(f"model file {path} must hold a mapping with 'params' and 'friction'")
-    unknown = sorted(set(data) - _KEYS)
+    doc = read_yaml(path)
+    if not isinstance(doc, Mapping):
+        raise ValueError(f"model file {path} must hold a mapping with 'params' and 'friction', "
+                         f"got {type(doc).__name__}")
+    unknown = checks.unknown_keys(doc, _KEYS)
     if unknown:
         raise ValueError(f"model file {path}: unknown key(s) {unknown}; known: {sorted(_KEYS)}")
-    if data.get("format", FORMAT) != FORMAT:
-        raise ValueError(f"model file {path}: format {data.get('format')!r} is not {FORMAT!r}")
+    if doc.get("format", FORMAT) != FORMAT:
+        raise ValueError(f"model file {path}: format {doc.get('format')!r} is not {FORMAT!r}")
     for key in ("params", "friction"):
-        if key not in data:
+        if key not in doc:
             raise ValueError(f"model file {path}: missing '{key}'")
     try:
-        params = resolve_params(data["params"])
-        friction = resolve_friction(data["friction"])
+        params = resolve_params(doc["params"])
+        friction = resolve_friction(doc["friction"])
     except ValueError as exc:
         raise ValueError(f"model file {path}: {exc}") from None
-    times = {}
-    for key in ("actuation_delay", "torque_lag"):
-        v = data.get(key, 0.0)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ValueError(f"model file {path}: {key} must be a number of seconds >= 0, got {v!r}")
-        times[key] = float(v)
+    problem = plant_problem(params)
+    if problem:
+        raise ValueError(f"model file {path}: params: {problem}")
+    times = {key: _seconds(path, doc, key) for key in ("actuation_delay", "torque_lag")}
+    name = doc.get("name", path.stem)
+    if isinstance(name, bool) or not isinstance(name, (str, int, float)):
+        raise ValueError(f"model file {path}: name must be a text, got {name!r}")
+    torque_input = doc.get("torque_input")
+    if torque_input is not None and not isinstance(torque_input, str):
+        raise ValueError(f"model file {path}: torque_input must be a text (commanded or measured), "
+                         f"got {torque_input!r}")
+    identification = doc.get("identification")
+    if identification is not None and not isinstance(identification, Mapping):
+        raise ValueError(f"model file {path}: identification must be a mapping (free-form provenance), "
+                         f"got {type(identification).__name__}: {identification!r}"[:300])
     friction.flags.writeable = False
-    return ModelFile(params, friction, times["actuation_delay"], str(data.get("name", path.stem)),
-                     data.get("torque_input"), dict(data.get("identification") or {}), times["torque_lag"])
+    return ModelFile(params, friction, times["actuation_delay"], str(name), torque_input, dict(identification or {}),
+                     times["torque_lag"], path)
 
 
 def _plain(value: Any) -> Any:
@@ -169,23 +281,43 @@ def save_model(model: ModelFile, path: str | Path, header: str = "") -> Path:
 
 
 def model_from_dfki_yaml(path: str | Path, v_max: float = 20.0) -> ModelFile:
-    """RealAIGym's ``model_parameters.yml`` as a :class:`ModelFile` (see the module docstring)."""
+    """RealAIGym's ``model_parameters.yml`` as a :class:`ModelFile` (see the module docstring);
+    ``ValueError`` naming the file and the field for anything wrong. ``Ir`` defaults to 0 and ``gr``
+    to 1 only when absent: a gear ratio of 0 is refused, not replaced."""
     path = Path(path)
-    data = yaml.safe_load(Path(path).read_text())
+    doc = read_yaml(path, what="RealAIGym model_parameters.yml")
     need = ["m1", "m2", "l1", "l2", "r1", "r2", "I1", "I2", "g"]
-    missing = [k for k in need if k not in (data or {})]
+    missing = [k for k in need if k not in (doc if isinstance(doc, Mapping) else {})]
     if missing:
         raise ValueError(f"{path}: not a double_pendulum model_parameters.yml, missing {missing}")
-    m1, m2, r1, r2 = (float(data[k]) for k in ("m1", "m2", "r1", "r2"))
-    ir, gr = float(data.get("Ir", 0.0)), float(data.get("gr", 1.0)) or 1.0
-    params = PendubotParams(m1=m1, m2=m2, l1=float(data["l1"]), lc1=r1, lc2=r2, I1=float(data["I1"]) - m1 * r1**2,
-                            I2=float(data["I2"]) - m2 * r2**2, g=float(data["g"]), l2=float(data["l2"]),
-                            Ir1=ir, gr1=gr, Ir2=ir, gr2=gr)
-    b = [float(data.get("b1", 0.0)), float(data.get("b2", 0.0))]
-    cf = [float(data.get("cf1", 0.0)), float(data.get("cf2", 0.0))]
-    friction = np.vstack([atan_law_coefficients(b[j], cf[j], v_max=v_max) for j in range(2)])
+
+    def number(key: str, default: float | None = None) -> float:
+        value = doc.get(key, default)
+        try:
+            return checks.real(f"{path}: {key}", value)
+        except ValueError as exc:
+            raise ValueError(f"RealAIGym model_parameters.yml {exc}") from None
+
+    m1, m2, r1, r2 = (number(k) for k in ("m1", "m2", "r1", "r2"))
+    ir, gr = number("Ir", 0.0), number("gr", 1.0)
+    try:
+        params = PendubotParams(m1=m1, m2=m2, l1=number("l1"), lc1=r1, lc2=r2, I1=number("I1") - m1 * r1**2,
+                                I2=number("I2") - m2 * r2**2, g=number("g"), l2=number("l2"),
+                                Ir1=ir, gr1=gr, Ir2=ir, gr2=gr)
+        b = [number("b1", 0.0), number("b2", 0.0)]
+        cf = [number("cf1", 0.0), number("cf2", 0.0)]
+        friction = np.vstack([atan_law_coefficients(b[j], cf[j], v_max=v_max) for j in range(2)])
+    except ValueError as exc:
+        message = str(exc)
+        raise ValueError(message if message.startswith("RealAIGym") else
+                         f"RealAIGym model_parameters.yml {path}: {message} (gr sets gr1 and gr2, Ir sets Ir1 and Ir2; "
+                         "I1, I2 are about the joints)") from None
+    problem = plant_problem(params)
+    if problem:
+        raise ValueError(f"RealAIGym model_parameters.yml {path}: {problem}")
     v = np.linspace(-v_max, v_max, 40001)
     worst = [float(np.abs(friction_torque(v, friction[j]) - atan_law_torque(v, b[j], cf[j])).max()) for j in range(2)]
     return ModelFile(params, friction, 0.0, path.stem, None,
                      {"source": str(path), "friction_law": "b v + cf atan(100 v) mapped to eq. (7)",
-                      "b": b, "cf": cf, "friction_map_worst_error_Nm": worst, "friction_map_v_max": v_max})
+                      "b": b, "cf": cf, "friction_map_worst_error_Nm": worst, "friction_map_v_max": v_max},
+                     path=path)

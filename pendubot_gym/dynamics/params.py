@@ -33,7 +33,12 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PendubotParams", "PRESETS", "resolve_params"]
+__all__ = ["PendubotParams", "PRESETS", "resolve_params", "plant_problem", "MIN_MASS_MATRIX_CONDITION"]
+
+#: Smallest ``det M / (M11 M22)`` accepted (at ``qu = 0`` and, with rotors, at ``cos qu = +-1``):
+#: below, the mass matrix is so nearly singular that the kernel's ``det M``, a sum of terms of
+#: the size of ``M11 M22``, loses most of its digits to rounding.
+MIN_MASS_MATRIX_CONDITION = 1e-9
 
 
 @dataclass(frozen=True)
@@ -229,3 +234,42 @@ def resolve_params(params: str | Mapping[str, Any] | PendubotParams | None) -> P
             return base.replace(**mapping)
         return PendubotParams.from_mapping(mapping)
     raise ValueError(f"params must be a preset name, a mapping or PendubotParams, got {type(params).__name__}")
+
+
+def plant_problem(params: PendubotParams) -> str | None:
+    """Why ``params`` is no plant the kernel integrates accurately, or ``None``: ``th1..th5``
+    finite and > 0, ``th1 th2`` and ``th4 + th5`` finite, ``1 - th3^2 / (th1 th2)`` at least
+    :data:`MIN_MASS_MATRIX_CONDITION`, and with rotors ``det M / (M11 M22)`` too at
+    ``cos qu = +-1`` (its smallest values: the ratio is quasi-concave in ``cos qu``).
+
+    With rotors ``det M`` is computed without cancellation: the elbow rotor adds ``Ir2 v v^T``
+    (``v = (1, -gr2)``) to the matrix ``A`` of the links and the shoulder rotor, so
+    ``det M = det A + Ir2 (gr2, 1) A (gr2, 1)^T`` with ``det A = (th1 + gr1^2 Ir1) th2 - th3^2 cos^2 qu``.
+    """
+    try:
+        theta = [float(v) for v in params.theta]
+    except OverflowError:  # float ** 2 beyond the range
+        theta = [math.inf] * 5
+    th1, th2, th3, th4, th5 = theta
+    ok = (all(math.isfinite(v) and v > 0 for v in theta) and 0.0 < th1 * th2 < math.inf
+          and math.isfinite(th4 + th5))
+    ok = ok and 1.0 - th3 * th3 / (th1 * th2) >= MIN_MASS_MATRIX_CONDITION
+    if not ok:
+        return (f"the lumped parameters th1..th5 = {theta} are not a usable plant (each must be finite and > 0, "
+                f"th1 th2 and th4 + th5 finite, 1 - th3^2 / (th1 th2) >= {MIN_MASS_MATRIX_CONDITION:g})")
+    if params.Ir1 == 0.0 and params.Ir2 == 0.0:
+        return None
+    shoulder, ir2, gr2 = params.gr1 * params.gr1 * params.Ir1, params.Ir2, params.gr2
+    worst = math.inf
+    for c in (-1.0, 1.0):
+        a11, a12, a22 = th1 + th2 + 2.0 * th3 * c + shoulder, th2 + th3 * c, th2
+        det = (th1 * th2 - th3 * th3 * c * c) + shoulder * th2 + ir2 * (gr2 * gr2 * a11 + 2.0 * gr2 * a12 + a22)
+        m11, m22 = a11 + ir2, a22 + gr2 * gr2 * ir2
+        scale = m11 * m22
+        ratio = det / scale if 0.0 < scale < math.inf and math.isfinite(det) else 0.0
+        worst = min(worst, ratio)
+    if not worst >= MIN_MASS_MATRIX_CONDITION:
+        return (f"the rotors (Ir1 = {params.Ir1!r}, gr1 = {params.gr1!r}, Ir2 = {params.Ir2!r}, gr2 = {params.gr2!r}) "
+                f"make the mass matrix nearly singular: det M / (M11 M22) = {worst:.3g} < "
+                f"{MIN_MASS_MATRIX_CONDITION:g}; the rotors' reflected inertias must not dwarf the links'")
+    return None

@@ -429,7 +429,7 @@ def validate_compensation(spec: Any, elbow_friction: np.ndarray) -> tuple[np.nda
     if spec is True or isinstance(spec, np.bool_):
         pass
     elif isinstance(spec, Mapping):
-        unknown = sorted(set(spec) - {"friction", "bound"})
+        unknown = checks.unknown_keys(spec, ("friction", "bound"))
         if unknown:
             raise ValueError(f"unknown elbow_compensation key(s) {unknown}; known: ['bound', 'friction']")
         if isinstance(spec.get("friction"), str):

@@ -43,9 +43,10 @@ import numpy as np
 from pendubot_gym.dynamics import checks, kernel
 from pendubot_gym.dynamics.friction import JOINTS, PAPER_LIKE, resolve_friction, validate_coefficients
 from pendubot_gym.dynamics.model_file import ModelFile, load_model
-from pendubot_gym.dynamics.params import PendubotParams, resolve_params
+from pendubot_gym.dynamics.params import PendubotParams, plant_problem, resolve_params
 from pendubot_gym.envs.randomize import Randomization
 from pendubot_gym.envs.realism import MAX_DELAY, MAX_TORQUE, DerivativeFilter, validate_compensation, validate_pulses
+from pendubot_gym.envs.registry import IdDefault
 from pendubot_gym.envs.task import DEFAULT_FALL_LIMITS, DEFAULT_UPRIGHT_REGION, REWARD_KEYS, TASKS, reward_vector
 
 __all__ = [
@@ -137,13 +138,19 @@ class PlantSettings:
                 f"sim_dt ({sim_dt} s) must be at least control_dt / {kernel.MAX_SUBSTEPS} "
                 f"({control_dt / kernel.MAX_SUBSTEPS} s): at most kernel.MAX_SUBSTEPS RK4 substeps per control step"
             )
+        given = {name: value for name, value in (("params", params), ("friction", friction))
+                 if value is not None and not isinstance(value, IdDefault)}
+        params, friction = (v.value if isinstance(v, IdDefault) else v for v in (params, friction))
         loaded = None
         if model is not None:
-            # a model file (pendubot_gym.dynamics.model_file) sets the plant: params, friction, delay
-            if params is not None or friction is not None:
-                raise ValueError("model sets params and friction: pass either model or params/friction")
+            # a model file (pendubot_gym.dynamics.model_file) sets the plant: params, friction, delay;
+            # it replaces a registered id's plant (IdDefault), not one the call passes
+            if given:
+                raise ValueError(f"model sets params and friction: pass either model or {' and '.join(given)}, "
+                                 "not both")
             if not isinstance(model, (str, os.PathLike)):
-                raise ValueError(f"model must be the path of a model file, got {model!r}")
+                raise ValueError(f"model must be the path of a model file or a shipped model's name, got "
+                                 f"{type(model).__name__}: {model!r}")
             loaded = load_model(model)
             params, friction = loaded.params, loaded.env_kwargs()["friction"]
         max_velocity = _positive("max_velocity", max_velocity)
@@ -338,12 +345,14 @@ class ActuatorSettings:
                     f"torque_response must be in (0, 2) (fraction of the torque error closed per control step), "
                     f"got {torque_response!r}"
                 )
+        name = "actuation_delay"
         if actuation_delay is None and plant.model is not None:
             actuation_delay = plant.model.actuation_delay
+            name = f"actuation_delay of {plant.model.source} (pass actuation_delay to override it)"
         actuation_delay = 0.0 if actuation_delay is None else checks.real("actuation_delay", actuation_delay)
         control_dt = plant.control_dt
         if not 0.0 <= actuation_delay <= MAX_DELAY * control_dt:
-            raise ValueError(f"actuation_delay must be in [0, {MAX_DELAY} control steps = "
+            raise ValueError(f"{name} must be in [0, {MAX_DELAY} control steps = "
                              f"{MAX_DELAY * control_dt:g}] s, got {actuation_delay!r}")
         torque_limit = _positive("torque_limit", torque_limit)
         if torque_limit > MAX_TORQUE:
@@ -520,11 +529,21 @@ class EnvConfig:
                 f"(at most kernel.MAX_SUBSTEPS = {kernel.MAX_SUBSTEPS} substeps)")
         if self.randomization is None:
             plants, what = [(plant.params, plant.friction)], "friction and params"
+            if plant.model is not None:
+                what = f"the friction and params of {plant.model.source}"
         else:
-            plants = self.randomization.check(plant.params, plant.friction)
             what = "randomize (at the ends of its ranges)"
+            try:
+                plants = self.randomization.check(plant.params, plant.friction)
+            except ValueError as exc:
+                if plant.model is None:
+                    raise
+                raise ValueError(f"{exc} (on the plant of {plant.model.source})") from None
+            if plant.model is not None:
+                what += f" on the plant of {plant.model.source}"
         for params, friction in plants:
-            p = _model(params, friction, "params" if self.randomization is None else "randomize.params")
+            p = _model(params, friction, ("randomize.params" if self.randomization is not None else "params")
+                       + ("" if plant.model is None else f" on the plant of {plant.model.source}"))
             try:
                 kernel.substeps_for(p, plant.control_dt, plant.sim_dt, limit=kernel.MAX_SUBSTEPS)
             except ValueError as exc:
@@ -594,28 +613,13 @@ class EnvConfig:
         return np.clip(np.asarray(friction).reshape(12) / FRICTION_OBS_SCALE, 0.0, FRICTION_OBS_HIGH)
 
 
-#: Smallest ``det M(qu = 0) / (th1 th2) = 1 - th3^2 / (th1 th2)`` accepted: below, the mass matrix is
-#: so nearly singular that ``th1 th2 - th3^2`` loses most of its digits to rounding.
-MIN_MASS_MATRIX_CONDITION = 1e-9
-
-
 def _model(params: PendubotParams, friction: np.ndarray, name: str) -> np.ndarray:
-    """The kernel's model vector of a plant, checked: ``th1..th5`` finite and > 0, the mass matrix
-    well enough conditioned (:data:`MIN_MASS_MATRIX_CONDITION`) and the height's normaliser finite."""
-    try:
-        theta = params.theta
-    except OverflowError:  # float ** 2 beyond the range
-        theta = np.full(5, np.inf)
-    with np.errstate(all="ignore"):
-        ratio = 1.0 - theta[2] * theta[2] / (theta[0] * theta[1])
-        ok = (np.all(np.isfinite(theta)) and np.all(theta > 0) and math.isfinite(theta[0] * theta[1])
-              and math.isfinite(theta[3] + theta[4]) and ratio >= MIN_MASS_MATRIX_CONDITION)
-    if not ok:
-        raise ValueError(
-            f"{name}: the lumped parameters th1..th5 = {theta.tolist()} are not a usable plant (each must be finite "
-            f"and > 0, th1 th2 and th4 + th5 finite, 1 - th3^2 / (th1 th2) >= {MIN_MASS_MATRIX_CONDITION:g})"
-        )
-    return kernel.model_vector(theta, friction, params.rotor)  # rotors only add a PSD part to M
+    """The kernel's model vector of a plant, checked (:func:`pendubot_gym.dynamics.params.plant_problem`:
+    ``th1..th5`` finite and > 0, the mass matrix, rotors included, well enough conditioned)."""
+    problem = plant_problem(params)
+    if problem:
+        raise ValueError(f"{name}: {problem}")
+    return kernel.model_vector(params.theta, friction, params.rotor)
 
 
 def _check_reward_bound(weights: np.ndarray, max_velocity: float) -> None:

@@ -249,6 +249,32 @@ def test_evaluate_refuses_bad_models_and_input(capsys, tmp_path, broken_models):
         assert_one_line(*run_main(evaluate, argv, capsys), needle)
 
 
+def test_evaluate_and_train_refuse_bad_model_files_and_episode_lengths_in_one_line(capsys, tmp_path):
+    """A model file in --env-kwargs that is a folder, empty, binary or whose contents are wrong,
+    and an episode length Gymnasium would read as none: one line naming it, exit code 2."""
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(b"\x00\xff\xfe")
+    slow = tmp_path / "delay.yaml"
+    slow.write_text("params: dfki_c1\nfriction: none\nactuation_delay: 100\n")
+    cases = [
+        ({"model": str(tmp_path)}, f"model file {tmp_path} is a directory"),
+        ({"model": ""}, "model file path is empty"),
+        ({"model": str(binary)}, f"model file {binary} is not UTF-8 text"),
+        ({"model": str(slow)}, f"actuation_delay of model file {slow}"),
+        ({"max_episode_steps": -1}, "max_episode_steps must be an integer >= 1"),
+        ({"max_episode_steps": 0}, "max_episode_steps must be an integer >= 1"),
+        ({"max_episode_steps": True}, "max_episode_steps must be an integer >= 1"),
+        ({"elbow_compensation": {1: 0, "a": 0}}, "unknown elbow_compensation key(s)"),
+    ]
+    for kwargs, needle in cases:
+        text = json.dumps(kwargs).replace('"1"', "1")  # YAML: the key 1 an integer
+        assert_one_line(*run_main(SCRIPTS["evaluate"].main, ["reference", "--env", SWING_UP, "--episodes", "1",
+                                                              "--env-kwargs", text], capsys), "--env-kwargs", needle)
+        assert_one_line(*run_main(SCRIPTS["train"].main, ["--algo", "ppo", "--env", SWING_UP, "--env-kwargs", text,
+                                                           "--out", str(tmp_path / "run")], capsys), needle)
+    assert not (tmp_path / "run" / "model.zip").exists()
+
+
 def test_rollout_and_reproduce_refuse_bad_input(capsys, tmp_path, broken_models):
     rollout, reproduce = SCRIPTS["rollout"].main, SCRIPTS["reproduce_paper"].main
     assert_one_line(*run_main(rollout, ["--seconds", "-1"], capsys), "--seconds: must be > 0, got -1")

@@ -3,6 +3,8 @@ or reset with a ValueError naming its field, and nothing non-finite reaches a us
 
 from __future__ import annotations
 
+import re
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -496,3 +498,63 @@ def test_booleans_inside_lists_of_numbers_are_refused_too():
     with _raises("actions"):
         venv.step([[True], [0.5]])
     venv.step([[1], [0.5]])  # a list of real numbers is fine
+
+
+BOOLEAN_COEFFICIENTS = [True, 0, 0, 0.1, 10, 0]
+
+
+def test_a_boolean_anywhere_in_a_friction_list_is_refused_naming_the_field(tmp_path):
+    """Not only all-boolean lists: numpy reads ``[True, 0, ...]`` as ``[1.0, 0.0, ...]``."""
+    with _raises("friction.actuated must be numbers g1..g6, not booleans"):
+        PendubotEnv(friction={"actuated": BOOLEAN_COEFFICIENTS})
+    with _raises("friction.unactuated"):
+        gym.make_vec(S, num_envs=2, friction={"unactuated": (0.0, 0.0, 0.0, 0.1, 10.0, np.True_)})
+    with _raises("elbow_compensation.friction"):
+        PendubotEnv(elbow_compensation={"friction": BOOLEAN_COEFFICIENTS})
+    env = PendubotEnv()
+    with _raises("options['friction'].actuated"):
+        env.reset(seed=0, options={"friction": {"actuated": BOOLEAN_COEFFICIENTS}})
+    with _raises("options['friction']"):
+        env.reset(seed=0, options={"friction": [BOOLEAN_COEFFICIENTS, [0] * 6]})
+    path = tmp_path / "rig.yaml"
+    path.write_text("params: eom2015\nfriction: {actuated: [true, 0, 0, 0.1, 10, 0]}\n")
+    with _raises(f"model file {path}: friction.actuated"):
+        PendubotEnv(model=str(path))
+    PendubotEnv(friction={"actuated": [1, 0, 0, 0.1, 10, 0]})  # integers are numbers
+
+
+@pytest.mark.parametrize("rotor", [{"Ir2": 1e300}, {"Ir2": 1e20}, {"Ir2": 1e9}, {"Ir2": 1e10, "gr2": 1e3}])
+def test_rotors_that_make_the_mass_matrix_singular_are_refused(rotor):
+    """The elbow rotor adds ``Ir2 (1, -gr2)(1, -gr2)^T``: huge, it leaves ``det M`` to rounding and
+    every episode diverges."""
+    name = next(iter(rotor))
+    for build in (lambda: PendubotEnv(params={"preset": "eom2015", **rotor}),
+                  lambda: PendubotEnv().reset(seed=0, options={"params": {"preset": "eom2015", **rotor}})):
+        with pytest.raises(ValueError, match=rf"params.*the rotors \(.*{name} = .*nearly singular"):
+            build()
+
+
+def test_the_rotor_check_computes_the_mass_matrix_determinant_and_passes_plausible_rotors():
+    """mass_matrix_condition's cancellation-free ``det M`` is numpy's where both are accurate; a
+    steeply geared elbow rotor (``M22`` dominant, ``det M`` accurate) and the C.1 rig's pass."""
+    from pendubot_gym.dynamics.params import PRESETS, mass_matrix_condition, plant_problem
+
+    plant = PRESETS["eom2015"].replace(Ir1=1e-3, gr1=3.0, Ir2=2e-3, gr2=5.0)
+    th, r = plant.theta, plant.rotor
+    ratios = []
+    for c in (-1.0, 1.0):
+        m = np.array([[th[0] + th[1] + 2 * th[2] * c + r[0], th[1] + th[2] * c + r[1]],
+                      [th[1] + th[2] * c + r[1], th[1] + r[2]]])
+        ratios.append(np.linalg.det(m) / (m[0, 0] * m[1, 1]))
+    assert mass_matrix_condition(plant) == pytest.approx(min(ratios), rel=1e-12)
+    for plant in (PRESETS["dfki_c1_hw"], PRESETS["eom2015"].replace(Ir1=10.0, gr1=100.0),
+                  PRESETS["eom2015"].replace(Ir2=1e-2, gr2=1e12)):
+        assert plant_problem(plant) is None
+        PendubotEnv(params=plant).reset(seed=0)
+
+
+def test_elbow_compensation_keys_of_any_type_are_named():
+    with pytest.raises(ValueError, match=re.escape("unknown elbow_compensation key(s) ['a', 1]")):
+        PendubotEnv(elbow_compensation={1: 0, "a": 0})
+    with pytest.raises(ValueError, match=re.escape("unknown elbow_compensation key(s) [(1, 2)]")):
+        PendubotEnv(elbow_compensation={(1, 2): 0})

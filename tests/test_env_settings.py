@@ -14,6 +14,8 @@ import pytest
 
 import pendubot_gym  # noqa: F401  (registers the ids)
 from pendubot_gym import PendubotEnv, PendubotVectorEnv
+from pendubot_gym.dynamics.friction import resolve_friction
+from pendubot_gym.dynamics.params import resolve_params
 from pendubot_gym.envs.registry import ENV_IDS
 from pendubot_gym.envs.settings import (
     ARGUMENTS,
@@ -194,3 +196,31 @@ def test_a_diverged_step_has_the_diverged_term_and_a_fall_the_fallen_term():
             break
     assert terminated and info["reward_fallen"] == -2.5 and info["reward_diverged"] == 0.0
     assert _added(info) == reward
+
+
+C1 = "pendubot_gym/PendubotC1SwingUpFriction-v0"
+
+
+def test_a_model_file_replaces_the_plant_of_an_id_and_refuses_only_a_plant_passed_with_it():
+    """The C.1 scenario registers its plant (params, friction); a model passed alone replaces
+    it, the id's other settings (torque limit, period, friction randomisation) stay."""
+    from pendubot_gym.dynamics.model_file import load_model
+
+    model = load_model("dfki_c1_identified")
+    for make in (lambda **kw: gym.make(C1, **kw), lambda **kw: gym.make_vec(C1, num_envs=2, **kw)):
+        config = make(model="dfki_c1_identified").unwrapped.config
+        assert config.params == model.params
+        np.testing.assert_array_equal(config.friction, model.friction)
+        assert config.actuation_delay == model.actuation_delay
+        assert (config.torque_limit, config.control_dt) == (6.0, 0.002) and config.randomization is not None
+        plain = make().unwrapped.config  # without a model: the id's plant
+        assert plain.params == resolve_params("dfki_c1")
+        np.testing.assert_array_equal(plain.friction, resolve_friction(ENV_IDS[C1]["friction"]))
+        own = make(params="eom2015").unwrapped.config  # an argument of the call replaces the id's
+        assert own.params == resolve_params("eom2015")
+        np.testing.assert_array_equal(own.friction, plain.friction)
+        for passed in ({"params": "dfki_c1"}, {"friction": "none"}, {"params": "eom2015", "friction": "none"}):
+            with pytest.raises(ValueError, match=f"pass either model or {' and '.join(passed)}, not both"):
+                make(model="dfki_c1_identified", **passed)
+    with pytest.raises(ValueError, match="pass either model or params"):
+        PendubotEnv(**ENV_IDS[C1], model="dfki_c1_identified")  # the id's table passed by hand is the call's

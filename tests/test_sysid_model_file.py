@@ -135,3 +135,106 @@ def test_env_from_a_model_file_runs_the_reference_and_a_learner(path):
         action, _ = learner.predict(obs)
         obs, *_ = env.step(action)
         assert np.isfinite(obs).all()
+
+
+# -- reading: YAML 1.2 exponent floats, the file named in every error, bounded work --------------
+
+VALID = "format: pendubot_gym.model/1\nparams: {preset: dfki_c1, Ir1: 6e-5, gr1: 6, Ir2: 1E-4, gr2: 6}\n"
+
+
+def test_an_exponent_without_a_dot_is_a_float_as_in_yaml_1_2(tmp_path):
+    """PyYAML (YAML 1.1) reads ``6e-5`` as a string; a model file reads it as the number."""
+    path = tmp_path / "rig.yaml"
+    path.write_text(VALID + "friction: {actuated: [0, 0, 0, 1.5e-1, 2E+1, 1e-3], unactuated: [0, 0, 0, 0, 0, -0e0]}\n"
+                    "actuation_delay: 4e-3\n")
+    m = load_model(path)
+    assert (m.params.Ir1, m.params.Ir2) == (6e-5, 1e-4)
+    assert m.friction[0].tolist() == [0, 0, 0, 0.15, 20.0, 1e-3] and m.actuation_delay == 4e-3
+    assert gym.make("pendubot_gym/PendubotSwingUp-v0", model=str(path)).unwrapped.config.params.Ir1 == 6e-5
+    path.write_text(VALID.replace("6e-5", "'6e-5'") + "friction: none\n")  # a quoted number stays a string
+    with pytest.raises(ValueError, match=r"params\.Ir1 must be a real number, got '6e-5'"):
+        load_model(path)
+
+
+@pytest.mark.parametrize(
+    ("content", "needle"),
+    [
+        (b"params: dfki_c1\nfriction: none\nactuation_delay: 100\n", "actuation_delay"),
+        (b"params: dfki_c1\nfriction: {actuated: [0, 0, 0, 1, 1e9, 0]}\n", "substeps"),
+        (b"params: dfki_c1\nfriction: none\nidentification: [1, 2]\n", "identification must be a mapping"),
+        (b"params: dfki_c1\nfriction: none\nname: [1]\n", "name"),
+        (b"params: dfki_c1\nfriction: none\ntorque_input: 3\n", "torque_input"),
+        (b"params: dfki_c1\nfriction: none\n1: x\nzz: y\n", "unknown key(s) ['zz', 1]"),
+        (b"params: {preset: dfki_c1, Ir2: 1e300}\nfriction: none\n", "rotors"),
+        (b"\x00\xff\xfe binary", "not UTF-8 text"),
+        (b"params: dfki_c1\nfriction: none\nnotes: !!timestamp nonsense\n", "not valid YAML"),
+        (b"params: dfki_c1\nfriction: none\nnotes: " + b"9" * 5000 + b"\n", "not valid YAML"),
+        (b"params: dfki_c1\nfriction: none\nnotes: " + b"[" * 20000 + b"]" * 20000 + b"\n", "model file"),
+    ],
+)
+def test_every_error_of_a_model_files_contents_names_the_file(tmp_path, content, needle):
+    path = tmp_path / "rig.yaml"
+    path.write_bytes(content)
+    with pytest.raises(ValueError) as err:
+        gym.make("pendubot_gym/PendubotSwingUp-v0", model=str(path))
+    assert str(path) in str(err.value) and needle in str(err.value), err.value
+
+
+def test_a_directory_an_empty_path_and_a_non_string_are_clear_errors(tmp_path):
+    with pytest.raises(ValueError, match=rf"model file {tmp_path} is a directory"):
+        load_model(tmp_path)
+    with pytest.raises(ValueError, match="model file path is empty"):
+        load_model("")
+    with pytest.raises(TypeError, match="got int: 5"):
+        load_model(5)
+    for model, needle in ((str(tmp_path), "is a directory"), ("", "path is empty"), (5, "got int: 5")):
+        with pytest.raises(ValueError, match=needle):
+            gym.make("pendubot_gym/PendubotSwingUp-v0", model=model)
+
+
+def test_a_model_file_is_read_within_bounds(tmp_path, monkeypatch):
+    """Too large a file is refused before parsing; too many values, and aliases, while parsing;
+    libyaml parses when PyYAML has it."""
+    import yaml
+
+    from pendubot_gym.dynamics import model_file
+
+    if yaml.__with_libyaml__:
+        assert issubclass(model_file._Loader, yaml.CSafeLoader)
+    path = tmp_path / "rig.yaml"
+    path.write_text("params: dfki_c1\nfriction: none\nnotes: '" + "a" * model_file.MAX_MODEL_BYTES + "'\n")
+    with monkeypatch.context() as patch:
+        patch.setattr(yaml, "load", lambda *a, **k: pytest.fail("parsed"))
+        with pytest.raises(ValueError, match=rf"{path} is larger than {model_file.MAX_MODEL_BYTES} bytes"):
+            load_model(path)
+    path.write_text("params: dfki_c1\nfriction: none\nidentification: {x: [" + "1," * model_file.MAX_MODEL_NODES
+                    + "1]}\n")
+    with pytest.raises(ValueError, match=rf"{path} holds more than {model_file.MAX_MODEL_NODES} YAML values"):
+        load_model(path)
+    path.write_text("params: dfki_c1\nfriction: none\nidentification:\n  a: &a [1, 2]\n  b: [*a, *a]\n")
+    with pytest.raises(ValueError, match="aliases"):
+        load_model(path)
+    path.write_text("params: dfki_c1\nfriction: none\nnotes: '" + "a" * (model_file.MAX_MODEL_BYTES - 100) + "'\n")
+    assert load_model(path).params == PRESETS["dfki_c1"]  # a long text is cheap and fine
+    assert load_model(IDENTIFIED_FILE).identification["recordings"]  # the shipped files are far below
+
+
+def test_a_realaigym_gear_ratio_of_zero_is_refused_not_read_as_one(tmp_path):
+    """DFKI's ``gr`` defaults to 1 only when absent, for a model to compare with and for
+    identify's ``--prior`` (both read RealAIGym's yml through model_from_dfki_yaml)."""
+    from pendubot_gym.sysid.workflow import load_prior
+
+    path = tmp_path / "model_parameters.yml"
+    base = "m1: 0.5\nm2: 0.6\nl1: 0.2\nl2: 0.3\nr1: 0.2\nr2: 0.25\nI1: 0.03\nI2: 0.05\ng: 9.81\nIr: 6e-5\n"
+    path.write_text(base + "gr: 0\n")
+    for load in (model_from_dfki_yaml, load_prior):
+        with pytest.raises(ValueError, match=rf"{path}.*gr1 \(gear ratio\) must be > 0"):
+            load(str(path))
+    path.write_text(base)
+    assert load_prior(str(path)).gr1 == 1.0 and load_prior(str(path)).Ir1 == 6e-5
+    path.write_text(base + "gr: six\n")
+    with pytest.raises(ValueError, match=rf"{path}: gr must be a number"):
+        model_from_dfki_yaml(path)
+    path.write_text(base + "gr: 6\ncf1: -0.1\n")
+    with pytest.raises(ValueError, match=rf"{path}: atan law: cf"):
+        model_from_dfki_yaml(path)

@@ -67,7 +67,7 @@ MAX_MODEL_BYTES = 1 << 20
 #: Most YAML nodes (scalars, lists, mappings) read from one file: building each costs Python time
 #: (about 10 us under load), so this bounds a load to a fraction of a second; a rig's model has a
 #: few hundred.
-MAX_MODEL_NODES = 20_000
+MAX_MODEL_NODES = 10_000
 
 #: A float with an exponent and no dot (``6e-5``, ``1E+3``): YAML 1.2 reads it as a number, YAML 1.1
 #: (PyYAML) as a string.

@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PendubotParams", "PRESETS", "resolve_params", "plant_problem", "MIN_MASS_MATRIX_CONDITION"]
+__all__ = ["PendubotParams", "PRESETS", "resolve_params", "plant_problem", "mass_matrix_condition",
+           "MIN_MASS_MATRIX_CONDITION"]
 
 #: Smallest ``det M / (M11 M22)`` accepted (at ``qu = 0`` and, with rotors, at ``cos qu = +-1``):
 #: below, the mass matrix is so nearly singular that the kernel's ``det M``, a sum of terms of
@@ -242,9 +243,6 @@ def plant_problem(params: PendubotParams) -> str | None:
     :data:`MIN_MASS_MATRIX_CONDITION`, and with rotors ``det M / (M11 M22)`` too at
     ``cos qu = +-1`` (its smallest values: the ratio is quasi-concave in ``cos qu``).
 
-    With rotors ``det M`` is computed without cancellation: the elbow rotor adds ``Ir2 v v^T``
-    (``v = (1, -gr2)``) to the matrix ``A`` of the links and the shoulder rotor, so
-    ``det M = det A + Ir2 (gr2, 1) A (gr2, 1)^T`` with ``det A = (th1 + gr1^2 Ir1) th2 - th3^2 cos^2 qu``.
     """
     try:
         theta = [float(v) for v in params.theta]
@@ -259,6 +257,23 @@ def plant_problem(params: PendubotParams) -> str | None:
                 f"th1 th2 and th4 + th5 finite, 1 - th3^2 / (th1 th2) >= {MIN_MASS_MATRIX_CONDITION:g})")
     if params.Ir1 == 0.0 and params.Ir2 == 0.0:
         return None
+    worst = mass_matrix_condition(params)
+    if not worst >= MIN_MASS_MATRIX_CONDITION:
+        return (f"the rotors (Ir1 = {params.Ir1!r}, gr1 = {params.gr1!r}, Ir2 = {params.Ir2!r}, gr2 = {params.gr2!r}) "
+                f"make the mass matrix nearly singular: det M / (M11 M22) = {worst:.3g} < "
+                f"{MIN_MASS_MATRIX_CONDITION:g}; the rotors' reflected inertias must not dwarf the links'")
+    return None
+
+
+def mass_matrix_condition(params: PendubotParams) -> float:
+    """The smaller ``det M / (M11 M22)`` (in ``[0, 1]``) of the mass matrix, rotors included, at
+    ``cos qu = +-1``; 0 when a term overflows.
+
+    ``det M`` is computed without cancellation: the elbow rotor adds ``Ir2 v v^T`` (``v = (1, -gr2)``)
+    to the matrix ``A`` of the links and the shoulder rotor, so ``det M = det A + Ir2 (gr2, 1) A (gr2, 1)^T``
+    with ``det A = (th1 + gr1^2 Ir1) th2 - th3^2 cos^2 qu``.
+    """
+    th1, th2, th3 = (float(v) for v in params.theta[:3])
     shoulder, ir2, gr2 = params.gr1 * params.gr1 * params.Ir1, params.Ir2, params.gr2
     worst = math.inf
     for c in (-1.0, 1.0):
@@ -266,10 +281,5 @@ def plant_problem(params: PendubotParams) -> str | None:
         det = (th1 * th2 - th3 * th3 * c * c) + shoulder * th2 + ir2 * (gr2 * gr2 * a11 + 2.0 * gr2 * a12 + a22)
         m11, m22 = a11 + ir2, a22 + gr2 * gr2 * ir2
         scale = m11 * m22
-        ratio = det / scale if 0.0 < scale < math.inf and math.isfinite(det) else 0.0
-        worst = min(worst, ratio)
-    if not worst >= MIN_MASS_MATRIX_CONDITION:
-        return (f"the rotors (Ir1 = {params.Ir1!r}, gr1 = {params.gr1!r}, Ir2 = {params.Ir2!r}, gr2 = {params.gr2!r}) "
-                f"make the mass matrix nearly singular: det M / (M11 M22) = {worst:.3g} < "
-                f"{MIN_MASS_MATRIX_CONDITION:g}; the rotors' reflected inertias must not dwarf the links'")
-    return None
+        worst = min(worst, det / scale if 0.0 < scale < math.inf and math.isfinite(det) else 0.0)
+    return worst

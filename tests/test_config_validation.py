@@ -11,6 +11,7 @@ import pytest
 
 import pendubot_gym  # noqa: F401  (registers the ids)
 from pendubot_gym import PendubotEnv
+from pendubot_gym.dynamics.params import PRESETS, mass_matrix_condition, plant_problem
 
 MAX_VELOCITY_LIMIT = float(np.finfo(np.float32).max)
 
@@ -537,8 +538,6 @@ def test_rotors_that_make_the_mass_matrix_singular_are_refused(rotor):
 def test_the_rotor_check_computes_the_mass_matrix_determinant_and_passes_plausible_rotors():
     """mass_matrix_condition's cancellation-free ``det M`` is numpy's where both are accurate; a
     steeply geared elbow rotor (``M22`` dominant, ``det M`` accurate) and the C.1 rig's pass."""
-    from pendubot_gym.dynamics.params import PRESETS, mass_matrix_condition, plant_problem
-
     plant = PRESETS["eom2015"].replace(Ir1=1e-3, gr1=3.0, Ir2=2e-3, gr2=5.0)
     th, r = plant.theta, plant.rotor
     ratios = []

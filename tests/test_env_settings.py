@@ -15,6 +15,7 @@ import pytest
 import pendubot_gym  # noqa: F401  (registers the ids)
 from pendubot_gym import PendubotEnv, PendubotVectorEnv
 from pendubot_gym.dynamics.friction import resolve_friction
+from pendubot_gym.dynamics.model_file import load_model
 from pendubot_gym.dynamics.params import resolve_params
 from pendubot_gym.envs.registry import ENV_IDS
 from pendubot_gym.envs.settings import (
@@ -204,8 +205,6 @@ C1 = "pendubot_gym/PendubotC1SwingUpFriction-v0"
 def test_a_model_file_replaces_the_plant_of_an_id_and_refuses_only_a_plant_passed_with_it():
     """The C.1 scenario registers its plant (params, friction); a model passed alone replaces
     it, the id's other settings (torque limit, period, friction randomisation) stay."""
-    from pendubot_gym.dynamics.model_file import load_model
-
     model = load_model("dfki_c1_identified")
     for make in (lambda **kw: gym.make(C1, **kw), lambda **kw: gym.make_vec(C1, num_envs=2, **kw)):
         config = make(model="dfki_c1_identified").unwrapped.config

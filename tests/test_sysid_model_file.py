@@ -7,10 +7,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 
 import pendubot_gym  # noqa: F401
 from agents import ReferencePolicy
 from pendubot_gym import data
+from pendubot_gym.dynamics import model_file
 from pendubot_gym.dynamics.friction import (
     atan_law_coefficients,
     atan_law_torque,
@@ -19,6 +21,7 @@ from pendubot_gym.dynamics.friction import (
 )
 from pendubot_gym.dynamics.model_file import ModelFile, load_model, model_from_dfki_yaml, save_model
 from pendubot_gym.dynamics.params import PRESETS
+from pendubot_gym.sysid.workflow import load_prior
 
 ROOT = Path(__file__).resolve().parents[1]
 DFKI_FILE = data.model_file("dfki_c1_model_1.0")
@@ -195,10 +198,6 @@ def test_a_directory_an_empty_path_and_a_non_string_are_clear_errors(tmp_path):
 def test_a_model_file_is_read_within_bounds(tmp_path, monkeypatch):
     """Too large a file is refused before parsing; too many values, and aliases, while parsing;
     libyaml parses when PyYAML has it."""
-    import yaml
-
-    from pendubot_gym.dynamics import model_file
-
     if yaml.__with_libyaml__:
         assert issubclass(model_file._Loader, yaml.CSafeLoader)
     path = tmp_path / "rig.yaml"
@@ -222,8 +221,6 @@ def test_a_model_file_is_read_within_bounds(tmp_path, monkeypatch):
 def test_a_realaigym_gear_ratio_of_zero_is_refused_not_read_as_one(tmp_path):
     """DFKI's ``gr`` defaults to 1 only when absent, for a model to compare with and for
     identify's ``--prior`` (both read RealAIGym's yml through model_from_dfki_yaml)."""
-    from pendubot_gym.sysid.workflow import load_prior
-
     path = tmp_path / "model_parameters.yml"
     base = "m1: 0.5\nm2: 0.6\nl1: 0.2\nl2: 0.3\nr1: 0.2\nr2: 0.25\nI1: 0.03\nI2: 0.05\ng: 9.81\nIr: 6e-5\n"
     path.write_text(base + "gr: 0\n")

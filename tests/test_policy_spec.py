@@ -15,6 +15,10 @@ import pendubot_gym  # noqa: F401
 from agents.extended import ExtendedReferencePolicy
 from agents.reference import ReferencePolicy
 from pendubot_gym.benchmarks.comparison import PLANTS, policy_tasks
+from pendubot_gym.cli import common as pcli
+from pendubot_gym.cli import compare as compare_cli
+from pendubot_gym.cli.args import compare as compare_args
+from pendubot_gym.cli.args import evaluate as evaluate_args
 from pendubot_gym.policies import search
 from pendubot_gym.policies.controller_folder import FallbackPolicy
 from pendubot_gym.policies.grammar import FORMS, PolicySpec, parse_spec
@@ -53,6 +57,16 @@ PARSED = {
     "hybrid:models/x:best@dfki_c1": PolicySpec("hybrid", design="dfki_c1", folder="models/x", file="best_model.zip"),
     "extended-hybrid:models/x": PolicySpec("extended-hybrid", folder="models/x"),
     "extended-hybrid:/a/b/m.zip@dfki_c1": PolicySpec("extended-hybrid", design="dfki_c1", folder="/a/b", file="m.zip"),
+    # a folder may hold '@': after a hybrid's last '@' the design, unless it is the rest of the path
+    "hybrid:/runs/a@2": PolicySpec("hybrid", design="2", folder="/runs/a"),
+    "hybrid:/runs/a@2/": PolicySpec("hybrid", folder="/runs/a@2"),
+    "hybrid:/runs/a@2/model.zip": PolicySpec("hybrid", folder="/runs/a@2", file="model.zip"),
+    "hybrid:/runs/a@2:best": PolicySpec("hybrid", folder="/runs/a@2", file="best_model.zip"),
+    "hybrid:/runs/a@2/m.zip@dfki_c1": PolicySpec("hybrid", design="dfki_c1", folder="/runs/a@2", file="m.zip"),
+    "extended-hybrid:/runs/a@2:best@dfki_c1": PolicySpec("extended-hybrid", design="dfki_c1", folder="/runs/a@2",
+                                                         file="best_model.zip"),
+    "hybrid:/runs/x@y.zip": PolicySpec("hybrid", folder="/runs", file="x@y.zip"),
+    "runs/a@2/": PolicySpec("folder", folder="runs/a@2"),
 }
 
 
@@ -88,6 +102,22 @@ def test_a_bad_spec_is_one_line_naming_the_valid_forms(text, why):
     for form in ("reference[:paper|:lqr|:plain|:extended][@<design>]", "<folder>[:best]", "hybrid:<folder>",
                  "extended-hybrid:<folder>"):
         assert form in msg
+
+
+def test_a_hybrid_folder_whose_name_holds_an_at_is_written_back_with_a_slash():
+    spec = PolicySpec("hybrid", folder="/runs/a@2")
+    assert str(spec) == "hybrid:/runs/a@2/" and parse_spec(str(spec)) == spec
+    assert str(PolicySpec("hybrid", folder="/runs/a@2", design="dfki_c1")) == "hybrid:/runs/a@2@dfki_c1"
+    assert parse_spec("hybrid:/runs/a@2@dfki_c1") == PolicySpec("hybrid", design="dfki_c1", folder="/runs/a@2")
+
+
+def test_a_hybrid_folder_with_an_at_is_found_and_written_without_the_slash_is_explained(tmp_path):
+    folder = _model_dir(tmp_path / "run@3")
+    found = locate(f"hybrid:{folder}/@dfki_c1")
+    assert (found.folder, found.design) == (str(folder.resolve()), "dfki_c1")
+    assert locate(f"hybrid:{folder}/model.zip").folder == str(folder.resolve())
+    with pytest.raises(FileNotFoundError, match=rf"the folder '{folder}' exists: .*hybrid:{folder}/\)"):
+        locate(f"hybrid:{folder}")
 
 
 def test_parsing_reads_no_file(tmp_path, monkeypatch):
@@ -255,3 +285,69 @@ def test_a_policy_object_is_returned_as_a_policy():
     policy = load_policy("reference", _env())
     assert load_policy(policy, None) is policy
     assert load_policy(parse_spec("reference:lqr"), _env()).use_observer is False
+
+
+# -- one grammar for every command ------------------------------------------------------------------
+
+#: Specs every command that takes a policy must treat alike: on each plant, accepted by all
+#: (``None``) or refused by all with the reason given. ``<AT>`` is a copy of a model folder whose
+#: name holds an ``@``.
+ACROSS_COMMANDS = {
+    "reference@dfki_c1": (None, None),
+    "reference:lqr@discrete": ("reference design 'discrete' does not suit this plant", None),
+    f"hybrid:models/{SWING}@dfki_c1": (None, None),
+    "hybrid:<AT>/@dfki_c1": (None, None),
+    "hybrid:<AT>/model.zip@dfki_c1": (None, None),
+    "reference@nosuch": ("unknown reference design 'nosuch'",) * 2,
+    f"hybrid:models/{SWING}@nosuch": ("unknown reference design 'nosuch'",) * 2,
+    "hybrid:models/nowhere@dfki_c1": ("'models/nowhere'",) * 2,
+    "reference:nope": ("unknown reference variant 'nope'",) * 2,
+}
+#: The commands of each plant: (command, compare's arguments or evaluate's env id).
+COMMANDS = (
+    [("compare --plant dfki_c1", ["--plant", "dfki_c1"]),
+     ("compare --protocol realaigym-v2", ["--protocol", "realaigym-v2"]),
+     ("evaluate", "pendubot_gym/PendubotC1SwingUpFriction-v0")],
+    [("compare", []), ("evaluate", "pendubot_gym/PendubotSwingUp-v0")],
+)
+
+
+def _answer(check) -> str | None:
+    """None when ``check()`` accepts, else its one-line usage error."""
+    try:
+        check()
+    except pcli.UsageError as exc:
+        message = str(exc)
+        assert "\n" not in message
+        return message
+    return None
+
+
+@pytest.mark.parametrize("spec", ACROSS_COMMANDS)
+def test_compare_evaluate_and_the_realaigym_protocol_accept_or_refuse_a_spec_alike(spec, tmp_path, monkeypatch):
+    """Each command's checks and its policies built once, as before its episodes: ``compare``
+    (the project's protocol), ``compare --protocol realaigym-v2`` and ``evaluate``, on the C.1
+    plant and on the paper's."""
+    monkeypatch.chdir(ROOT)
+    at = tmp_path / "run@2"
+    at.mkdir()
+    for name in ("model.zip", "vecnormalize.pkl", "record.json"):
+        (at / name).write_bytes((MODELS / SWING / name).read_bytes())
+    text = spec.replace("<AT>", str(at))
+
+    def compare(arguments):
+        args = compare_args.parse([*arguments, "--policies", text, "--out", str(tmp_path / "out"), "--no-progress"])
+        compare_cli.validate(args)
+
+    def evaluate(env_id):
+        args = evaluate_args.parse([text, "--env", env_id])
+        with pcli.user_errors(FileNotFoundError, ValueError, prefix=f"policy {text!r}: "):
+            load_policy(args.policy, gym.make(args.env))
+
+    for commands, why in zip(COMMANDS, ACROSS_COMMANDS[spec], strict=True):
+        for command, how in commands:
+            answer = _answer(lambda how=how: evaluate(how) if isinstance(how, str) else compare(how))
+            if why is None:
+                assert answer is None, f"{command} refused {text}: {answer}"
+            else:
+                assert answer is not None and why in answer and text in answer, f"{command}: {answer}"

@@ -21,6 +21,11 @@ Every ``reference`` variant, ``hybrid:`` and ``extended-hybrid:`` takes ``@<desi
 from the reference configuration. The folder of ``hybrid:`` and ``extended-hybrid:`` may carry
 ``:best`` or name a zip as above. A folder is found on the search path of
 :mod:`pendubot_gym.policies.search` when loaded; parsing reads no file.
+
+A folder's path may hold ``@``: in a hybrid, the text after the last ``@`` is the design only when
+it cannot be the rest of the path, so ``hybrid:/runs/a@2/model.zip``, ``hybrid:/runs/a@2:best`` and
+``hybrid:/runs/a@2/`` name the folder ``/runs/a@2``, while ``hybrid:/runs/a@2`` is the folder
+``/runs/a`` with the design ``2`` (:meth:`PolicySpec.__str__` writes such a folder with the ``/``).
 """
 
 from __future__ import annotations
@@ -86,6 +91,8 @@ class PolicySpec:
             else:
                 text = folder
             if self.kind in _HYBRIDS:
+                if self.design is None and self.file is None and "@" in text and _is_design(text.rsplit("@", 1)[1]):
+                    text += "/"  # else its end would read as a design
                 text = f"{self.kind}:{text}"
         return text if self.design is None else f"{text}@{self.design}"
 
@@ -106,6 +113,12 @@ def _split_design(text: str, body: str) -> tuple[str, str | None]:
     return body, design
 
 
+def _is_design(tail: str) -> bool:
+    """Whether the text after a hybrid's last ``@`` is a design, not the rest of the folder's path
+    (a ``/``, or ``:best`` or ``<file>.zip`` at its end)."""
+    return not ("/" in tail or "\\" in tail or tail.endswith((":best", ".zip")))
+
+
 def _folder(text: str, body: str) -> tuple[str, str | None]:
     """``(folder, file)`` of a folder part: ``:best`` and a trailing ``<file>.zip`` split off."""
     file = None
@@ -116,7 +129,7 @@ def _folder(text: str, body: str) -> tuple[str, str | None]:
         body, file = str(path.parent), path.name
     if not body:
         raise _bad(text, "name a folder")
-    return body, file
+    return body.rstrip("/") or body, file  # "runs/a/" is the folder "runs/a"
 
 
 def parse_spec(text: str) -> PolicySpec:
@@ -137,7 +150,9 @@ def parse_spec(text: str) -> PolicySpec:
         return PolicySpec("reference", variant=variant, design=design)
     match = _PREFIX.fullmatch(text)
     if match and match.group(1) in _HYBRIDS:
-        body, design = _split_design(text, match.group(2))
+        body = match.group(2)
+        body, design = (_split_design(text, body) if "@" in body and _is_design(body.rsplit("@", 1)[1])
+                        else (body, None))
         folder, file = _folder(text, body)
         return PolicySpec(match.group(1), design=design, folder=folder, file=file)
     if match and match.group(2) != "best":

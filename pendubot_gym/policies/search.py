@@ -119,7 +119,14 @@ def locate(spec: str | PolicySpec) -> PolicySpec:
         path = find_folder(spec.folder, (DEFAULT_FILE, CONTROLLER_FILE), label, "SB3 model")
         kind = "controller" if (path / CONTROLLER_FILE).is_file() else "sb3"
         return replace(spec, kind=kind, folder=str(path))
-    path = find_folder(spec.folder, (spec.file or DEFAULT_FILE,), label, "SB3 model")
+    try:
+        path = find_folder(spec.folder, (spec.file or DEFAULT_FILE,), label, "SB3 model")
+    except FileNotFoundError as exc:
+        whole = f"{spec.folder}@{spec.design}"
+        if spec.design is not None and any(p.is_dir() for p in candidates(whole)):
+            raise FileNotFoundError(f"{exc}; the folder {whole!r} exists: a folder whose name ends in "
+                                    f"'@{spec.design}' is written with a '/' after it ({spec.kind}:{whole}/)") from None
+        raise
     return replace(spec, kind="sb3" if spec.kind == "folder" else spec.kind, folder=str(path))
 
 

@@ -223,3 +223,4 @@ def test_a_model_file_replaces_the_plant_of_an_id_and_refuses_only_a_plant_passe
                 make(model="dfki_c1_identified", **passed)
     with pytest.raises(ValueError, match="pass either model or params"):
         PendubotEnv(**ENV_IDS[C1], model="dfki_c1_identified")  # the id's table passed by hand is the call's
+    assert json.loads(gym.spec(C1).to_json())["kwargs"]["params"] == "dfki_c1"  # the spec stays plain data

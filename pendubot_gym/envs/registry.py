@@ -3,31 +3,44 @@
 Registration names the entry points as strings, so registering imports neither the kernel nor
 the env: ``import pendubot_gym`` stays as cheap as ``import gymnasium``.
 
-An id's plant (``params``, ``friction``) is registered as :class:`IdDefault` values: a call's own
-``params`` or ``friction`` replaces one as any argument does, and a call's ``model`` replaces both
+An id's plant (``params``, ``friction``) is registered marked as :class:`IdDefault` (a ``str``
+or ``dict`` still, so the spec stays plain data): a call's own ``params`` or ``friction``
+replaces one as any argument does, and a call's ``model`` replaces both
 (``gym.make("pendubot_gym/PendubotC1SwingUpFriction-v0", model="rig.yaml")``: the C.1 scenario on
 that rig). Only a call that passes ``model`` with ``params`` or ``friction`` is refused.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 
-__all__ = ["ENV_IDS", "PLANT_ARGUMENTS", "IdDefault", "register", "C1_FRICTION_LAW"]
+__all__ = ["ENV_IDS", "PLANT_ARGUMENTS", "IdDefault", "id_default", "register", "C1_FRICTION_LAW"]
 
 #: The arguments that describe the plant, which a model file sets.
 PLANT_ARGUMENTS = ("params", "friction")
 
 
-@dataclass(frozen=True)
 class IdDefault:
-    """A registered id's default for one of :data:`PLANT_ARGUMENTS`: in force unless the call
-    passes that argument, or a ``model`` (whose plant replaces the id's)."""
+    """The mark of a registered id's default for one of :data:`PLANT_ARGUMENTS`: in force unless
+    the call passes that argument, or a ``model`` (whose plant replaces the id's)."""
 
-    value: Any
+    __slots__ = ()
+
+
+class _DefaultText(IdDefault, str):
+    __slots__ = ()
+
+
+class _DefaultMapping(IdDefault, dict):
+    __slots__ = ()
+
+
+def id_default(value: str | dict[str, Any]) -> str | dict[str, Any]:
+    """``value`` (a preset name or a mapping) marked as an id's default (:class:`IdDefault`)."""
+    return _DefaultText(value) if isinstance(value, str) else _DefaultMapping(value)
+
 
 #: DFKI's identified friction of RealAIGym's pendubot C.1 rig, ``b v + cf atan(100 v)`` with
 #: ``b = 1e-3 N m s`` and ``cf = (0.16, 0.12) N m`` (shoulder, elbow).
@@ -70,7 +83,7 @@ def register() -> None:
                 entry_point="pendubot_gym.envs.env:PendubotEnv",
                 vector_entry_point="pendubot_gym.envs.vector_env:PendubotVectorEnv",
                 max_episode_steps=_MAX_EPISODE_STEPS.get(env_id, 1000),
-                kwargs={k: IdDefault(v) if k in PLANT_ARGUMENTS else v for k, v in kwargs.items()},
+                kwargs={k: id_default(v) if k in PLANT_ARGUMENTS else v for k, v in kwargs.items()},
             )
 
 

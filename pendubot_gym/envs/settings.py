@@ -140,7 +140,6 @@ class PlantSettings:
             )
         given = {name: value for name, value in (("params", params), ("friction", friction))
                  if value is not None and not isinstance(value, IdDefault)}
-        params, friction = (v.value if isinstance(v, IdDefault) else v for v in (params, friction))
         loaded = None
         if model is not None:
             # a model file (pendubot_gym.dynamics.model_file) sets the plant: params, friction, delay;

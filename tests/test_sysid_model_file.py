@@ -235,3 +235,12 @@ def test_a_realaigym_gear_ratio_of_zero_is_refused_not_read_as_one(tmp_path):
     path.write_text(base + "gr: 6\ncf1: -0.1\n")
     with pytest.raises(ValueError, match=rf"{path}: atan law: cf"):
         model_from_dfki_yaml(path)
+
+
+def test_explicitly_tagged_values_count_against_the_budget_too(tmp_path):
+    """The parser asks the resolver only about untagged values; the constructor counts the rest."""
+    path = tmp_path / "rig.yaml"
+    path.write_text("params: dfki_c1\nfriction: none\nidentification: {x: [" + "!!str a," * model_file.MAX_MODEL_NODES
+                    + "b]}\n")
+    with pytest.raises(ValueError, match=rf"{path} holds more than {model_file.MAX_MODEL_NODES} YAML values"):
+        load_model(path)

@@ -62,11 +62,12 @@ __all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_df
 FORMAT = "pendubot_gym.model/1"
 _KEYS = {"format", "name", "params", "friction", "actuation_delay", "torque_lag", "torque_input", "identification",
          "notes"}
-#: Largest model file read (bytes); a rig's model is a few kB.
-MAX_MODEL_BYTES = 1 << 20
-#: Most YAML nodes (scalars, lists, mappings) read from one file: building each costs Python time
-#: (about 10 us under load), so this bounds a load to a fraction of a second; a rig's model has a
-#: few hundred.
+#: Largest model file read (bytes, 256 KiB); a rig's model is a few kB. With the node budget below,
+#: the densest file of this size (every value explicitly tagged, which the parser builds before any
+#: check can run) loads or is refused in under 0.4 s at a load of 19 on 2 cores.
+MAX_MODEL_BYTES = 1 << 18
+#: Most YAML nodes (scalars, lists, mappings) read from one file, each costing some Python time
+#: (about 10 us under load); a rig's model has a few hundred.
 MAX_MODEL_NODES = 10_000
 
 #: A float with an exponent and no dot (``6e-5``, ``1E+3``): YAML 1.2 reads it as a number, YAML 1.1
@@ -84,12 +85,12 @@ class _Loader(_BaseLoader):
 
     def __init__(self, stream: Any) -> None:
         super().__init__(stream)
-        self.nodes = 0
+        self.resolved = self.built = 0
 
     def resolve(self, kind: Any, value: Any, implicit: Any) -> Any:
-        # called once per node as the parser builds it: the place to stop a huge file early
-        self.nodes += 1
-        if self.nodes > MAX_MODEL_NODES:
+        # called for each node without an explicit tag as the parser builds it: a huge file stops early
+        self.resolved += 1
+        if self.resolved > MAX_MODEL_NODES:
             raise _TooLarge(f"more than {MAX_MODEL_NODES} YAML values")
         return super().resolve(kind, value, implicit)
 
@@ -98,6 +99,9 @@ class _Loader(_BaseLoader):
         if node in self.constructed_objects:
             raise yaml.constructor.ConstructorError(None, None, "anchors and aliases (*name) are not supported",
                                                     node.start_mark)
+        self.built += 1  # every node, those with an explicit tag (which resolve never sees) too
+        if self.built > MAX_MODEL_NODES:
+            raise _TooLarge(f"more than {MAX_MODEL_NODES} YAML values")
         return super().construct_object(node, deep)
 
 

@@ -135,7 +135,8 @@ def test_extras_table_matches_pyproject():
     table = (ROOT / "pyproject.toml").read_text().split("[project.optional-dependencies]")[1].split("\n[")[0]
     extras = {m[1]: re.findall(r'"([^"]+)"', m[2]) for m in re.finditer(r"^(\w+) = \[(.*)\]$", table, re.M)}
     assert {"rl", "render", "zoo", "dev"} <= set(extras)
-    module_of = {"stable-baselines3": "stable_baselines3", "rl-zoo3": "rl_zoo3"}
+    module_of = {"stable-baselines3": "stable_baselines3", "rl-zoo3": "rl_zoo3", "python-can": "can",
+                 "mini-cheetah-motor-driver-socketcan": "motor_driver"}
     for extra, requirements in extras.items():
         for req in requirements:
             name = re.split(r"[<>=!~\[; ]", req, maxsplit=1)[0].lower().replace("_", "-")

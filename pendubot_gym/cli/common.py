@@ -66,7 +66,9 @@ EXTRAS = {
     "rl_zoo3": "zoo", "sb3_contrib": "zoo",  # sb3_contrib comes with rl_zoo3
     # optuna also comes with rl_zoo3; pandas: rl_zoo3 -optimize writes its trials table with it
     "optuna": "sweep", "sqlalchemy": "sweep", "psycopg": "sweep", "pandas": "sweep",
+    "can": "rig",  # python-can
     "pytest": "dev", "hypothesis": "dev",
+    "motor_driver": "dev",  # mini-cheetah-motor-driver-socketcan: the codec's reference in the tests
 }
 
 

@@ -74,6 +74,7 @@ COMMANDS: dict[str, Command] = {
     "realaigym-optimize": Command("realaigym_optimize", "optimise a swing-up for RealAIGym's leaderboard, "
                                   "ship it as a controller"),
     "realaigym-residual": Command("realaigym_residual", "train a PPO residual on a RealAIGym controller"),
+    "run-rig": Command("run_rig", "run a policy on a rig in real time (CAN bus or the software rig), with safety"),
     "benchmark": Command("benchmark", "speed: the envs' steps per second (env), start-up and CLI errors (startup)"),
 }
 

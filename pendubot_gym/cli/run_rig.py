@@ -19,7 +19,7 @@ from pendubot_gym.dynamics.model_file import load_model
 from pendubot_gym.envs.realism import validate_compensation
 from pendubot_gym.hardware.clock import RealClock, SteppedClock
 from pendubot_gym.hardware.joints import Joint, Joints
-from pendubot_gym.hardware.loop import LoopSettings, StartRefused, timing_stats
+from pendubot_gym.hardware.loop import LoopSettings, NotReadyError, timing_stats
 from pendubot_gym.hardware.motors import motor_type
 from pendubot_gym.hardware.record import run_metadata, save_run
 from pendubot_gym.hardware.rig import RigSettings
@@ -77,7 +77,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
                 result = run_on_bus(policy, settings, clock, args.interface, args.channel, args.bitrate, joints, name)
             else:
                 result, _ = run_on_software_rig(policy, settings, rig, clock, name)
-        except StartRefused as exc:
+        except NotReadyError as exc:
             raise cli.UsageError(f"run {i}: {exc}") from None
         extra = {"policy": args.policy, "model": args.model, "command": command, "clock": args.clock,
                  "rig": {"software": args.software_rig, "interface": None if rig else args.interface,

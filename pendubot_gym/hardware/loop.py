@@ -15,7 +15,8 @@ Before: the motors zeroed (``zero``: the pendubot must hang at rest), the state 
 motors disabled and refused unless near hanging and at rest (``force`` skips this), the motors
 enabled. A stop (the run's end, a limit, the watchdog, the policy raising, SIGINT or SIGTERM)
 damps both motors for ``damp_time`` s, then disables them; the recording of the control is kept
-either way (:attr:`RunResult.recording`), that of the damping apart (:attr:`RunResult.stop_recording`). ``dry_run``: the motors stay disabled (their disable frame reads
+either way (:attr:`RunResult.recording`), that of the damping apart
+(:attr:`RunResult.stop_recording`). ``dry_run``: the motors stay disabled (their disable frame reads
 them) and the commands are computed and recorded but never sent.
 """
 
@@ -24,7 +25,6 @@ from __future__ import annotations
 import math
 import signal
 import threading
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,10 +39,10 @@ from pendubot_gym.hardware.safety import Limits, Watchdog, limit_torque, start_v
 from pendubot_gym.hardware.transport import MotorBus
 from pendubot_gym.sysid.recordings import Recording
 
-__all__ = ["LoopSettings", "RunResult", "StartRefused", "run_loop", "timing_stats"]
+__all__ = ["LoopSettings", "RunResult", "NotReadyError", "run_loop", "timing_stats"]
 
 
-class StartRefused(RuntimeError):
+class NotReadyError(RuntimeError):
     """The rig is not in a state to start from (not hanging at rest, a motor not answering)."""
 
 
@@ -156,14 +156,16 @@ class _Rig:
     def __init__(self, bus: MotorBus, joints: Joints, timeout: float) -> None:
         self.bus, self.joints, self.timeout = bus, joints, timeout
 
-    def exchange(self, frames: tuple[bytes, bytes]) -> tuple[tuple[bytes | None, ...], tuple[float, ...] | None,
-                                                             tuple[float, float]]:
-        """Send ``frames`` (shoulder, elbow); the replies' bytes, the joint state (``None`` if a
-        reply is missing) and the joint torques measured (N m)."""
+    def exchange(self, frames: tuple[bytes, bytes], timeout: float | None = None
+                 ) -> tuple[tuple[bytes | None, ...], tuple[float, ...] | None, tuple[float, float]]:
+        """Send ``frames`` (shoulder, elbow); the replies' bytes (each waited for ``timeout`` s,
+        default the reply timeout), the joint state (``None`` if a reply is missing) and the joint
+        torques measured (N m)."""
         self.bus.drain()
         for joint, frame in zip(self.joints.both, frames, strict=True):
             self.bus.send(joint.motor_id, frame)
-        raw = tuple(self.bus.receive(j.motor_id, self.timeout) for j in self.joints.both)
+        wait = self.timeout if timeout is None else timeout
+        raw = tuple(self.bus.receive(j.motor_id, wait) for j in self.joints.both)
         if any(r is None for r in raw):
             return raw, None, (0.0, 0.0)
         rs, re_ = (codec.decode_reply(j.motor, r) for j, r in zip(self.joints.both, raw, strict=True))
@@ -191,7 +193,7 @@ def _observation(x: tuple[float, ...], max_velocity: float, out: np.ndarray) -> 
 def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joints: Joints | None = None,
              name: str = "run") -> RunResult:
     """Run ``policy`` on the rig behind ``bus`` in ``clock``'s time (see the module docstring).
-    Raises :class:`StartRefused` before enabling anything when the rig cannot start."""
+    Raises :class:`NotReadyError` before enabling anything when the rig cannot start."""
     joints = joints or Joints()
     lim, dt = settings.limits, settings.dt
     # the compiled helpers compiled (or loaded) before the first deadline
@@ -205,17 +207,17 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
         events.append((clock.now(), "zeroed"))
     raw, x, tau_meas = rig.exchange(rig.same(codec.DISABLE))
     if x is None:
-        raise StartRefused("a motor does not answer (no reply within "
+        raise NotReadyError("a motor does not answer (no reply within "
                            f"{lim.reply_timeout:g} s to the disable frame): check the ids and the bus")
     why = start_violation(x, lim)
     if why and not settings.force:
-        raise StartRefused(f"{why}; hang the pendubot at rest, or force the start")
+        raise NotReadyError(f"{why}; hang the pendubot at rest, or force the start")
     if not settings.dry_run:
         raw, x, tau_meas = rig.exchange(rig.same(codec.ENABLE))
         events.append((clock.now(), "enabled"))
         if x is None:
             rig.exchange(rig.same(codec.DISABLE))
-            raise StartRefused("a motor did not answer the enable frame; disabled again")
+            raise NotReadyError("a motor did not answer the enable frame; disabled again")
     obs = np.zeros(6, dtype=np.float32)
     # a first prediction outside the deadlines: a policy may compile or allocate on its first call
     policy.predict(_observation(x, settings.max_velocity, obs), deterministic=True)
@@ -238,7 +240,7 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
                 start = clock.now()
                 frames = rig.same(codec.DISABLE) if settings.dry_run else rig.commands(tau_a, tau_u)
                 raw, x, tau_meas = rig.exchange(frames)
-                why = watchdog.replies(raw, tau_a)
+                why = watchdog.replies(raw, 0.0 if settings.dry_run else tau_a)  # dry: nothing pushes
                 if x is not None:
                     last_x = x
                     rows.add(start - t0, x, (tau_a, tau_u), tau_meas)
@@ -276,8 +278,8 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
 
 def _damp_and_disable(rig: _Rig, clock: Any, rows: _Rows, t0: float, lim: Limits, dt: float, dry_run: bool,
                       events: list[tuple[float, str]]) -> float | None:
-    """Damp for ``lim.damp_time`` s at the loop's rate, recording (the damping torque each motor
-    applies, ``-kd v``, as the command), then disable (twice if the first goes unanswered); the
+    """Damp for ``lim.damp_time`` s at the loop's rate (each reply waited for at most ``dt / 2``),
+    recording (the damping torque each motor applies, ``-kd v``, as the command), then disable; the
     clock time of the disable, ``None`` in a dry run (nothing was enabled)."""
     if dry_run:
         return None
@@ -287,14 +289,13 @@ def _damp_and_disable(rig: _Rig, clock: Any, rows: _Rows, t0: float, lim: Limits
     for i in range(n):
         clock.wait_until(start + i * dt)
         now = clock.now()
-        _, x, tau_meas = rig.exchange(rig.damping(lim.damping))
+        # a silent motor does not slow the damping of the other: at most half a period per reply
+        _, x, tau_meas = rig.exchange(rig.damping(lim.damping), min(lim.reply_timeout, dt / 2))
         if x is not None:
             rows.add(now - t0, x, (-lim.damping * x[2], -lim.damping * x[3]), tau_meas)
+    # twice: a late damping reply may pass for the first disable's
     for _ in range(2):
-        raw, x, _ = rig.exchange(rig.same(codec.DISABLE))
-        if x is not None:
-            break
-        time.sleep(lim.reply_timeout)
+        rig.exchange(rig.same(codec.DISABLE))
     disabled = clock.now()
     events.append((disabled, "disabled"))
     return disabled

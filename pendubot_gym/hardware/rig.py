@@ -9,9 +9,9 @@ acting the model's ``actuation_delay`` after it arrived; a disabled motor gives 
 reports the motor's position (the joint angle rounded to ``encoder_quantum``), velocity and
 torque, packed by the codec (its fixed-point steps included), ``latency`` s after the frame came.
 
-Faults (:class:`~pendubot_gym.hardware.faults.Fault`), each on one motor from ``start`` s for ``duration`` s: ``"drop"`` (no
-reply), ``"stuck"`` (the reply of the fault's start, repeated: a frozen encoder), ``"slow"``
-(replies ``delay`` s late: a slow motor controller).
+Faults (:class:`~pendubot_gym.hardware.faults.Fault`), each on one motor from ``start`` s for
+``duration`` s: ``"drop"`` (no reply), ``"stuck"`` (the reply of the fault's start, repeated: a
+frozen encoder), ``"slow"`` (replies ``delay`` s late: a slow motor controller).
 """
 
 from __future__ import annotations
@@ -103,6 +103,7 @@ class SoftwareRig(threading.Thread):
         self.frames = 0
 
     def stop(self) -> None:
+        """End the thread once the frames waiting are taken."""
         self._halt.set()
         self.join(timeout=2.0)
 
@@ -178,8 +179,11 @@ class SoftwareRig(threading.Thread):
 
     def run(self) -> None:
         latency = self.settings.latency
-        while not self._halt.is_set():
-            msg = self.bus.recv(timeout=0.02)
+        while True:
+            halted = self._halt.is_set()
+            msg = self.bus.recv(timeout=0.0 if halted else 0.02)
+            if msg is None and halted:
+                return  # after the frames sent before the stop (a last disable) are taken
             if msg is None or msg.is_extended_id:
                 continue
             reply = self.handle(msg.arbitration_id, bytes(msg.data))

@@ -5,13 +5,18 @@
 * a joint past ``position`` (rad from hanging, either joint) or a speed past ``velocity``
   (rad/s) stops the run: :func:`state_violation`;
 * :class:`Watchdog` stops it on ``missed_replies`` consecutive iterations with a reply missing
-  (none within ``reply_timeout`` s), on a measurement bit for bit unchanged over
-  ``stale_replies`` iterations while the shoulder command exceeds ``stale_torque`` (a frozen
-  encoder: a free pendubot moves under that torque), and on ``max_overruns`` consecutive
+  (none within ``reply_timeout`` s), on the shoulder motor's reply bit for bit unchanged over
+  ``stale_replies`` iterations while its command exceeds ``stale_torque`` (a frozen encoder: a
+  free arm moves under that torque; the elbow's own friction may hold it still relative to
+  link 1, so its encoder cannot be judged so), and on ``max_overruns`` consecutive
   iterations that ended past their deadline.
 
 A stop damps (both motors ``kd = damping`` N m s/rad towards zero speed, no torque) for
-``damp_time`` s, then disables them.
+``damp_time`` s, then disables them. So the motors are disabled at most this long after a fault
+(``dt`` the loop's period): a limit passed, the policy raising or a signal, ``dt + damp_time``;
+missing replies, ``missed_replies (dt + reply_timeout) + damp_time`` (the damping waits at most
+``dt / 2`` for each reply, so a silent motor does not stretch it beyond its rate); a frozen encoder,
+``stale_replies dt + damp_time``; overruns, the overrunning iterations and ``damp_time``.
 """
 
 from __future__ import annotations
@@ -101,7 +106,7 @@ class Watchdog:
         self.missed = 0
         self.overruns = 0
         self.same = 0
-        self._last: tuple[bytes, ...] | None = None
+        self._last: bytes | None = None
 
     def replies(self, raw: tuple[bytes | None, ...], torque: float) -> str | None:
         """After an iteration's replies (``None`` for a missing one) with shoulder command
@@ -113,12 +118,12 @@ class Watchdog:
                 return f"{self.missed} consecutive iterations with a missing reply (timeout {lim.reply_timeout:g} s)"
             return None
         self.missed = 0
-        key = tuple(r[1:6] for r in raw)  # position, velocity, torque fields
-        self.same = self.same + 1 if key == self._last and abs(torque) > lim.stale_torque else 0
+        key = raw[0][1:6]  # the shoulder motor's position, velocity and torque fields
+        self.same = self.same + 1 if abs(torque) > lim.stale_torque and key == self._last else 0
         self._last = key
         if self.same >= lim.stale_replies:
-            return (f"stale measurement: {self.same} replies unchanged while commanding {torque:.2f} N m "
-                    "(a frozen encoder?)")
+            return (f"stale measurement: the shoulder motor's reply unchanged {self.same} times while commanding "
+                    f"{torque:.2f} N m (a frozen encoder?)")
         return None
 
     def deadline(self, overrun: bool) -> str | None:

@@ -372,7 +372,8 @@ def debug_requested(argv: list[str]) -> bool:
 
 def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: str | None = None,
         invocation: Sequence[str] | None = None) -> int:
-    """``main(argv)`` as a command: 0 when it returns, 2 and one line on stderr for a
+    """``main(argv)`` as a command: 0 when it returns (or the exit status it returns as an
+    ``int``: ``pendubot run-rig``'s 1 after a safety stop), 2 and one line on stderr for a
     :class:`UsageError` (the traceback with ``--debug`` or ``PENDUBOT_DEBUG=1``), 130 on Ctrl-C.
     ``invocation``: the words that ran it (for :func:`command_line`; default ``pendubot <name>``)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -380,7 +381,7 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
     token = _INVOCATION.set(tuple(invocation) if invocation else None)
     prog_token = _PROG.set(prog)
     try:
-        main(argv)
+        result = main(argv)
     except UsageError as exc:
         if debug_requested(argv):
             raise
@@ -394,7 +395,7 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
     finally:
         _INVOCATION.reset(token)
         _PROG.reset(prog_token)
-    return 0
+    return result if type(result) is int else 0
 
 
 def json_default(obj: Any) -> Any:

@@ -8,10 +8,13 @@ bus (:func:`pendubot_gym.hardware.session.run_on_bus`) or on the software rig
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from pendubot_gym.benchmarks.realaigym.scoring import score_csv
 from pendubot_gym.cli import common as cli
@@ -76,13 +79,17 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
             if rig is None:
                 result = run_on_bus(policy, settings, clock, args.interface, args.channel, args.bitrate, joints, name)
             else:
-                result, _ = run_on_software_rig(policy, settings, rig, clock, name)
+                rng = np.random.default_rng(args.seed + i)
+                qa, qu = rng.uniform(-args.start_noise, args.start_noise, 2)
+                start = dataclasses.replace(rig, x0=(-math.pi / 2 + qa, qu, 0.0, 0.0))
+                result, _ = run_on_software_rig(policy, settings, start, clock, name)
         except NotReadyError as exc:
             raise cli.UsageError(f"run {i}: {exc}") from None
         extra = {"policy": args.policy, "model": args.model, "command": command, "clock": args.clock,
                  "rig": {"software": args.software_rig, "interface": None if rig else args.interface,
                          "channel": None if rig else args.channel,
-                         "faults": [f.__dict__ for f in args.fault], "latency": args.latency if rig else None}}
+                         "faults": [f.__dict__ for f in args.fault], "latency": args.latency if rig else None,
+                         "seed": args.seed + i if rig else None, "start_noise": args.start_noise if rig else None}}
         meta = run_metadata(result, settings, joints, extra)
         csv = out / f"{name}.csv"
         if result.recording is not None:

@@ -100,6 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--fault", type=_fault, action="append", default=[], metavar="KIND:MOTOR:START[:DURATION]",
                      help="a fault of the software rig: drop (no reply), stuck (frozen encoder), slow (late "
                           "replies); MOTOR shoulder or elbow; seconds from the start of control (repeatable)")
+    sim.add_argument("--start-noise", type=cli.float_above(0.0, inclusive=True), default=0.05,
+                     help="the software rig starts at rest with each angle off hanging by up to this (rad, uniform)")
+    cli.add_seed(sim, help="seed of the software rig's first start state (run i uses seed + i)")
     sim.add_argument("--latency", type=cli.float_above(0.0, inclusive=True), default=1e-4,
                      help="the software rig's reply latency (s)")
     return p

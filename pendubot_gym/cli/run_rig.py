@@ -108,7 +108,11 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
             line += (f"; RealAIGym success {bool(r['success'])}, swing-up {r['swingup_time']:.2f} s, "
                      f"score v2 (real hardware) {r['score_v2_real_hardware']:.3f}")
         print(line, flush=True)
-    summary = {"runs": args.runs, "completed": args.runs - stops, "command": command}
+        if result.reason in ("SIGINT", "SIGTERM"):
+            print(f"{result.reason}: the remaining runs are cancelled", flush=True)
+            break
+    done = i + 1
+    summary = {"runs": done, "completed": done - stops, "command": command}
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
-    print(f"{args.runs - stops}/{args.runs} runs completed; wrote {out}")
+    print(f"{done - stops}/{done} runs completed; wrote {out}")
     return 1 if stops else 0

@@ -8,7 +8,8 @@ Each run writes run_<i>.csv (the control, DFKI's layout: identify and the RealAI
 it), run_<i>_stop.csv (the damping after the stop) and run_<i>.json (policy, settings, limits,
 timing, stop) in --out, and prints its stop, timing and RealAIGym score. A safety stop (a limit,
 the watchdog, the policy raising, Ctrl-C or SIGTERM) damps then disables the motors and keeps the
-recording; the command then exits with 1. Details: docs/hardware.md.
+recording; the command then exits with 1 (Ctrl-C and SIGTERM also cancel the runs left).
+Details: docs/hardware.md.
 """
 
 from __future__ import annotations

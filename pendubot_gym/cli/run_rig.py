@@ -102,7 +102,8 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
         stops += not result.completed
         line = (f"{name}: {result.reason} after {result.stop_time:.2f} s; latency median "
                 f"{timing.get('latency_median_ms', 0):.3f} ms, 99.9 % {timing.get('latency_p999_ms', 0):.3f} ms, "
-                f"{timing['missed_deadlines']} missed deadlines")
+                f"{timing['missed_deadlines']} missed deadlines, {timing['cpu_ms_per_iteration']:.3f} ms CPU an "
+                "iteration")
         if "realaigym" in meta:
             r = meta["realaigym"]
             line += (f"; RealAIGym success {bool(r['success'])}, swing-up {r['swingup_time']:.2f} s, "

@@ -7,7 +7,9 @@ env's ``elbow_compensation``, or zero), takes their replies (the state at ``k dt
 latency), checks them, records the row (the state sampled at ``t[k]`` and the torque commanded
 from ``t[k]`` on: the layout :mod:`pendubot_gym.sysid.recordings` reads), and computes the next
 command from that state. Its latency is the time from its due time to the next command's being
-ready; it misses its deadline when that is past ``dt``. The policy sees the env's observation of
+ready; it misses its deadline when that is past ``dt``, and then the deadlines it overran are
+skipped (the schedule is kept: a run lasts ``duration`` however late its iterations, with fewer
+rows). The policy sees the env's observation of
 the measured state (``pendubot_gym.envs.env.observe``), its action times ``torque_limit`` (N m)
 is the shoulder torque before the limits.
 
@@ -25,6 +27,7 @@ from __future__ import annotations
 import math
 import signal
 import threading
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -75,7 +78,8 @@ class RunResult:
     """A run: why it stopped (``reason``; ``"completed"`` at its end), when (s from the start of
     control) the stop began and the motors were disabled, the :class:`Recording` of its control
     and that of its stop (the damping; ``None`` with fewer than two rows), the iterations'
-    latency and jitter (s), its deadline misses and its events ``(clock s, what)``."""
+    latency and jitter (s), its deadline misses, its events ``(clock s, what)`` and the process's
+    CPU time per iteration (s; with a software rig in the process, the rig's included)."""
 
     reason: str
     stop_time: float
@@ -86,6 +90,7 @@ class RunResult:
     jitter: np.ndarray
     missed_deadlines: int
     events: list[tuple[float, str]]
+    cpu_per_iteration: float = 0.0
 
     @property
     def completed(self) -> bool:
@@ -93,9 +98,11 @@ class RunResult:
 
 
 def timing_stats(result: RunResult, dt: float) -> dict[str, float]:
-    """Median, 99th and 99.9th percentile and largest latency and jitter (ms), deadline misses."""
+    """Median, 99th and 99.9th percentile and largest latency and jitter (ms), deadline misses
+    (an iteration that ends past its deadline; the deadlines it overran are skipped, not run
+    late), CPU time per iteration (ms)."""
     out: dict[str, float] = {"iterations": int(result.latency.size), "missed_deadlines": int(result.missed_deadlines),
-                             "period_ms": dt * 1e3}
+                             "period_ms": dt * 1e3, "cpu_ms_per_iteration": result.cpu_per_iteration * 1e3}
     for name, values in (("latency", result.latency), ("jitter", result.jitter)):
         if values.size:
             q = np.percentile(values, [50, 99, 99.9]) * 1e3
@@ -231,6 +238,7 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
     tau_a = tau_u = 0.0
     last_x = x
     t0 = clock.now()
+    cpu0 = time.process_time()
     k = 0
     with _Signals() as signals:
         try:
@@ -263,9 +271,11 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
                 if why:
                     reason = why
                     break
-                k += 1
+                # past the next deadline: the deadlines passed are skipped (the schedule is kept)
+                k = max(k + 1, int((clock.now() - t0) / dt) + 1) if over else k + 1
         except Exception as exc:  # the policy or a limit raised: stop safely, report it
             reason = f"{type(exc).__name__}: {exc}"
+        cpu = time.process_time() - cpu0
         stop_time = clock.now()
         events.append((stop_time, f"stop: {reason}"))
         stop_rows = _Rows()
@@ -273,7 +283,7 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
     meta = {"stop_reason": reason}
     return RunResult(reason, stop_time - t0, None if disable_time is None else disable_time - t0,
                      rows.recording(name, meta), stop_rows.recording(f"{name}_stop", meta), np.array(latency),
-                     np.array(jitter), missed, events)
+                     np.array(jitter), missed, events, cpu / max(len(latency), 1))
 
 
 def _damp_and_disable(rig: _Rig, clock: Any, rows: _Rows, t0: float, lim: Limits, dt: float, dry_run: bool,

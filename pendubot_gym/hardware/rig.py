@@ -53,6 +53,17 @@ class RigSettings:
     faults: tuple[Fault, ...] = ()
 
 
+def _wait(seconds: float) -> None:
+    """Wait ``seconds``: spun below a millisecond (a sleep that short overshoots by the scheduler's
+    granularity, far more than the bus latency it stands for), slept above."""
+    if seconds >= 1e-3:
+        time.sleep(seconds)
+        return
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
+
+
 class _Motor:
     """One simulated motor: enabled or not, its zero, its commands with the time each acts from."""
 
@@ -190,5 +201,5 @@ class SoftwareRig(threading.Thread):
             if reply is None:
                 continue
             if latency:
-                time.sleep(latency)
+                _wait(latency)
             self.bus.send(self._message(arbitration_id=0, data=reply, is_extended_id=False))

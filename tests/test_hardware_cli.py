@@ -37,6 +37,8 @@ def _error(capsys, argv) -> str:
     ([*RIG, "--motor-type", "AK99"], "invalid choice: 'AK99'"),
     ([*RIG, "--shoulder-direction", "2"], "must be 1 or -1, got '2'"),
     (["no/such/model/folder", *RIG], "no/such/model/folder"),
+    (["--interface", "nosuch"], "CAN interface 'nosuch', channel 'can0': cannot open it"),
+    ([*RIG, "--model", "nosuch.yaml"], "--model: model file nosuch.yaml does not exist"),
 ])
 def test_mistakes_are_one_line_exit_2(capsys, tmp_path, argv, needle):
     assert needle in _error(capsys, [*argv, "--out", str(tmp_path / "out")])

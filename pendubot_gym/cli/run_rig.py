@@ -27,7 +27,7 @@ from pendubot_gym.hardware.motors import motor_type
 from pendubot_gym.hardware.record import run_metadata, save_run
 from pendubot_gym.hardware.rig import RigSettings
 from pendubot_gym.hardware.safety import Limits
-from pendubot_gym.hardware.session import run_on_bus, run_on_software_rig
+from pendubot_gym.hardware.session import probe_bus, run_on_bus, run_on_software_rig
 from pendubot_gym.policies.spec import load_policy
 
 __all__ = ["POLICY_ENV", "run"]
@@ -68,6 +68,9 @@ def _settings(args: argparse.Namespace) -> tuple[Any, LoopSettings, Joints, Any]
 def run(args: argparse.Namespace, argv: list[str]) -> int:
     """The runs of checked ``args`` (:func:`pendubot_gym.cli.args.run_rig.parse`); 0 when every
     run completed, 1 after a safety stop."""
+    if args.software_rig is None:
+        with cli.user_errors(ValueError):  # the bus cannot be opened: said before the policy loads
+            probe_bus(args.interface, args.channel, args.bitrate)
     policy, settings, joints, rig = _settings(args)
     out = cli.output_dir(args.out)
     command = cli.quoted(cli.command_line("run-rig", argv))

@@ -16,9 +16,14 @@ from pendubot_gym.hardware.loop import LoopSettings, RunResult, run_loop
 from pendubot_gym.hardware.rig import RigSettings, SoftwareRig
 from pendubot_gym.hardware.transport import MotorBus, open_bus
 
-__all__ = ["run_on_bus", "run_on_software_rig"]
+__all__ = ["probe_bus", "run_on_bus", "run_on_software_rig"]
 
 _CHANNELS = itertools.count()
+
+
+def probe_bus(interface: str, channel: str, bitrate: int | None = None) -> None:
+    """Open and close the bus: ``ValueError`` naming it when it cannot be opened."""
+    open_bus(interface, channel, bitrate).shutdown()
 
 
 def run_on_bus(policy: Any, settings: LoopSettings, clock: Any, interface: str, channel: str,

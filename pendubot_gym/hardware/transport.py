@@ -15,13 +15,17 @@ __all__ = ["MotorBus", "open_bus"]
 
 
 def open_bus(interface: str, channel: str, bitrate: int | None = None) -> Any:
-    """A python-can bus (``can.Bus``); ``bitrate`` (bit/s) only where the interface sets it."""
+    """A python-can bus (``can.Bus``); ``bitrate`` (bit/s) only where the interface sets it.
+    An interface unknown or not there raises ``ValueError`` naming it and the channel."""
     import can  # optional (the rig extra): only a run on a bus needs it
 
     kwargs: dict[str, Any] = {"interface": interface, "channel": channel}
     if bitrate is not None and interface != "virtual":
         kwargs["bitrate"] = bitrate
-    return can.Bus(**kwargs)
+    try:
+        return can.Bus(**kwargs)
+    except (can.CanError, OSError) as exc:
+        raise ValueError(f"CAN interface {interface!r}, channel {channel!r}: cannot open it ({exc})") from None
 
 
 class MotorBus:

@@ -208,3 +208,21 @@ def test_torque_limits_clip_and_a_non_finite_torque_stops():
     assert parse_fault("slow:elbow:1.5:2") == Fault("slow", "elbow", 1.5, 2.0)
     with pytest.raises(ValueError, match="fault kind must be one of"):
         parse_fault("melt:elbow:1")
+
+
+def test_a_slow_motor_controller_is_a_missing_reply(tmp_path):
+    fault = Fault("slow", "shoulder", 0.1, duration=0.001, delay=0.1)
+    result, rig = _run(Constant(0.05), faults=[fault], reply_timeout=0.02, missed_replies=1)
+    assert "1 consecutive iterations with a missing reply" in result.reason
+    assert result.stop_time == pytest.approx(0.1)
+    _assert_damped_then_disabled(result, rig, result.stop_time + Limits().damp_time + DT)
+    _saved(result, tmp_path)
+
+
+def test_zeroing_makes_the_present_position_hanging():
+    settings = LoopSettings(dt=DT, duration=0.1, zero=True, limits=Limits(**LENIENT))
+    rig_settings = RigSettings(MODEL, x0=(-math.pi / 2 + 0.5, 0.3, 0.0, 0.0))  # refused without the zero
+    result, rig = run_on_software_rig(Constant(), settings, rig_settings, SteppedClock())
+    assert result.completed and result.events[0][1] == "zeroed"
+    assert result.recording.q[0] == pytest.approx([-math.pi / 2, 0.0], abs=1e-3)
+    assert [m.offset for m in rig._motors.values()] == pytest.approx([0.5, 0.3], abs=1e-3)

@@ -35,6 +35,7 @@ def _error(capsys, argv) -> str:
     ([*RIG, "--fault", "drop:knee:1"], "fault motor must be 'shoulder' or 'elbow'"),
     ([*RIG, "--max-torque", "9"], "--max-torque 9 exceeds --torque-limit 6"),
     ([*RIG, "--motor-type", "AK99"], "invalid choice: 'AK99'"),
+    ([*RIG, "--velocity-limit", "30"], "--velocity-limit 30 must be below the AK80_6_V1p1's velocity range (22.5"),
     ([*RIG, "--shoulder-direction", "2"], "must be 1 or -1, got '2'"),
     (["no/such/model/folder", *RIG], "no/such/model/folder"),
     (["--interface", "nosuch"], "CAN interface 'nosuch', channel 'can0': cannot open it"),

@@ -4,7 +4,8 @@ with the safety of :mod:`pendubot_gym.hardware.safety`.
 Each iteration ``k`` is due at ``k dt`` on the clock: it sends the command computed in the
 iteration before to both motors (the shoulder's torque; the elbow's friction compensation, the
 env's ``elbow_compensation``, or zero), takes their replies (the state at ``k dt``, up to the bus
-latency), checks them, records the row (the state sampled at ``t[k]`` and the torque commanded
+latency; with a reply missing, the last state serves until the watchdog stops the run), checks
+them, records the row (the state sampled at ``t[k]`` and the torque commanded
 from ``t[k]`` on: the layout :mod:`pendubot_gym.sysid.recordings` reads), and computes the next
 command from that state. Its latency is the time from its due time to the next command's being
 ready; it misses its deadline when that is past ``dt``, and then the deadlines it overran are

@@ -121,6 +121,14 @@ def parse(argv: list[str]) -> argparse.Namespace:
         raise cli.UsageError(f"--shoulder-id and --elbow-id are both {args.shoulder_id}")
     if args.software_rig is None and (args.fault or args.clock == "stepped"):
         raise cli.UsageError("--fault and --clock stepped need --software-rig")
+    motor = MOTOR_TYPES[args.motor_type]
+    # beyond its range a motor's reply saturates: a limit there would never be seen passed
+    if args.velocity_limit >= motor.velocity[1]:
+        raise cli.UsageError(f"--velocity-limit {args.velocity_limit:g} must be below the {motor.name}'s "
+                             f"velocity range ({motor.velocity[1]:g} rad/s)")
+    if args.position_limit >= motor.position[1]:
+        raise cli.UsageError(f"--position-limit {args.position_limit:g} must be below the {motor.name}'s "
+                             f"position range ({motor.position[1]:g} rad)")
     if args.max_torque is not None and args.max_torque > args.torque_limit:
         raise cli.UsageError(f"--max-torque {args.max_torque:g} exceeds --torque-limit {args.torque_limit:g}")
     cli.check_policy(args.policy)

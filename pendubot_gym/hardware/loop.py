@@ -37,7 +37,7 @@ import numpy as np
 from pendubot_gym.envs.env import observe
 from pendubot_gym.envs.realism import compensation_torque
 from pendubot_gym.hardware import codec
-from pendubot_gym.hardware.codec import Command
+from pendubot_gym.hardware.exchange import MotorPair
 from pendubot_gym.hardware.joints import Joints
 from pendubot_gym.hardware.safety import Limits, Watchdog, limit_torque, start_violation, state_violation
 from pendubot_gym.hardware.transport import MotorBus
@@ -158,41 +158,6 @@ class _Rows:
                          meta=meta)
 
 
-class _Rig:
-    """The two motors through the codec: one exchange (send both, take both replies)."""
-
-    def __init__(self, bus: MotorBus, joints: Joints, timeout: float) -> None:
-        self.bus, self.joints, self.timeout = bus, joints, timeout
-
-    def exchange(self, frames: tuple[bytes, bytes], timeout: float | None = None
-                 ) -> tuple[tuple[bytes | None, ...], tuple[float, ...] | None, tuple[float, float]]:
-        """Send ``frames`` (shoulder, elbow); the replies' bytes (each waited for ``timeout`` s,
-        default the reply timeout), the joint state (``None`` if a reply is missing) and the joint
-        torques measured (N m)."""
-        self.bus.drain()
-        for joint, frame in zip(self.joints.both, frames, strict=True):
-            self.bus.send(joint.motor_id, frame)
-        wait = self.timeout if timeout is None else timeout
-        raw = tuple(self.bus.receive(j.motor_id, wait) for j in self.joints.both)
-        if any(r is None for r in raw):
-            return raw, None, (0.0, 0.0)
-        rs, re_ = (codec.decode_reply(j.motor, r) for j, r in zip(self.joints.both, raw, strict=True))
-        x = self.joints.state((rs.position, re_.position), (rs.velocity, re_.velocity))
-        tau = (self.joints.shoulder.direction * rs.torque, self.joints.elbow.direction * re_.torque)
-        return raw, x, tau
-
-    def same(self, frame: bytes) -> tuple[bytes, bytes]:
-        return frame, frame
-
-    def commands(self, tau_a: float, tau_u: float) -> tuple[bytes, bytes]:
-        s, e = self.joints.both
-        return (codec.encode_command(s.motor, Command(0.0, 0.0, 0.0, 0.0, s.direction * tau_a)),
-                codec.encode_command(e.motor, Command(0.0, 0.0, 0.0, 0.0, e.direction * tau_u)))
-
-    def damping(self, kd: float) -> tuple[bytes, bytes]:
-        return tuple(codec.encode_command(j.motor, Command(0.0, 0.0, 0.0, kd, 0.0)) for j in self.joints.both)
-
-
 def _observation(x: tuple[float, ...], max_velocity: float, out: np.ndarray) -> np.ndarray:
     observe(np.asarray(x, dtype=np.float64), max_velocity, out)
     return out
@@ -208,7 +173,7 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
     _observation((0.0, 0.0, 0.0, 0.0), settings.max_velocity, np.zeros(6, dtype=np.float32))
     if settings.compensation is not None:
         compensation_torque(0.0, settings.compensation)
-    rig = _Rig(bus, joints, lim.reply_timeout)
+    rig = MotorPair(bus, joints, lim.reply_timeout)
     events: list[tuple[float, str]] = []
     if settings.zero:
         rig.exchange(rig.same(codec.ZERO))
@@ -287,7 +252,7 @@ def run_loop(bus: MotorBus, clock: Any, policy: Any, settings: LoopSettings, joi
                      np.array(jitter), missed, events, cpu / max(len(latency), 1))
 
 
-def _damp_and_disable(rig: _Rig, clock: Any, rows: _Rows, t0: float, lim: Limits, dt: float, dry_run: bool,
+def _damp_and_disable(rig: MotorPair, clock: Any, rows: _Rows, t0: float, lim: Limits, dt: float, dry_run: bool,
                       events: list[tuple[float, str]]) -> float | None:
     """Damp for ``lim.damp_time`` s at the loop's rate (each reply waited for at most ``dt / 2``),
     recording (the damping torque each motor applies, ``-kd v``, as the command), then disable; the

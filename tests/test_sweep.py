@@ -72,10 +72,30 @@ def test_the_grid_files_load_and_cells_are_the_product():
     ({"evaluation": {"plant": "nope"}}, "evaluation.plant: unknown plant 'nope'"),
     ({"evaluation": {"friction_levels": [1.0, -1.0]}}, "friction_levels: every level must be a finite number >= 0"),
     ({"evaluation": {"runs_per_level": 0}}, "runs_per_level: must be an integer >= 1"),
+    # the whole evaluation set is checked when the grid is read, before any cell trains
+    ({"evaluation": {"friction_levels": [1.0, 1e9]}},
+     r"evaluation.friction_levels: level 1e\+09: the plant eom2015 refuses its friction: .*too many RK4 substeps"),
+    ({"evaluation": {"runs_per_level": 10_000_000}},
+     r"evaluation: 60000100 runs \(episodes 100 .* runs_per_level 10000000\) exceed 20000"),
+    ({"evaluation": {"episodes": 30_000}}, r"evaluation: 30120 runs \(episodes 30000 "),
+    # keys of mixed types: sorted or dumped as canonical JSON they cannot be compared
+    ({1: "x", "zz": "y"}, "grid: key 1 is not a string but a int; every key must be a string"),
+    ({"hyperparams": {1: 2, "gamma": 0.9}}, "key 1 in hyperparams is not a string"),
+    ({"train": {"nominal": {"friction": {True: 1}}}}, r"key True in train.nominal.friction is not a string"),
+    ({"evaluation": {1.5: 2, "seed": 0}}, "key 1.5 in evaluation is not a string"),
 ])
 def test_a_bad_grid_field_is_named(changes, match):
     with pytest.raises(ValueError, match=match):
         grid_from_mapping(tiny(**changes))
+
+
+def test_the_largest_evaluation_set_and_the_stiffest_level_accepted_run():
+    """The bounds are not tighter than they say: MAX_RUNS runs and a level just inside the
+    substep limit are accepted (the refusals above are at the bounds' far side)."""
+    from pendubot_gym.training.sweep.evaluation import MAX_RUNS
+
+    assert EvalSet.from_mapping({"episodes": MAX_RUNS - 120}).n_runs == MAX_RUNS
+    EvalSet.from_mapping({"friction_levels": [100.0]})
 
 
 def test_the_evaluation_set_is_the_protocols_categories_with_a_friction_ladder():
@@ -126,6 +146,13 @@ def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys):
     err = refused(["run", str(write(tmp_path, tiny(train_args=["--eval-freq", "x"]), "e.yml")),
                    "--out", str(out / "e")], capsys)
     assert "train.py refuses" in err and "--eval-freq" in err
+    for command in ("run", "status", "report"):  # an in-memory database would hold no shared study
+        for url in ("sqlite://", "sqlite:///:memory:", "sqlite+pysqlite://"):
+            extra = ["--report-out", str(tmp_path / "r")] if command == "report" else []
+            err = refused([command, str(good), "--storage", url, "--out", str(out / "m"), *extra], capsys)
+            assert f"--storage: storage {url!r} is an in-memory SQLite database" in err, err
+    with pytest.raises(ValueError, match="in-memory SQLite"):
+        make_storage("sqlite:///file:x?mode=memory&uri=true")
     err = refused(["run", str(good), "--heartbeat", "5", "--grace", "5", "--out", str(out / "f")], capsys)
     assert "--grace 5 must exceed --heartbeat 5" in err
     # nothing trained: no cell folder anywhere
@@ -198,6 +225,69 @@ def test_journal_storage_runs_the_same_worker_and_fail_running_requeues(tmp_path
     assert result["complete"] and len(result["ran"]) == 1
     (done,) = [t for t in study.trials if t.state.name == "COMPLETE"]
     assert done.number == 1 and Path(done.user_attrs["artefacts"], "model.zip").exists()
+
+
+@pytest.mark.slow
+def test_a_worker_whose_running_cell_another_process_fails_goes_on_with_the_next_cell(tmp_path):
+    """While the worker trains its first cell, another process sets that trial FAIL through
+    Optuna's storage API (as a late heartbeat or --fail-running does): the worker says so in one
+    line, keeps that trial's folder, does not count it, and runs the next cell to completion."""
+    from optuna.trial import TrialState
+
+    data = tiny(envs=["pendubot_gym/PendubotSwingUp-v0"], seeds=[0, 1], train={"nominal": {}})
+    grid = grid_from_mapping(data)
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    study = wk.open_study(make_storage(url, heartbeat=2, grace=600), grid)
+    wk.enqueue_missing(study, grid)
+    other = optuna.load_study(study_name=grid.study, storage=make_storage(url, heartbeat=2, grace=600))
+    real = cell_options(grid)
+    failed_by_other: list[int] = []
+
+    def options(cell, folder):
+        if not failed_by_other:  # the first cell: RUNNING now; the other process fails it
+            (running,) = other.get_trials(states=(TrialState.RUNNING,))
+            assert other._storage.set_trial_state_values(running._trial_id, state=TrialState.FAIL)
+            failed_by_other.append(running.number)
+        return real(cell, folder)
+
+    lines: list[str] = []
+    result = wk.run_worker(study, grid, tmp_path / "cells", options, poll=0.1, log=lines.append)
+    first, second = grid.cells()
+    assert result["taken_over"] == failed_by_other == [0] and result["ran"] == [1]
+    assert result["failed"] == [first.key()] and not result["complete"]  # a new run re-enqueues it
+    (line,) = [m for m in lines if "taken over" in m]
+    assert line.startswith(f"trial 0: cell {first.key()}: taken over") and "kept but not counted" in line
+    assert (tmp_path / "cells" / first.key() / "trial-0" / "model.zip").exists()  # kept
+    states = {t.number: t.state.name for t in study.get_trials()}
+    assert states == {0: "FAIL", 1: "COMPLETE"}
+    assert "evaluation" not in study.trials[0].user_attrs  # nothing written on the failed trial
+    assert Path(study.trials[1].user_attrs["artefacts"], "sweep_cell.json").exists()
+
+
+def test_the_heartbeat_thread_survives_a_failed_write(tmp_path):
+    """A heartbeat write that raises (a lock held past its timeout) is a miss, not the end of
+    the heartbeat: the next beat is recorded."""
+    import threading
+
+    storage = make_storage(f"sqlite:///{tmp_path / 'h.db'}", heartbeat=1, grace=600)
+    study = optuna.create_study(storage=storage, study_name="hb")
+    trial = study.ask()
+    real, calls, recorded = storage.record_heartbeat, [], threading.Event()
+
+    def flaky(trial_id):
+        calls.append(trial_id)
+        if len(calls) == 1:
+            raise RuntimeError("database is locked")
+        real(trial_id)
+        recorded.set()
+
+    storage.record_heartbeat = flaky
+    with wk.Heartbeat(storage, trial._trial_id) as hb:
+        assert recorded.wait(30)
+    assert hb.misses == 1 and hb.beats >= 1 and hb.interval == 1
+    assert storage._get_stale_trial_ids(study._study_id) == []  # a fresh heartbeat: not stale
+    with wk.Heartbeat(make_storage(f"journal:{tmp_path / 'j.log'}"), 0) as none:
+        assert none.interval is None  # no heartbeat on the journal storage: a no-op
 
 
 # -- the report -------------------------------------------------------------------------------------

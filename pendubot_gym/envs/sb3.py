@@ -10,7 +10,10 @@ an SB3 :class:`~stable_baselines3.common.vec_env.VecEnv`, with SB3's conventions
 * ``seed()`` and ``set_options()`` take effect at the next ``reset()``: sub-env ``i`` is reset
   with ``seed + i``, as in SB3's ``make_vec_env``, so the two give the same episodes;
 * rewards as float32, dones as bool, one info dict per sub-env (empty except at episode ends,
-  where the final step's info values are added, unless ``info_keys`` asks for more).
+  where the final step's info values are added, unless ``info_keys`` asks for more). Reward
+  weights with which a step's reward, or an episode's return (``VecMonitor`` sums the float32
+  rewards), could overflow float32 are refused at construction, naming the weight
+  (:data:`FLOAT32_REWARD_MAX`): no reward SB3 sees is ever infinite or NaN.
 
 :func:`make_sb3_vec_env` builds it in one call (wrapped in ``VecMonitor`` by default, like
 ``make_vec_env``'s ``Monitor``); ``VecNormalize`` goes on top as usual::
@@ -33,10 +36,16 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from pendubot_gym.envs.settings import check_reward_bound
 from pendubot_gym.envs.task import REWARD_INFO_KEYS
 from pendubot_gym.envs.vector_env import PendubotVectorEnv
 
-__all__ = ["PendubotSB3VecEnv", "make_sb3_vec_env", "STEP_INFO_KEYS"]
+__all__ = ["PendubotSB3VecEnv", "make_sb3_vec_env", "STEP_INFO_KEYS", "FLOAT32_REWARD_MAX"]
+
+#: Largest float32 a reward or an episode's return may reach here: SB3 keeps rewards (and
+#: ``VecMonitor`` the returns) as float32; 1e-3 of float32's largest value leaves room for
+#: ``VecNormalize``'s running sums.
+FLOAT32_REWARD_MAX = float(np.finfo(np.float32).max) * 1e-3
 
 #: The batched env's info keys present at every step, which ``info_keys`` may ask for.
 STEP_INFO_KEYS = ("state", "time", "upright", "diverged", "torque", "external_torque", *REWARD_INFO_KEYS)
@@ -63,6 +72,9 @@ class PendubotSB3VecEnv(VecEnv):
         if isinstance(info_keys, (str, bytes)) or not isinstance(info_keys, Sequence) or any(
                 not isinstance(k, str) or k not in STEP_INFO_KEYS for k in info_keys):
             raise ValueError(f"info_keys must be a sequence of {list(STEP_INFO_KEYS)}, got {info_keys!r}")
+        steps = venv.max_episode_steps or 1
+        check_reward_bound(venv.config.reward.weights, venv.config.plant.max_velocity, FLOAT32_REWARD_MAX / steps,
+                           f" (float32 rewards: {FLOAT32_REWARD_MAX:.3g} over an episode of {steps} steps)")
         self.venv = venv
         self.info_keys = tuple(info_keys)
         self._actions: np.ndarray | None = None

@@ -62,6 +62,7 @@ __all__ = [
     "FRICTION_OBS_SCALE",
     "MAX_VELOCITY_LIMIT",
     "MAX_REWARD",
+    "check_reward_bound",
     "ANGLE_WRAP",
     "MAX_MEASUREMENT_NOISE",
     "MAX_TORQUE",
@@ -241,7 +242,7 @@ class RewardSettings:
         """The weights merged into the defaults; refused if a step's reward could overflow at
         speeds up to ``plant.max_velocity``."""
         weights = reward_vector(reward_weights)
-        _check_reward_bound(weights, plant.max_velocity)
+        check_reward_bound(weights, plant.max_velocity)
         return cls(weights=weights)
 
 
@@ -618,19 +619,21 @@ def _model(params: PendubotParams, friction: np.ndarray, name: str) -> np.ndarra
     return kernel.model_vector(theta, friction, params.rotor)  # rotors only add a PSD part to M
 
 
-def _check_reward_bound(weights: np.ndarray, max_velocity: float) -> None:
-    """Refuse weights with which a step's reward could overflow: ``|h| <= 1``, ``|a| <= 1`` and
-    speeds ``<= max_velocity`` (a diverged step is scored at its last finite state) bound it by
-    ``|w_height| + 2 max_velocity^2 |w_velocity| + |w_torque| + |w_upright| + |w_diverged| + |w_fallen|``."""
+def check_reward_bound(weights: np.ndarray, max_velocity: float, limit: float = MAX_REWARD, why: str = "") -> None:
+    """Refuse weights with which a step's reward could exceed ``limit`` in magnitude (``why``: the
+    reason for a limit other than :data:`MAX_REWARD`, for the message): ``|h| <= 1``, ``|a| <= 1``
+    and speeds ``<= max_velocity`` (a diverged step is scored at its last finite state) bound it by
+    ``|w_height| + 2 max_velocity^2 |w_velocity| + |w_torque| + |w_upright| + |w_diverged| + |w_fallen|``.
+    The message names the weight with the largest term."""
     with np.errstate(over="ignore"):
         terms = np.abs(weights) * np.array([1.0, 2.0 * max_velocity * max_velocity, 1.0, 1.0, 1.0, 1.0])
         bound = float(np.sum(terms))
-    if not bound <= MAX_REWARD:
+    if not bound <= limit:
         worst = REWARD_KEYS[int(np.argmax(terms))]
         raise ValueError(
             f"reward_weights.{worst} ({float(weights[REWARD_KEYS.index(worst)])!r}) with max_velocity "
             f"({max_velocity!r} rad/s): "
-            f"a step's reward could reach {bound:.3g}; keep its magnitude below {MAX_REWARD:g}"
+            f"a step's reward could reach {bound:.3g}; keep its magnitude below {limit:.4g}{why}"
         )
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.training.sweep.storage import refuse_memory_sqlite
 
 __all__ = ["build_parser", "parse"]
 
@@ -63,11 +64,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse(argv: list[str]) -> argparse.Namespace:
     """The arguments, checked before the grid and the storage are read: ``--grace`` against
-    ``--heartbeat``, optuna and SQLAlchemy installed (run: SB3 and torch too; report: matplotlib,
+    ``--heartbeat``, ``--storage`` not an in-memory SQLite database, optuna and SQLAlchemy installed (run: SB3 and torch too; report: matplotlib,
     ``--report-out`` writable)."""
     args = build_parser().parse_args(argv)
     if args.command == "run" and args.grace <= args.heartbeat:
         raise cli.UsageError(f"--grace {args.grace} must exceed --heartbeat {args.heartbeat}")
+    if args.storage is not None:
+        with cli.user_errors(ValueError, prefix="--storage: "):
+            refuse_memory_sqlite(args.storage)
     cli.available("optuna", "for sweeps")
     cli.available("sqlalchemy", "for sweeps")
     if args.command == "run":

@@ -11,6 +11,10 @@ Categories (each optional but the ladder, sizes from :class:`EvalSet`):
   (each its own start, the plant's start noise).
 
 Success is the protocol's rule for the plant (eom2015: upright box held for the last 2 s).
+
+The set is checked when it is read, before any cell trains: at most :data:`MAX_RUNS` runs in all
+(every run of a cell's evaluation is stepped in one batch), and every ladder level a plant the
+env accepts (its friction needs at most ``kernel.MAX_SUBSTEPS`` RK4 substeps per control step).
 """
 
 from __future__ import annotations
@@ -19,12 +23,18 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 from pendubot_gym.benchmarks import comparison as pr
 from pendubot_gym.benchmarks.comparison import PLANTS
 
-__all__ = ["EvalSet", "LADDER", "evaluate_model"]
+__all__ = ["EvalSet", "LADDER", "MAX_RUNS", "evaluate_model"]
+
+#: Most runs an evaluation set may hold: one cell's evaluation steps them all in one batch, which
+#: keeps per run a few arrays of the episode's length (24 bytes a step for its noise draws: 10 s
+#: of 10 ms steps, 24 kB a run; 20,000 runs about 0.5 GB).
+MAX_RUNS = 20_000
 
 #: name of the friction ladder category
 LADDER = "shoulder_friction"
@@ -68,7 +78,38 @@ class EvalSet:
         if len(set(levels)) != len(levels):
             raise ValueError(f"{source}.friction_levels: a level is listed twice: {list(levels)}")
         kw["friction_levels"] = tuple(float(v) for v in levels)
-        return cls(**kw)
+        out = cls(**kw)
+        out.check(source)
+        return out
+
+    @property
+    def n_runs(self) -> int:
+        """Runs of one cell's evaluation: ``episodes + randomized_episodes + levels x runs_per_level``."""
+        return self.episodes + self.randomized_episodes + len(self.friction_levels) * self.runs_per_level
+
+    def check(self, source: str = "evaluation") -> None:
+        """``ValueError`` naming the field when the set cannot run: more than :data:`MAX_RUNS` runs,
+        or a ladder level whose friction the plant's env refuses (an env reset with each level's
+        friction, the evaluation's own path)."""
+        if self.n_runs > MAX_RUNS:
+            plant = PLANTS[self.plant]
+            gib = self.n_runs * plant.n_steps * 24 / 2**30
+            raise ValueError(
+                f"{source}: {self.n_runs} runs (episodes {self.episodes} + randomized_episodes "
+                f"{self.randomized_episodes} + {len(self.friction_levels)} friction_levels x runs_per_level "
+                f"{self.runs_per_level}) exceed {MAX_RUNS}, the most one batch holds (this one: about {gib:.3g} GiB)")
+        plant = PLANTS[self.plant]
+        env = gym.make(plant.env_id, **plant.env_kwargs)
+        try:
+            ladder = self.categories()[-1].runs[:: self.runs_per_level]
+            for run in ladder:
+                try:
+                    env.reset(seed=run.seed, options=run.options)
+                except ValueError as exc:
+                    raise ValueError(f"{source}.friction_levels: level {run.level:g}: the plant {self.plant} "
+                                     f"refuses its friction: {' '.join(str(exc).split())}") from None
+        finally:
+            env.close()
 
     def categories(self) -> list[Any]:
         """The protocol categories of this set (seeds ``seed + 10000 c + i`` as the protocol's;

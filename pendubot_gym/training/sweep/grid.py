@@ -117,11 +117,28 @@ def _list(data: dict[str, Any], key: str, kind: type, source: str, default: Any 
     return tuple(value)
 
 
+def _string_keys(value: Any, where: str, source: str) -> None:
+    """Every mapping key in ``value`` (recursively) is a string: the grid's JSON is canonical
+    (sorted keys), and YAML reads ``1:``, ``1.5:``, ``yes:`` or ``null:`` as other types."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if not isinstance(key, str):
+                at = f" in {where}" if where else ""
+                raise ValueError(f"{source}: key {key!r}{at} is not a string but a {type(key).__name__}; every key "
+                                 "must be a string (quote it in the YAML file)")
+            _string_keys(item, f"{where}.{key}" if where else key, source)
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            _string_keys(item, f"{where}[{i}]", source)
+
+
 def grid_from_mapping(data: Any, source: str = "grid") -> Grid:
-    """A :class:`Grid` from a parsed YAML mapping; ``ValueError`` naming the field otherwise. The
-    algorithms, env ids and configs are checked by :func:`pendubot_gym.cli.sweep.check_grid` (they need SB3)."""
+    """A :class:`Grid` from a parsed YAML mapping; ``ValueError`` naming the field otherwise (a
+    key that is not a string included). The algorithms, env ids and configs are checked by
+    :func:`pendubot_gym.cli.sweep.check_grid` (they need SB3)."""
     if not isinstance(data, dict):
         raise ValueError(f"{source}: not a mapping of grid fields")
+    _string_keys(data, "", source)
     unknown = sorted(set(data) - _KEYS)
     if unknown:
         raise ValueError(f"{source}: unknown field(s) {', '.join(map(str, unknown))}; the fields are "

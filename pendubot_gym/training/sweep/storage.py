@@ -16,15 +16,27 @@
 
 from __future__ import annotations
 
+import re
 import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["make_storage", "describe_url", "supports_heartbeat", "JOURNAL_PREFIX"]
+__all__ = ["make_storage", "describe_url", "supports_heartbeat", "refuse_memory_sqlite", "JOURNAL_PREFIX"]
 
 JOURNAL_PREFIX = "journal:"
+# sqlite://, sqlite:///, sqlite:///:memory:, sqlite+pysqlite://..., a URI with mode=memory
+_MEMORY_SQLITE = re.compile(r"^sqlite(\+\w+)?://(/(:memory:)?)?(\?.*)?$|^sqlite(\+\w+)?://.*[?&]mode=memory(&|$)")
+
+
+def refuse_memory_sqlite(url: str) -> None:
+    """``ValueError`` for an in-memory SQLite URL: each connection (and each worker process) gets a
+    database of its own that vanishes when it closes, so no study can be shared or found again.
+    A check on the text alone (no import), so that the command line can make it first."""
+    if _MEMORY_SQLITE.match(url.strip()):
+        raise ValueError(f"storage {url!r} is an in-memory SQLite database, private to one connection and lost "
+                         "at exit; give a file (sqlite:///study.db) or a server URL")
 
 
 def describe_url(url: str) -> str:
@@ -42,6 +54,7 @@ def make_storage(url: str, heartbeat: int = 30, grace: int = 120, max_retry: int
     ``max_retry``: how often a stale cell is re-queued (``None``: without end). ``ValueError``
     naming the URL when it cannot be parsed, its driver is missing or the database cannot be
     reached (the tables are created on first use)."""
+    refuse_memory_sqlite(url)
     import optuna
     from optuna.storages import JournalStorage, RDBStorage, RetryHeartbeatStaleTrialCallback
 

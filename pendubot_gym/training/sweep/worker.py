@@ -8,9 +8,9 @@ The protocol (every worker runs the same code on the same study, in any process 
    Two workers starting together may both enqueue a cell; step 3 makes the copy a no-op.
 2. :func:`run_worker` loops: fail stale trials (Optuna's heartbeat; each failed one is re-queued as a
    WAITING copy by ``RetryHeartbeatStaleTrialCallback``), stop when every cell has a COMPLETE
-   trial, else take a WAITING trial (``study.optimize(n_trials=1)``: ``study.ask`` pops one
-   atomically, the heartbeat thread runs while the cell does), or wait while other workers run
-   the last cells.
+   trial, else take a WAITING trial (``study.ask`` pops one atomically; :class:`Heartbeat`'s
+   thread records the trial's heartbeat while the cell runs, ``study.tell`` ends it), or wait
+   while other workers run the last cells.
 3. A popped trial is skipped (state PRUNED, user attr ``skipped``, printed) when its cell already
    has a COMPLETE trial or a WAITING / RUNNING trial of a lower number: of several live copies of a
    cell only the lowest-numbered runs, so no cell runs twice to completion.
@@ -23,7 +23,10 @@ The protocol (every worker runs the same code on the same study, in any process 
    ``artefacts``, ``worker``) and value (nominal success fraction), and to ``sweep_cell.json``.
 
 A cell whose training raises is FAIL (the worker goes on with other cells and reports it); a new
-``run`` re-enqueues it.
+``run`` re-enqueues it. A cell that another process failed while this worker ran it (its heartbeat
+was late by more than the grace period, or ``--fail-running`` ran meanwhile) is *taken over*: the
+worker logs one line, keeps what it wrote in the trial's folder (not counted: the trial stays
+FAIL) and goes on with the next cell; the copy that replaced it runs as any other.
 """
 
 from __future__ import annotations
@@ -31,18 +34,20 @@ from __future__ import annotations
 import json
 import os
 import socket
+import threading
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from pendubot_gym.training.sweep.evaluation import LADDER, evaluate_model
 from pendubot_gym.training.sweep.grid import Cell, Grid
-from pendubot_gym.training.sweep.storage import _quiet
+from pendubot_gym.training.sweep.storage import _quiet, supports_heartbeat
 from pendubot_gym.training.train import TrainOptions, train
 
 __all__ = ["open_study", "enqueue_missing", "cell_trials", "cell_status", "run_worker", "fail_running",
-           "GRID_ATTR", "CellOptions"]
+           "Heartbeat", "GRID_ATTR", "CellOptions"]
 
 #: study user attr holding the grid's canonical JSON
 GRID_ATTR = "sweep_grid"
@@ -178,6 +183,8 @@ def _objective(study: Any, grid: Grid, out_root: Path, log: Callable[[str], None
         t0 = time.time()
         try:
             return _train_and_evaluate(trial, cell, folder, worker, t0)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            raise  # failed by another process meanwhile: nothing can be written on it any more
         except Exception as exc:
             trial.set_user_attr("error", f"{type(exc).__name__}: {' '.join(str(exc).split())}"[:2000])
             raise
@@ -203,12 +210,88 @@ def _objective(study: Any, grid: Grid, out_root: Path, log: Callable[[str], None
     return objective
 
 
+class Heartbeat:
+    """A running trial's heartbeat, recorded every ``storage.get_heartbeat_interval()`` s on a
+    daemon thread while the ``with`` block runs (a no-op on a storage without heartbeat).
+
+    Training holds the interpreter only in short stretches (torch and the compiled kernel release
+    it), so the thread keeps its period under load; a write that fails (a database lock held past
+    its timeout, a dropped connection) is retried at the next beat instead of ending the thread,
+    as Optuna's own heartbeat thread would. A beat can still be late by the storage's lock wait
+    (SQLite: 60 s), hence the documented minimum of ``--grace``: ``--heartbeat`` + 60 s."""
+
+    def __init__(self, storage: Any, trial_id: int) -> None:
+        self.storage, self.trial_id = storage, trial_id
+        self.interval = storage.get_heartbeat_interval() if supports_heartbeat(storage) else None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.beats = 0
+        self.misses = 0
+
+    def beat(self) -> None:
+        """Record one heartbeat now (a failed write counts as a miss)."""
+        try:
+            self.storage.record_heartbeat(self.trial_id)
+            self.beats += 1
+        except Exception:  # noqa: BLE001 - any storage error: the next beat tries again
+            self.misses += 1
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.interval):
+            self.beat()
+
+    def __enter__(self) -> Heartbeat:
+        if self.interval is not None:
+            self.beat()
+            self._thread = threading.Thread(target=self._run, name=f"heartbeat-{self.trial_id}", daemon=True)
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+
+
+def _run_one(study: Any, objective: Callable[[Any], float]) -> tuple[Any, bool]:
+    """Pop one WAITING trial, run ``objective`` on it under a :class:`Heartbeat` and tell its end
+    (COMPLETE with the value, PRUNED, or FAIL when it raised). Returns ``(trial, taken_over)``:
+    ``taken_over`` when another process failed the trial meanwhile (nothing more is written on it)."""
+    import optuna
+    from optuna.trial import TrialState
+
+    with warnings.catch_warnings():
+        # Optuna's advice to use Study.optimize with a heartbeat: this loop records the heartbeat itself
+        warnings.filterwarnings("ignore", "Heartbeat of storage is supposed to be used with Study.optimize")
+        trial = study.ask()
+    value, state = None, TrialState.FAIL
+    with Heartbeat(study._storage, trial._trial_id):  # Trial._trial_id: the storage's id (Optuna's own use)
+        try:
+            value, state = objective(trial), TrialState.COMPLETE
+        except optuna.TrialPruned:
+            state = TrialState.PRUNED
+        except optuna.exceptions.UpdateFinishedTrialError:
+            return trial, True
+        except Exception:  # noqa: BLE001 - the objective recorded it; the cell is FAIL, the worker goes on
+            state = TrialState.FAIL
+    try:
+        with _quiet(optuna):
+            study.tell(trial, value if state == TrialState.COMPLETE else None, state=state)
+    except (ValueError, optuna.exceptions.UpdateFinishedTrialError):
+        # "Cannot tell a FAIL trial": failed by another process between the objective and here
+        if study._storage.get_trial(trial._trial_id).state != TrialState.RUNNING:
+            return trial, True
+        raise
+    return trial, False
+
+
 def run_worker(study: Any, grid: Grid, out_root: str | Path, options: CellOptions, poll: float = 5.0,
                max_cells: int | None = None, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Pull cells until every cell of ``grid`` is complete (or nothing is left that this worker
     can run, or ``max_cells`` cells ran here), each trained with ``options(cell, folder)``.
-    Returns ``{"ran": [...], "skipped": n, "failed": [...], "complete": bool}`` (``failed``: cells
-    with no COMPLETE trial and nothing live left)."""
+    Returns ``{"ran": [...], "skipped": n, "failed": [...], "taken_over": [...], "complete": bool}``
+    (``failed``: cells with no COMPLETE trial and nothing live left; ``taken_over``: the trials
+    another process failed while this worker ran them)."""
     import optuna
     from optuna.trial import TrialState
 
@@ -217,6 +300,7 @@ def run_worker(study: Any, grid: Grid, out_root: str | Path, options: CellOption
     seen: list[int] = []
     objective = _objective(study, grid, out_root, log, seen, options)
     ran: list[int] = []
+    taken_over: list[int] = []
     skipped = 0
     waited = False
     n_cells = len(grid.cells())
@@ -231,17 +315,18 @@ def run_worker(study: Any, grid: Grid, out_root: str | Path, options: CellOption
         by_cell = cell_trials(study, grid)
         done = [k for k, ts in by_cell.items() if "COMPLETE" in _states(ts)]
         if len(done) == n_cells:
-            return {"ran": ran, "skipped": skipped, "failed": [], "complete": True}
+            return {"ran": ran, "skipped": skipped, "failed": [], "taken_over": taken_over, "complete": True}
         if max_cells is not None and len(ran) >= max_cells:
-            return {"ran": ran, "skipped": skipped, "failed": [], "complete": False}
+            return {"ran": ran, "skipped": skipped, "failed": [], "taken_over": taken_over, "complete": False}
         if study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
             waited = False
-            try:
-                with _quiet(optuna):
-                    study.optimize(objective, n_trials=1, catch=(Exception,))
-            except optuna.exceptions.UpdateFinishedTrialError as exc:
-                log(f"this worker's trial was declared stale and handed over to another worker; its result is "
-                    f"discarded ({exc})")
+            trial, lost = _run_one(study, objective)
+            if lost:
+                seen.clear()
+                taken_over.append(trial.number)
+                log(f"trial {trial.number}: cell {trial.user_attrs.get('cell')}: taken over: another process failed "
+                    f"it while this worker ran it; its artefacts in {trial.user_attrs.get('artefacts', '(none yet)')} "
+                    "are kept but not counted; going on with the next cell")
                 continue
             if not seen:
                 continue
@@ -263,4 +348,4 @@ def run_worker(study: Any, grid: Grid, out_root: str | Path, options: CellOption
             time.sleep(poll)
             continue
         failed = [k for k in by_cell if k not in done]
-        return {"ran": ran, "skipped": skipped, "failed": failed, "complete": False}
+        return {"ran": ran, "skipped": skipped, "failed": failed, "taken_over": taken_over, "complete": False}

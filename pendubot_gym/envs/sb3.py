@@ -40,7 +40,11 @@ from pendubot_gym.envs.settings import check_reward_bound
 from pendubot_gym.envs.task import REWARD_INFO_KEYS
 from pendubot_gym.envs.vector_env import PendubotVectorEnv
 
-__all__ = ["PendubotSB3VecEnv", "make_sb3_vec_env", "STEP_INFO_KEYS", "FLOAT32_REWARD_MAX"]
+__all__ = ["PendubotSB3VecEnv", "make_sb3_vec_env", "STEP_INFO_KEYS", "FLOAT32_REWARD_MAX", "MAX_N_ENVS"]
+
+#: Most sub-envs :func:`make_sb3_vec_env` builds (each keeps a few kB of state; SB3's rollout
+#: buffers hold ``n_steps x n_envs`` rows on top).
+MAX_N_ENVS = 1_000_000
 
 #: Largest float32 a reward or an episode's return may reach here: SB3 keeps rewards (and
 #: ``VecMonitor`` the returns) as float32; 1e-3 of float32's largest value leaves room for
@@ -72,7 +76,8 @@ class PendubotSB3VecEnv(VecEnv):
         if isinstance(info_keys, (str, bytes)) or not isinstance(info_keys, Sequence) or any(
                 not isinstance(k, str) or k not in STEP_INFO_KEYS for k in info_keys):
             raise ValueError(f"info_keys must be a sequence of {list(STEP_INFO_KEYS)}, got {info_keys!r}")
-        steps = venv.max_episode_steps or 1
+        # the return of an episode of at most 1e9 steps (a longer one would run for days)
+        steps = min(venv.max_episode_steps or 1, 10**9)
         check_reward_bound(venv.config.reward.weights, venv.config.plant.max_velocity, FLOAT32_REWARD_MAX / steps,
                            f" (float32 rewards: {FLOAT32_REWARD_MAX:.3g} over an episode of {steps} steps)")
         self.venv = venv
@@ -167,15 +172,21 @@ def make_sb3_vec_env(
     sub-env ``i`` is reset with ``seed + i`` at the first ``reset()`` and the action space is
     seeded with ``seed``, as SB3's ``make_vec_env`` does. ``monitor`` wraps the result in
     ``VecMonitor`` (episode returns and lengths in ``infos[i]["episode"]``; ``monitor_kwargs``
-    are its arguments).
+    are its arguments). ``ValueError`` naming the field for ``n_envs`` outside
+    ``[1, MAX_N_ENVS]``, a ``seed`` that is not an integer >= 0, reward weights whose float32
+    rewards could overflow, and every argument the batched env refuses.
     """
+    if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or not 1 <= n_envs <= MAX_N_ENVS:
+        raise ValueError(f"n_envs must be an integer in [1, {MAX_N_ENVS}], got {n_envs!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise ValueError(f"seed must be None or an integer >= 0, got {seed!r}")
     venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point", **kwargs)
     if not isinstance(venv, PendubotVectorEnv):
         raise ValueError(f"{env_id!r} does not build a PendubotVectorEnv (got {type(venv).__name__})")
     vec_env: VecEnv = PendubotSB3VecEnv(venv, info_keys=info_keys)
     if seed is not None:
-        vec_env.seed(seed)
-        vec_env.action_space.seed(seed)
+        vec_env.seed(int(seed))
+        vec_env.action_space.seed(int(seed))
     if monitor:
         vec_env = VecMonitor(vec_env, **(monitor_kwargs or {}))
     return vec_env

@@ -39,7 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--heartbeat", type=cli.positive_int, default=30,
                      help="s between a running cell's heartbeats (SQLAlchemy storages)")
     run.add_argument("--grace", type=cli.positive_int, default=120,
-                     help="s without a heartbeat after which a running cell is failed and re-queued")
+                     help="s without a heartbeat after which a running cell is failed and re-queued; under load "
+                          "keep it at least --heartbeat + 60 (a heartbeat may wait that long for SQLite's lock)")
     run.add_argument("--max-retry", type=cli.nonnegative_int, default=3,
                      help="re-queues of a cell whose worker died (a new run re-queues it again)")
     run.add_argument("--poll", type=cli.positive_float, default=5.0,
@@ -64,8 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse(argv: list[str]) -> argparse.Namespace:
     """The arguments, checked before the grid and the storage are read: ``--grace`` against
-    ``--heartbeat``, ``--storage`` not an in-memory SQLite database, optuna and SQLAlchemy installed (run: SB3 and torch too; report: matplotlib,
-    ``--report-out`` writable)."""
+    ``--heartbeat``, ``--storage`` not an in-memory SQLite database, optuna and SQLAlchemy
+    installed (run: SB3 and torch too; report: matplotlib, ``--report-out`` writable)."""
     args = build_parser().parse_args(argv)
     if args.command == "run" and args.grace <= args.heartbeat:
         raise cli.UsageError(f"--grace {args.grace} must exceed --heartbeat {args.heartbeat}")

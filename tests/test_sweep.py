@@ -20,8 +20,9 @@ from pendubot_gym.cli import common as cli
 from pendubot_gym.cli.sweep import cell_options, main
 from pendubot_gym.reporting import stats
 from pendubot_gym.reporting.sweep import write_report
+from pendubot_gym.training.sweep import evaluation
 from pendubot_gym.training.sweep import worker as wk
-from pendubot_gym.training.sweep.evaluation import LADDER, EvalSet
+from pendubot_gym.training.sweep.evalset import LADDER, MAX_RUNS, EvalSet
 from pendubot_gym.training.sweep.grid import Cell, grid_from_mapping, load_grid
 from pendubot_gym.training.sweep.storage import make_storage, supports_heartbeat
 
@@ -69,12 +70,9 @@ def test_the_grid_files_load_and_cells_are_the_product():
     ({"configs": {"sac": "configs/sac.yml"}}, "'configs' names sac, not in 'algos'"),
     ({"total_steps": 0}, "'total_steps' must be a positive integer"),
     ({"train_args": ["--seed", "3"]}, "'train_args' may not give --seed"),
-    ({"evaluation": {"plant": "nope"}}, "evaluation.plant: unknown plant 'nope'"),
     ({"evaluation": {"friction_levels": [1.0, -1.0]}}, "friction_levels: every level must be a finite number >= 0"),
     ({"evaluation": {"runs_per_level": 0}}, "runs_per_level: must be an integer >= 1"),
     # the whole evaluation set is checked when the grid is read, before any cell trains
-    ({"evaluation": {"friction_levels": [1.0, 1e9]}},
-     r"evaluation.friction_levels: level 1e\+09: the plant eom2015 refuses its friction: .*too many RK4 substeps"),
     ({"evaluation": {"runs_per_level": 10_000_000}},
      r"evaluation: 60000100 runs \(episodes 100 .* runs_per_level 10000000\) exceed 20000"),
     ({"evaluation": {"episodes": 30_000}}, r"evaluation: 30120 runs \(episodes 30000 "),
@@ -86,21 +84,25 @@ def test_the_grid_files_load_and_cells_are_the_product():
 ])
 def test_a_bad_grid_field_is_named(changes, match):
     with pytest.raises(ValueError, match=match):
-        grid_from_mapping(tiny(**changes))
+        grid_from_mapping({**tiny(), **changes})
 
 
-def test_the_largest_evaluation_set_and_the_stiffest_level_accepted_run():
-    """The bounds are not tighter than they say: MAX_RUNS runs and a level just inside the
-    substep limit are accepted (the refusals above are at the bounds' far side)."""
-    from pendubot_gym.training.sweep.evaluation import MAX_RUNS
-
+def test_the_evaluation_set_is_checked_against_the_plant_and_its_bounds_are_what_they_say():
+    """An unknown plant and a ladder level whose friction needs too many RK4 substeps are refused
+    by evaluation.check (before any training); MAX_RUNS runs and a stiff level still inside the
+    substep limit are accepted."""
+    with pytest.raises(ValueError, match="evaluation.plant: unknown plant 'nope'"):
+        evaluation.check(EvalSet(plant="nope"))
+    with pytest.raises(ValueError, match=r"evaluation.friction_levels: level 1e\+09: the plant eom2015 refuses its "
+                                         r"friction: .*too many RK4 substeps"):
+        evaluation.check(EvalSet(friction_levels=(1.0, 1e9)))
     assert EvalSet.from_mapping({"episodes": MAX_RUNS - 120}).n_runs == MAX_RUNS
-    EvalSet.from_mapping({"friction_levels": [100.0]})
+    evaluation.check(EvalSet(friction_levels=(100.0,)))
 
 
 def test_the_evaluation_set_is_the_protocols_categories_with_a_friction_ladder():
     e = EvalSet(episodes=3, randomized_episodes=2, friction_levels=(0.0, 2.0), runs_per_level=4)
-    cats = {c.name: c for c in e.categories()}
+    cats = {c.name: c for c in evaluation.categories(e)}
     assert list(cats) == ["nominal", "friction_randomized", LADDER]
     assert len(cats["nominal"].runs) == 3 and len(cats["friction_randomized"].runs) == 2
     assert cats["friction_randomized"].randomize
@@ -110,7 +112,8 @@ def test_the_evaluation_set_is_the_protocols_categories_with_a_friction_ladder()
     g1_at_2 = ladder[-1].options["friction"]["actuated"][0]
     assert ladder[0].options["friction"]["actuated"][0] == 0.0 and g1_at_2 > 0
     # the same set every time (the cells are compared on the same runs)
-    assert [r.seed for r in EvalSet(episodes=3).categories()[0].runs] == [r.seed for r in cats["nominal"].runs]
+    again = evaluation.categories(EvalSet(episodes=3))[0].runs
+    assert [r.seed for r in again] == [r.seed for r in cats["nominal"].runs]
 
 
 # -- refusals before any work -----------------------------------------------------------------------
@@ -146,6 +149,14 @@ def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys):
     err = refused(["run", str(write(tmp_path, tiny(train_args=["--eval-freq", "x"]), "e.yml")),
                    "--out", str(out / "e")], capsys)
     assert "train.py refuses" in err and "--eval-freq" in err
+    bad_level = tiny(evaluation={**tiny()["evaluation"], "friction_levels": [1.0, 1e9]})
+    err = refused(["run", str(write(tmp_path, bad_level, "g.yml")), "--out", str(out / "g")], capsys)
+    assert "evaluation.friction_levels: level 1e+09" in err and "too many RK4 substeps" in err
+    assert not (out / "g").exists()  # nothing trained, no folder made
+    mixed = write(tmp_path, tiny(), "h.yml")
+    mixed.write_text(mixed.read_text() + "1: x\nzz: y\n")
+    err = refused(["status", str(mixed), "--out", str(out / "h")], capsys)
+    assert "key 1 is not a string" in err
     for command in ("run", "status", "report"):  # an in-memory database would hold no shared study
         for url in ("sqlite://", "sqlite:///:memory:", "sqlite+pysqlite://"):
             extra = ["--report-out", str(tmp_path / "r")] if command == "report" else []

@@ -20,8 +20,9 @@ import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
-__all__ = ["MISTAKES", "Mistake", "MistakeResult", "import_seconds", "compare_imports", "time_mistakes"]
+__all__ = ["MISTAKES", "Mistake", "MistakeResult", "import_seconds", "compare_imports", "time_mistakes", "worst"]
 
 _IMPORT = "import time; t = time.perf_counter(); import {module}; print(time.perf_counter() - t)"
 _SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
@@ -29,10 +30,26 @@ _SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
 
 @dataclass(frozen=True)
 class Mistake:
-    """A command line with one user's mistake of the kind ``kind``, answered by exit code 2 and one line."""
+    """A command line with one user's mistake of the kind ``kind``, answered by exit code 2 and
+    one line; ``files``: ``(name, text)`` pairs written into the command's empty folder first."""
 
     kind: str
     argv: tuple[str, ...]
+    files: tuple[tuple[str, str], ...] = ()
+
+
+#: A sweep grid (the shape of configs/sweep/tiny.yml) with ``{extra}`` for one bad field.
+_GRID = ("study: s\nalgos: [ppo]\nseeds: [0]\ntotal_steps: 256\n"
+         "evaluation: {{plant: eom2015, episodes: 2, friction_levels: {levels}, runs_per_level: {runs}}}\n{extra}")
+#: A recording in the identification's default layout: 0.2 s of 2 ms samples, hanging at rest.
+_RECORDING = "time,pos1,pos2,vel1,vel2,tau_cmd1\n" + "".join(f"{0.002 * i:.3f},0,0,0,0,0\n" for i in range(100))
+#: A trajectory in RealAIGym's layout with torques no float can score.
+_HUGE_TRAJECTORY = ("time,pos_meas1,pos_meas2,vel_meas1,vel_meas2,tau_con1,tau_con2\n"
+                    + "".join(f"{0.002 * i:.3f},0,0,0,0,1e200,0\n" for i in range(100)))
+
+
+def _grid(levels: str = "[0.0, 1.0]", runs: int = 2, extra: str = "") -> tuple[tuple[str, str], ...]:
+    return (("grid.yml", _GRID.format(levels=levels, runs=runs, extra=extra)),)
 
 
 #: The mistakes timed: one of each kind for the commands that do long work.
@@ -52,6 +69,20 @@ MISTAKES: tuple[Mistake, ...] = (
     Mistake("bad output path", ("train", "--algo", "ppo", "--env", _SWING_UP, "--out", "/proc/x")),
     Mistake("bad output path", ("reproduce-paper", "--out", "/proc/x")),
     Mistake("bad output path", ("compare", "--out", "/proc/x")),
+    Mistake("bad storage", ("sweep", "run", "grid.yml", "--storage", "sqlite://"), _grid()),
+    Mistake("bad storage", ("sweep", "status", "grid.yml", "--storage", "sqlite://"), _grid()),
+    Mistake("missing grid", ("sweep", "run", "no_such_grid.yml")),
+    Mistake("bad grid", ("sweep", "run", "grid.yml"), _grid(extra="1: x\nzz: y\n")),
+    Mistake("bad grid", ("sweep", "run", "grid.yml"), _grid(levels="[1.0e+9]")),
+    Mistake("bad grid", ("sweep", "run", "grid.yml"), _grid(runs=10_000_000)),
+    Mistake("bad option value", ("identify", "data.csv", "--refine-horizon", "inf"), (("data.csv", _RECORDING),)),
+    Mistake("bad option value", ("identify", "data.csv", "--eval-stride", "inf"), (("data.csv", _RECORDING),)),
+    Mistake("bad output path", ("identify", "data.csv", "--out", "/proc/x"), (("data.csv", _RECORDING),)),
+    Mistake("bad prior", ("identify", "data.csv", "--prior", "prior.yaml"),
+            (("data.csv", _RECORDING), ("prior.yaml", "m1: [unclosed\n"))),
+    Mistake("missing recording", ("realaigym", "score", "no_such_run.csv")),
+    Mistake("unscorable input", ("realaigym", "score", "huge.csv", "--json", "scores.json"),
+            (("huge.csv", _HUGE_TRAJECTORY),)),
 )
 
 
@@ -96,13 +127,26 @@ def median(values: Sequence[float]) -> float:
 
 def time_mistakes(mistakes: Sequence[Mistake] = MISTAKES, python: str = sys.executable, timeout: float = 120.0
                   ) -> list[MistakeResult]:
-    """Run each mistake as ``python -m pendubot_gym ARGS`` in an empty temporary folder."""
+    """Run each mistake as ``python -m pendubot_gym ARGS`` in an empty temporary folder of its own
+    (its ``files`` written there first); a command still running after ``timeout`` s is stopped
+    and counted with exit code -1."""
     results = []
     env = {**os.environ, "PENDUBOT_DEBUG": ""}
-    with tempfile.TemporaryDirectory() as folder:
-        for mistake in mistakes:
+    for mistake in mistakes:
+        with tempfile.TemporaryDirectory() as folder:
+            for name, text in mistake.files:
+                Path(folder, name).write_text(text)
             t0 = time.perf_counter()
-            out = subprocess.run([python, "-m", "pendubot_gym", *mistake.argv], capture_output=True, text=True,
-                                 cwd=folder, env=env, timeout=timeout)
-            results.append(MistakeResult(mistake, out.returncode, time.perf_counter() - t0, out.stderr))
+            try:
+                out = subprocess.run([python, "-m", "pendubot_gym", *mistake.argv], capture_output=True, text=True,
+                                     cwd=folder, env=env, timeout=timeout)
+                code, stderr = out.returncode, out.stderr
+            except subprocess.TimeoutExpired:
+                code, stderr = -1, f"no answer within {timeout:g} s\n"
+            results.append(MistakeResult(mistake, code, time.perf_counter() - t0, stderr))
     return results
+
+
+def worst(results: Sequence[MistakeResult]) -> MistakeResult:
+    """The slowest answer of ``results`` (non-empty)."""
+    return max(results, key=lambda r: r.seconds)

@@ -106,13 +106,21 @@ def _startup(args: argparse.Namespace) -> dict[str, Any]:
     if not args.imports_only:
         print(f"\n{'mistake':20s} {'s':>6s} {'exit':>4s}  command -> answer (wall time, interpreter included; "
               f"target <= {MISTAKE_SECONDS_TARGET:g} s, exit 2, one line)")
-        for res in startup.time_mistakes():
+        results = startup.time_mistakes()
+        for res in results:
             flag = "" if res.one_line and res.seconds <= MISTAKE_SECONDS_TARGET else "  <-- ABOVE TARGET" \
                 if res.one_line else "  <-- NOT ONE LINE"
             print(f"{res.mistake.kind:20s} {res.seconds:6.2f} {res.code:4d}  pendubot {cli.quoted(res.mistake.argv)}"
                   f" -> {cli.one_line(res.stderr)[:110]}{flag}")
             out["mistakes"].append({"kind": res.mistake.kind, "argv": list(res.mistake.argv), "code": res.code,
                                     "seconds": res.seconds, "one_line": res.one_line, "stderr": res.stderr})
+        slow = startup.worst(results)
+        bad = sum(not r.one_line for r in results)
+        verdict = "ok" if slow.seconds <= MISTAKE_SECONDS_TARGET and not bad else "NOT MET"
+        print(f"worst case of the {len(results)} mistakes: {slow.seconds:.2f} s, pendubot "
+              f"{cli.quoted(slow.mistake.argv)}; {bad} not answered in one line with exit code 2 "
+              f"(target <= {MISTAKE_SECONDS_TARGET:g} s, all one line: {verdict})")
+        out["worst"] = {"argv": list(slow.mistake.argv), "seconds": slow.seconds, "not_one_line": bad}
     load_end = os.getloadavg()[0]
     print(f"\nload average {load_start:.2f} at start, {load_end:.2f} at end, {os.cpu_count()} cores")
     out["load_average"] = {"start": load_start, "end": load_end, "cores": os.cpu_count()}

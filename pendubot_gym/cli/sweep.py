@@ -17,8 +17,9 @@ from pendubot_gym.cli import train as train_cli
 from pendubot_gym.cli.args import sweep as command_args
 from pendubot_gym.reporting.sweep import sweep_table, write_report
 from pendubot_gym.training import zoo
+from pendubot_gym.training.sweep import evaluation
 from pendubot_gym.training.sweep import worker as wk
-from pendubot_gym.training.sweep.grid import Cell, Grid, load_grid
+from pendubot_gym.training.sweep.grid import Cell, Grid
 from pendubot_gym.training.sweep.storage import describe_url, make_storage, supports_heartbeat
 from pendubot_gym.training.train import TrainOptions, prepare
 
@@ -72,10 +73,12 @@ def check_grid(grid: Grid) -> None:
 
 def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3,
            check: bool = False):
-    """The grid (checked by :func:`check_grid` with ``check``), the artefact folder, the storage URL
-    and the storage, in that order: a bad grid is refused before the database is touched."""
+    """The grid (read by the arguments module, its evaluation set checked against the plant's env,
+    and by :func:`check_grid` with ``check``), the artefact folder, the storage URL and the storage,
+    in that order: a bad grid is refused before the database is touched."""
+    grid = args.loaded_grid
     with cli.user_errors(ValueError):
-        grid = load_grid(args.grid)
+        evaluation.check(grid.evaluation, f"grid {args.grid}: evaluation")
     if check:
         check_grid(grid)
     out = Path(args.out or f"runs/sweeps/{grid.study}")

@@ -19,7 +19,7 @@ from pendubot_gym.benchmarks.comparison import PLANTS
 from pendubot_gym.reporting import stats
 from pendubot_gym.reporting.figures import pyplot, save
 from pendubot_gym.reporting.tables import format_value, markdown_table, write_csv
-from pendubot_gym.training.sweep.evaluation import LADDER
+from pendubot_gym.training.sweep.evaluation import LADDER, describe
 from pendubot_gym.training.sweep.grid import Grid
 from pendubot_gym.training.sweep.worker import cell_status, cell_trials
 
@@ -213,7 +213,7 @@ def write_report(study: Any, grid: Grid, out_dir: str | Path, resamples: int = 1
                "protocol.", "", "## Evaluation set", ""]
 
     lines += [PLANTS[grid.evaluation.plant].describe(), ""]
-    lines += [f"- {d}" for d in grid.evaluation.describe()] + [""]
+    lines += [f"- {d}" for d in describe(grid.evaluation)] + [""]
     lines += ["## Success per setting and category", "", sweep_table(summ, SUMMARY_COLUMNS), ""]
     lines += [f"- `{c}`: {defs[c]}" for c in SUMMARY_COLUMNS] + [""]
     if ladder:

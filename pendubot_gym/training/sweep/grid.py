@@ -14,7 +14,7 @@ The file (every key but ``study``, ``algos`` and ``seeds`` has a default)::
     total_steps: null                   # env steps per cell (default: the config's n_timesteps)
     hyperparams: {}                     # merged over every config entry (train.py --hyperparams)
     train_args: [--eval-env-kwargs, '{}']   # further train.py options, the same for every cell
-    evaluation: {...}                   # pendubot_gym.training.sweep.evaluation.EvalSet's fields
+    evaluation: {...}                   # pendubot_gym.training.sweep.evalset.EvalSet's fields
 
 A cell's identity is ``(algo, env, train, seed)``; its key (:meth:`Cell.key`) names its folder.
 """
@@ -30,7 +30,7 @@ from typing import Any
 
 import yaml
 
-from pendubot_gym.training.sweep.evaluation import EvalSet
+from pendubot_gym.training.sweep.evalset import EvalSet
 
 __all__ = ["Cell", "Grid", "load_grid", "grid_from_mapping"]
 

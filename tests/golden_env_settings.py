@@ -3,13 +3,17 @@
 ``outputs()`` steps each id of :data:`IDS` through ``gym.make`` and ``gym.make_vec`` with each set
 of keyword arguments of :data:`OPTIONS` (sensor noise, derivative filter, delays, torque response
 and noise, pulses, elbow compensation, a model file, reward weights), a few seeded episodes with
-seeded actions, and hashes what the env returns (observations, rewards, ends, the true state and
-the torques of ``info``). Only ``gym.make`` / ``gym.make_vec`` and their keyword arguments are
-used, so the same file runs on any version of the package. The SHA-256 digests in
-``tests/data/golden_env_settings.json`` were written by ``python tests/golden_env_settings.py``
-with the code before the env settings were grouped (commit d2c80a8);
-``tests/test_env_settings.py`` recomputes them and compares bit for bit.
-"""
+seeded actions, and hashes what the env returns (observations, rewards, ends, the true state and the
+torques of ``info``). Only ``gym.make`` / ``gym.make_vec`` and their keyword arguments are used, so
+the same file runs on any version of the package. The SHA-256 digests in
+``tests/data/golden_env_settings.json`` were written by ``python tests/golden_env_settings.py`` with
+the code before the env settings were grouped (commit d2c80a8). Those digests hold only on a machine
+like the one that wrote them (``tests/golden_numbers.py`` says why), so the test compares
+fingerprints with tolerances, in ``tests/data/golden_env_settings_numbers.json``, written by
+``python tests/golden_env_settings.py --numbers`` on a machine where today's code reproduced every
+recorded digest bit for bit (so they are the old code's numbers). ``tests/test_env_settings.py``
+recomputes the runs and compares; bit for bit within one run, the batched env's sub-env 0 equals the
+single env elsewhere (``tests/test_vector_env.py``)."""
 
 from __future__ import annotations
 
@@ -24,6 +28,7 @@ import numpy as np
 import pendubot_gym  # noqa: F401  (registers the ids)
 
 GOLDEN = Path(__file__).parent / "data" / "golden_env_settings.json"
+NUMBERS = Path(__file__).parent / "data" / "golden_env_settings_numbers.json"
 MODEL = Path(__file__).parent / "data" / "golden_env_model.yaml"
 
 IDS = (
@@ -112,11 +117,25 @@ def outputs() -> dict[str, np.ndarray]:
     return out
 
 
+def digest(value: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(value).tobytes()).hexdigest()
+
+
 def digests() -> dict[str, str]:
-    return {k: hashlib.sha256(np.ascontiguousarray(v).tobytes()).hexdigest() for k, v in outputs().items()}
+    return {k: digest(v) for k, v in outputs().items()}
 
 
 if __name__ == "__main__":
+    if "--numbers" in sys.argv:
+        import golden_numbers
+
+        values = outputs()
+        golden_numbers.write(NUMBERS, values,
+                             "fingerprints of the old code's runs: python tests/golden_env_settings.py --numbers",
+                             {k: digest(v) for k, v in values.items()},
+                             json.loads(GOLDEN.read_text())["sha256"])
+        print(f"wrote {NUMBERS}")
+        sys.exit(0)
     path = Path(sys.argv[1]) if len(sys.argv) > 1 else GOLDEN
     path.write_text(json.dumps({"sha256": digests()}, indent=1) + "\n")
     print(f"wrote {path}")

@@ -12,9 +12,12 @@ after every step is stored in ``tests/data/golden_policies.json``; that file was
 d2c80a8 (its working directory the checkout, for its repository-relative model folders), and
 ``tests/test_golden_policies.py`` recomputes the digests with today's code.
 
-Bit for bit holds on the machine that recorded them (the same numpy, torch and compiled code);
-on another machine a learner's float32 network may differ in the last bits.
-"""
+Bit for bit holds on the machine that recorded them (the same numpy, torch and compiled code); on
+another machine a learner's float32 network may differ in the last bits. Those digests hold only on
+a machine like the one that wrote them (``tests/golden_numbers.py`` says why), so the test compares
+fingerprints with tolerances, in ``tests/data/golden_policies_numbers.json``, written by ``python
+tests/golden_policies.py --numbers`` on a machine where today's code reproduced every recorded
+digest bit for bit (so they are the old code's numbers)."""
 
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 GOLDEN = Path(__file__).parent / "data" / "golden_policies.json"
+NUMBERS = Path(__file__).parent / "data" / "golden_policies_numbers.json"
 STEPS = 400
 #: Start states of the four rows ``(qa, qu, dqa, dqu)`` (rad, rad/s; ``qa`` from the horizontal).
 STARTS = np.array([[-np.pi / 2, 0.0, 0.0, 0.0], [np.pi / 2 + 0.05, 0.02, 0.1, -0.1], [0.3, 1.0, 2.0, -1.0],
@@ -48,17 +52,25 @@ def observations() -> list[np.ndarray]:
     return out
 
 
-def digest(policy: Any) -> str:
-    """SHA-256 of every step's actions (float32) and returned state."""
+def trace(policy: Any) -> list[np.ndarray]:
+    """Every step's actions (float32) and returned state (when there is one), in order."""
     policy.reset()
     state, start = None, np.ones(4, dtype=bool)
-    h = hashlib.sha256()
+    out = []
     for obs in observations():
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
         start = np.zeros(4, dtype=bool)
-        h.update(np.asarray(action, dtype=np.float32).tobytes())
+        out.append(np.asarray(action, dtype=np.float32))
         if state is not None:
-            h.update(np.asarray(state).tobytes())
+            out.append(np.asarray(state))
+    return out
+
+
+def digest(steps: list[np.ndarray]) -> str:
+    """SHA-256 of a :func:`trace`'s bytes (the recorded digests)."""
+    h = hashlib.sha256()
+    for a in steps:
+        h.update(a.tobytes())
     return h.hexdigest()
 
 
@@ -89,23 +101,23 @@ def _builders(old: bool) -> tuple[tuple[Any, ...], tuple[str, ...]]:
              lambda name, env: load_policy(elbow.POLICIES[name], env), rp.make_policy), tuple(DEFAULT_POLICIES))
 
 
-def outputs(old: bool = False) -> dict[str, str]:
-    """``{"<group>/<plant or nothing>/<spec>": digest}`` of every default policy (module docstring)."""
+def outputs(old: bool = False) -> dict[str, list[np.ndarray]]:
+    """``{"<group>/<plant or nothing>/<spec>": trace}`` of every default policy (module docstring)."""
     import pendubot_gym  # noqa: F401  (registers the ids)
 
     (plants, default_policies, compare_policy, elbow_policy, make_policy), realaigym = _builders(old)
     out = {}
     for name in ("eom2015", "dfki_c1"):
         for spec in default_policies(name):
-            out[f"compare/{name}/{spec}"] = digest(compare_policy(spec, plants[name]))
+            out[f"compare/{name}/{spec}"] = trace(compare_policy(spec, plants[name]))
     for spec in realaigym:
-        out[f"realaigym/{spec}"] = digest(make_policy(spec))
+        out[f"realaigym/{spec}"] = trace(make_policy(spec))
     kwargs = {"params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "sim_dt": 0.002,
               "upright_region": (0.35, 0.35, 1.0, 1.0), "init_noise": 0.0}
     env = gym.make_vec("pendubot_gym/PendubotSwingUp-v0", num_envs=4, vectorization_mode="vector_entry_point",
                        max_episode_steps=5001, parallel=False, **kwargs)
     for name in ("paper", "extended", "extended-hybrid"):
-        out[f"elbow/{name}"] = digest(elbow_policy(name, env))
+        out[f"elbow/{name}"] = trace(elbow_policy(name, env))
     env.close()
     return out
 
@@ -114,7 +126,15 @@ if __name__ == "__main__":
     import torch
 
     torch.set_num_threads(1)
-    result = outputs(old="--old" in sys.argv)
+    if "--numbers" in sys.argv:
+        import golden_numbers
+
+        values = outputs()
+        golden_numbers.write(NUMBERS, values, "fingerprints of the old code's traces: python tests/golden_policies.py "
+                             "--numbers", {k: digest(v) for k, v in values.items()}, json.loads(GOLDEN.read_text()))
+        print(f"wrote {NUMBERS}")
+        sys.exit(0)
+    result = {k: digest(v) for k, v in outputs(old="--old" in sys.argv).items()}
     GOLDEN.parent.mkdir(exist_ok=True)
     GOLDEN.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
     print(f"wrote {len(result)} digests to {GOLDEN}")

@@ -13,10 +13,14 @@ layout before the redesign), and ``tests/test_golden_rollout.py`` recomputes the
 today's code and compares them bit for bit. The few digests a fix changed (records of a run after
 it diverged) are in ``tests/data/golden_rollout_fixed.json`` with the reason.
 
-Bit for bit holds because both runs are on the same machine with the same compiled code (numba's
+Bit for bit held because both runs were on the same machine with the same compiled code (numba's
 kernels, numpy, torch): the new loop and pipeline make the same floating-point operations in the
 same order. On another machine (another CPU's vector width, other library builds) the numbers
-may differ in the last bits; regenerate only for a change meant to alter them.
+differ in the last bits. Those digests hold only on a machine like the one that wrote them (``tests/golden_numbers.py``
+says why), so the test compares fingerprints with tolerances, in ``tests/data/golden_rollout_numbers.json``,
+written by ``python tests/golden_rollout.py --numbers`` on a machine where today's code reproduced every
+recorded digest bit for bit (so they are the old code's numbers).
+Regenerate only for a change meant to alter them.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ import gymnasium as gym
 import numpy as np
 
 GOLDEN = Path(__file__).parent / "data" / "golden_rollout.json"
+NUMBERS = Path(__file__).parent / "data" / "golden_rollout_numbers.json"
 
 SWING = "pendubot_gym/PendubotSwingUp-v0"
 BALANCE = "pendubot_gym/PendubotBalance-v0"
@@ -153,7 +158,7 @@ def _env_outputs() -> dict[str, str]:
             tau_l.append(info["torque"])
             ext_l.append(info["external_torque"])
         env.close()
-        out[f"env/{name}/single"] = digest(np.concatenate([np.ravel(obs_l), np.ravel(x_l), np.ravel(tau_l),
+        out[f"env/{name}/single"] = (np.concatenate([np.ravel(obs_l), np.ravel(x_l), np.ravel(tau_l),
                                                           np.ravel(r_l), np.ravel(ext_l)]))
         # the batched env: 3 rows, episodes of 120 steps (autoreset), 300 steps
         venv = gym.make_vec(SWING, num_envs=3, vectorization_mode="vector_entry_point", max_episode_steps=120,
@@ -165,7 +170,7 @@ def _env_outputs() -> dict[str, str]:
             parts += [obs.ravel(), r, term.astype(float), trunc.astype(float), info["state"].ravel(),
                       info["torque"], info["external_torque"].ravel()]
         venv.close()
-        out[f"env/{name}/batched"] = digest(np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]))
+        out[f"env/{name}/batched"] = (np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]))
     return out
 
 
@@ -192,7 +197,7 @@ def _rollout_fields(r: Any) -> dict[str, Any]:
 def _add(out: dict[str, str], prefix: str, fields: dict[str, Any]) -> None:
     for key, value in fields.items():
         if value is not None:
-            out[f"{prefix}/{key}"] = digest(value)
+            out[f"{prefix}/{key}"] = (value)
 
 
 def _lockstep_outputs(m: SimpleNamespace) -> dict[str, str]:
@@ -203,7 +208,7 @@ def _lockstep_outputs(m: SimpleNamespace) -> dict[str, str]:
     r = m.loop.run_lockstep(SWING, ref, [0, 1], n_steps=400, record=True)
     _add(out, "lockstep/reference", _rollout_fields(r))
     success, t = m.loop.success_and_time(r, hold=1.0)
-    out["lockstep/reference/success"] = digest(np.concatenate([success.astype(float), t]))
+    out["lockstep/reference/success"] = (np.concatenate([success.astype(float), t]))
     # early ends: a fall in the balance task (terminated), one row with another start
     r = m.loop.run_lockstep(BALANCE, Constant(0.3), [3, 4, 5], n_steps=300, record=True,
                             options=[None, {"state": (math.pi / 2, 0.0, 0.0, 0.0)}, None])
@@ -221,7 +226,7 @@ def _elbow_outputs(m: SimpleNamespace) -> dict[str, str]:
     r = e.run_episodes(lambda env: m.elbow_policy("extended", env), e.scenario_kwargs(), [0, 1], duration=1.5,
                        keep_policy_state=True)
     _add(out, "elbow/extended", _rollout_fields(r))
-    out["elbow/extended/score"] = digest({k: v.tolist() for k, v in e.score(r).items()})
+    out["elbow/extended/score"] = ({k: v.tolist() for k, v in e.score(r).items()})
     r = e.run_episodes(lambda env: m.elbow_policy("paper", env), e.scenario_kwargs(), [2, 3], duration=1.0,
                        options=[{"state": (math.pi / 2, 0.01, 0.0, 0.0)}, None])
     _add(out, "elbow/paper_options", _rollout_fields(r))
@@ -234,11 +239,11 @@ def _evaluate_outputs(m: SimpleNamespace) -> dict[str, str]:
     out: dict[str, str] = {}
     ev = m.evaluate
     report = ev.evaluate("reference", SWING, episodes=2, seed=3)
-    out["evaluate/reference"] = digest(report)
+    out["evaluate/reference"] = (report)
     report = ev.evaluate(Constant(0.2), BALANCE, episodes=3, seed=5, name="constant")
-    out["evaluate/falls"] = digest(report)
+    out["evaluate/falls"] = (report)
     report = ev.evaluate(Constant(1.0), SWING, episodes=2, seed=1, env_kwargs={"max_velocity": 4.0}, name="diverges")
-    out["evaluate/diverges"] = digest(report)
+    out["evaluate/diverges"] = (report)
     rollout, returns = ev.run_episodes(Constant(0.2), BALANCE, [5, 6], {})
     _add(out, "evaluate/run_episodes", {"upright": rollout.upright, "length": rollout.length,
                                         "diverged": rollout.diverged, "friction": rollout.friction,
@@ -249,7 +254,7 @@ def _evaluate_outputs(m: SimpleNamespace) -> dict[str, str]:
             m.rollout.main(["--env", SWING, "--seconds", "1.5", "--frames", "2", "--seed", "4",
                             "--out", str(Path(tmp) / "r.png")])
         lines = [line for line in text.getvalue().splitlines() if not line.startswith("saved ")]
-        out["rollout/main"] = digest(lines)
+        out["rollout/main"] = (lines)
     return out
 
 
@@ -285,7 +290,7 @@ def _comparison_outputs(m: SimpleNamespace) -> dict[str, str]:
         for cat in robust:
             rows = [0, len(cat.runs) - 1]
             success, _ = c.run_loop(policy, cat, plant, rows, n_steps=steps)
-            out[f"comparison/{plant_name}/{cat.name}/run_loop"] = digest(np.asarray(success))
+            out[f"comparison/{plant_name}/{cat.name}/run_loop"] = (np.asarray(success))
     # whole episodes (successes and their times), and runs that diverge (the records after it)
     plant = c.PLANTS["eom2015"]
     env = gym.make(plant.env_id, **plant.env_kwargs)
@@ -302,7 +307,7 @@ def _comparison_outputs(m: SimpleNamespace) -> dict[str, str]:
         _add(out, f"comparison/diverging/{name}", _category_fields(res))
         success, _ = c.run_loop(Constant(1.0), [cat for cat in cats if cat.name == name][0], plant,
                                 range(len(res.runs)), n_steps=300)
-        out[f"comparison/diverging/{name}/run_loop"] = digest(np.asarray(success))
+        out[f"comparison/diverging/{name}/run_loop"] = (np.asarray(success))
     return out
 
 
@@ -331,19 +336,19 @@ def _realaigym_outputs(m: SimpleNamespace) -> dict[str, str]:
         us.append(st.step(cmd))
         xs.append(st.x.copy())
         ms.append(meas)
-    out["realaigym/stepper"] = digest(np.concatenate([np.ravel(xs), np.ravel(us), np.ravel(ms)]))
+    out["realaigym/stepper"] = (np.concatenate([np.ravel(xs), np.ravel(us), np.ravel(ms)]))
     return out
 
 
-def outputs(old: bool = False, only: str | None = None) -> dict[str, str]:
-    """Every digest (``only``: the group of that prefix)."""
+def outputs(old: bool = False, only: str | None = None) -> dict[str, Any]:
+    """Every result by name (``only``: the group of that prefix); :func:`digest` of each is recorded."""
     import pendubot_gym  # noqa: F401  (registers the ids)
 
     m = layout(old)
     groups = {"env": lambda: _env_outputs(), "lockstep": lambda: _lockstep_outputs(m),
               "elbow": lambda: _elbow_outputs(m), "evaluate": lambda: _evaluate_outputs(m),
               "comparison": lambda: _comparison_outputs(m), "realaigym": lambda: _realaigym_outputs(m)}
-    out: dict[str, str] = {}
+    out: dict[str, Any] = {}
     for name, fn in groups.items():
         if only is None or name == only:
             out.update(fn())
@@ -354,6 +359,17 @@ if __name__ == "__main__":
     import torch
 
     torch.set_num_threads(1)
-    result = outputs(old="--old" in sys.argv)
+    if "--numbers" in sys.argv:
+        import golden_numbers
+
+        old = json.loads(GOLDEN.read_text())
+        values = {k: v for k, v in outputs().items() if k in old}
+        fixed = json.loads((GOLDEN.parent / "golden_rollout_fixed.json").read_text())["digests"]
+        golden_numbers.write(NUMBERS, values, "fingerprints of the old code's results (the fixed ones: the new "
+                             "code's): python tests/golden_rollout.py --numbers",
+                             {k: digest(v) for k, v in values.items()}, {**old, **fixed})
+        print(f"wrote {NUMBERS}")
+        sys.exit(0)
+    result = {k: digest(v) for k, v in outputs(old="--old" in sys.argv).items()}
     GOLDEN.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
     print(f"wrote {len(result)} digests to {GOLDEN}")

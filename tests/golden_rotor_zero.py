@@ -3,10 +3,14 @@
 ``outputs()`` computes, with today's code, trajectories and model terms that the paper's results
 rest on (the kernel with and without elbow friction, the batch loops, the single and the
 batched env with realism options, the controllers' nominal model and its LQR gains); the
-SHA-256 of each one's bytes is stored in ``tests/data/golden_rotor_zero.json``. That file was
-written by ``python tests/golden_rotor_zero.py`` at commit f9c75b5 (before the rotor terms were
-added to the kernel); ``tests/test_kernel.py`` recomputes the outputs and compares bit for bit.
-Regenerate only for a change that is meant to alter these numbers.
+SHA-256 of each one's bytes is stored in ``tests/data/golden_rotor_zero.json``, written by
+``python tests/golden_rotor_zero.py`` at commit f9c75b5 (before the rotor terms were added to the
+kernel). Those digests hold only on a machine like the one that wrote them (``golden_numbers``
+says why), so ``tests/test_kernel.py`` compares fingerprints with tolerances
+(``tests/data/golden_rotor_zero_numbers.json``, written by ``python tests/golden_rotor_zero.py
+--numbers`` on a machine where today's code reproduced every recorded digest, so they are the old
+code's numbers), and checks bit for bit what one run can: the serial and the threaded batch
+loops. Regenerate only for a change that is meant to alter these numbers.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from pendubot_gym.dynamics.friction import PAPER_LIKE
 from pendubot_gym.dynamics.params import PRESETS
 
 GOLDEN = Path(__file__).parent / "data" / "golden_rotor_zero.json"
+NUMBERS = Path(__file__).parent / "data" / "golden_rotor_zero_numbers.json"
 ELBOW = np.array([0.002, 100.0, 10.0, 0.002, 100.0, 1e-3])
 
 
@@ -146,6 +151,15 @@ def digest(arrays: list[np.ndarray]) -> str:
 
 
 if __name__ == "__main__":
+    if "--numbers" in sys.argv:
+        import golden_numbers
+
+        values = outputs()
+        golden_numbers.write(NUMBERS, {**values, **{f"lapack/{k}": v for k, v in lapack_outputs().items()}},
+                             "fingerprints of the old code's outputs: python tests/golden_rotor_zero.py --numbers",
+                             {k: digest(v) for k, v in values.items()}, json.loads(GOLDEN.read_text())["sha256"])
+        print(f"wrote {NUMBERS}", file=sys.stderr)
+        sys.exit(0)
     digests = {name: digest(arrays) for name, arrays in outputs().items()}
     values = {name: v.tolist() for name, v in lapack_outputs().items()}
     GOLDEN.write_text(json.dumps({"sha256": digests, "lapack": values}, indent=1) + "\n")

@@ -4,10 +4,10 @@ terms in ``info`` adding up to the reward."""
 
 from __future__ import annotations
 
-import json
 import re
 
 import golden_env_settings as golden
+import golden_numbers
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -30,10 +30,11 @@ ZERO = np.zeros(1, dtype=np.float32)
 
 
 def test_seeded_episodes_of_every_id_with_the_realism_options_are_those_recorded_before_the_grouping():
-    stored = json.loads(golden.GOLDEN.read_text())["sha256"]
-    got = golden.digests()
+    """Within the tolerances of tests/golden_numbers.py: recorded on another machine."""
+    stored = golden_numbers.read(golden.NUMBERS)
+    got = golden.outputs()
     assert sorted(got) == sorted(stored)
-    changed = [name for name in stored if got[name] != stored[name]]
+    changed = golden_numbers.mismatches(got, stored)
     assert not changed, f"runs that changed: {changed}"
 
 

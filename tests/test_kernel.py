@@ -548,18 +548,21 @@ def test_integrate_batch_flags_bit_identical(theta_eom, elbow, share):
 # --- rotor inertia 0 changes nothing: numbers of the code before the rotor terms -------------------
 
 
-def test_rotor_zero_reproduces_the_old_code_bit_for_bit():
+def test_rotor_zero_reproduces_the_old_code():
     """Kernel, batch loops, single and batched env (with realism options) and the nominal model
-    give exactly the numbers recorded before rotor inertia existed (tests/golden_rotor_zero.py)."""
-    import json
-
+    give the numbers recorded before rotor inertia existed (tests/golden_rotor_zero.py): within
+    the tolerances of tests/golden_numbers.py (recorded on another machine, whose NumPy and LAPACK
+    kernels round differently in the last bits), and the serial and threaded batch loops the same
+    numbers bit for bit within this run."""
+    import golden_numbers
     import golden_rotor_zero as golden
 
-    stored = json.loads(golden.GOLDEN.read_text())
-    got = {name: golden.digest(arrays) for name, arrays in golden.outputs().items()}
-    assert got == stored["sha256"]
-    for name, values in golden.lapack_outputs().items():
-        np.testing.assert_allclose(values, stored["lapack"][name], rtol=1e-12, atol=1e-15, err_msg=name)
+    values = golden.outputs()
+    np.testing.assert_array_equal(values["batch_serial"][0], values["batch_parallel"][0])
+    values.update({f"lapack/{k}": v for k, v in golden.lapack_outputs().items()})
+    stored = golden_numbers.read(golden.NUMBERS)
+    assert sorted(values) == sorted(stored)
+    assert golden_numbers.mismatches(values, stored) == []
 
 
 # --- motor rotors: constant additions to the mass matrix -------------------------------------------

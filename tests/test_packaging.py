@@ -50,12 +50,19 @@ def test_every_commands_arguments_module_loads_nothing_heavy(name):
 
 
 _MISTAKES = """
-import json, sys
+import json, os, sys
+from pathlib import Path
 from pendubot_gym.benchmarks.startup import MISTAKES
 from pendubot_gym.cli.main import main
 codes = []
-for mistake in MISTAKES:
-    if mistake.kind != "bad env kwargs":  # the env's own checks: it loads to run them
+root = Path.cwd()
+for i, mistake in enumerate(MISTAKES):
+    if mistake.early:  # the others are checked by the work module (the env's own checks, the data)
+        folder = root / str(i)
+        folder.mkdir()
+        for name, text in mistake.files:
+            (folder / name).write_text(text)
+        os.chdir(folder)
         try:
             codes.append(main(list(mistake.argv)))
         except SystemExit as exc:  # argparse's exit on a parse error
@@ -65,12 +72,13 @@ print(json.dumps({"codes": codes, "modules": sorted(sys.modules)}))
 
 
 def test_the_benchmarks_mistakes_are_answered_before_anything_heavy_loads(tmp_path):
-    """Each mistake ``pendubot benchmark startup`` times (but a bad env kwarg, which the env
-    checks) is answered, exit code 2, with no heavy module loaded: before any work module."""
+    """Each mistake ``pendubot benchmark startup`` times that its arguments module answers (all but
+    those checked by the env or against the data read) is answered, exit code 2, with no heavy
+    module loaded: before any work module."""
     out = subprocess.run([sys.executable, "-c", _MISTAKES], capture_output=True, text=True, check=True, cwd=tmp_path,
                          env={**os.environ, "PENDUBOT_DEBUG": ""})
     result = json.loads(out.stdout)
-    assert len(result["codes"]) == sum(m.kind != "bad env kwargs" for m in MISTAKES), out.stderr
+    assert len(result["codes"]) == sum(m.early for m in MISTAKES) >= 20, out.stderr
     assert set(result["codes"]) == {2}, out.stderr
     assert sorted({m.split(".")[0] for m in result["modules"]} & set(HEAVY)) == []
     work = {f"{cli_main.WORK_PACKAGE}.{c.module}" for c in cli_main.COMMANDS.values()}

@@ -31,11 +31,14 @@ _SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
 @dataclass(frozen=True)
 class Mistake:
     """A command line with one user's mistake of the kind ``kind``, answered by exit code 2 and
-    one line; ``files``: ``(name, text)`` pairs written into the command's empty folder first."""
+    one line; ``files``: ``(name, text)`` pairs written into the command's empty folder first;
+    ``early``: answered by the command's arguments module, before any heavy module loads (else by
+    its work module: checks that need the env or the data read)."""
 
     kind: str
     argv: tuple[str, ...]
     files: tuple[tuple[str, str], ...] = ()
+    early: bool = True
 
 
 #: A sweep grid (the shape of configs/sweep/tiny.yml) with ``{extra}`` for one bad field.
@@ -64,8 +67,10 @@ MISTAKES: tuple[Mistake, ...] = (
     Mistake("missing model path", ("compare", "--protocol", "realaigym-v2", "--policies", "no_such_model")),
     Mistake("missing model path", ("realaigym-residual", "--out", "out", "--base", "no_such_controller")),
     Mistake("missing recording", ("identify", "no_such_recording.csv")),
-    Mistake("bad env kwargs", ("evaluate", "reference", "--env", _SWING_UP, "--env-kwargs", "{delay: -2}")),
-    Mistake("bad env kwargs", ("train", "--algo", "ppo", "--env", _SWING_UP, "--env-kwargs", "{torque_limit: -1}")),
+    Mistake("bad env kwargs", ("evaluate", "reference", "--env", _SWING_UP, "--env-kwargs", "{delay: -2}"),
+            early=False),
+    Mistake("bad env kwargs", ("train", "--algo", "ppo", "--env", _SWING_UP, "--env-kwargs", "{torque_limit: -1}"),
+            early=False),
     Mistake("bad output path", ("train", "--algo", "ppo", "--env", _SWING_UP, "--out", "/proc/x")),
     Mistake("bad output path", ("reproduce-paper", "--out", "/proc/x")),
     Mistake("bad output path", ("compare", "--out", "/proc/x")),
@@ -73,16 +78,16 @@ MISTAKES: tuple[Mistake, ...] = (
     Mistake("bad storage", ("sweep", "status", "grid.yml", "--storage", "sqlite://"), _grid()),
     Mistake("missing grid", ("sweep", "run", "no_such_grid.yml")),
     Mistake("bad grid", ("sweep", "run", "grid.yml"), _grid(extra="1: x\nzz: y\n")),
-    Mistake("bad grid", ("sweep", "run", "grid.yml"), _grid(levels="[1.0e+9]")),
+    Mistake("bad grid", ("sweep", "run", "grid.yml"), _grid(levels="[1.0e+9]"), early=False),
     Mistake("bad grid", ("sweep", "run", "grid.yml"), _grid(runs=10_000_000)),
     Mistake("bad option value", ("identify", "data.csv", "--refine-horizon", "inf"), (("data.csv", _RECORDING),)),
     Mistake("bad option value", ("identify", "data.csv", "--eval-stride", "inf"), (("data.csv", _RECORDING),)),
     Mistake("bad output path", ("identify", "data.csv", "--out", "/proc/x"), (("data.csv", _RECORDING),)),
     Mistake("bad prior", ("identify", "data.csv", "--prior", "prior.yaml"),
-            (("data.csv", _RECORDING), ("prior.yaml", "m1: [unclosed\n"))),
+            (("data.csv", _RECORDING), ("prior.yaml", "m1: [unclosed\n")), early=False),
     Mistake("missing recording", ("realaigym", "score", "no_such_run.csv")),
     Mistake("unscorable input", ("realaigym", "score", "huge.csv", "--json", "scores.json"),
-            (("huge.csv", _HUGE_TRAJECTORY),)),
+            (("huge.csv", _HUGE_TRAJECTORY),), early=False),
 )
 
 

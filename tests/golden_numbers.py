@@ -131,16 +131,22 @@ def mismatches(got: dict[str, Any], stored: dict[str, dict[str, Any]]) -> list[s
 
 
 def write(path: Any, values: dict[str, Any], note: str, digests: dict[str, str] | None = None,
-          recorded: dict[str, str] | None = None) -> None:
+          recorded: dict[str, str] | None = None, allowed: Any = ()) -> None:
     """Write the fingerprints of ``values`` to ``path`` (JSON), with ``note`` saying how; with
     ``digests`` (today's SHA-256 of each value) and ``recorded`` (the old code's), only when they
-    agree for every recorded name: the numbers written are then the old code's, bit for bit."""
+    agree for every recorded name but those in ``allowed`` (listed in the file as
+    ``not_reproduced_here``): the numbers written are then the old code's, bit for bit."""
+    data: dict[str, Any] = {"note": note}
     if recorded is not None:
         differ = sorted(k for k in recorded if (digests or {}).get(k) != recorded[k])
-        if differ:
+        if differ and not allowed:
             raise SystemExit(f"not written: on this machine today's code does not reproduce the recorded digests "
                              f"of {differ}")
-    data = {"note": note, "fingerprints": {k: fingerprint(v) for k, v in sorted(values.items())}}
+        unexpected = sorted(set(differ) - set(allowed))
+        if unexpected:
+            raise SystemExit(f"not written: today's code does not reproduce the recorded digests of {unexpected}")
+        data["not_reproduced_here"] = differ
+    data["fingerprints"] = {k: fingerprint(v) for k, v in sorted(values.items())}
     path.write_text(json.dumps(data, indent=1) + "\n")
 
 

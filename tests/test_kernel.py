@@ -565,6 +565,27 @@ def test_rotor_zero_reproduces_the_old_code():
     assert golden_numbers.mismatches(values, stored) == []
 
 
+def test_the_golden_tolerances_catch_a_millionth_of_a_physical_change():
+    """The tolerances are far below any change of the physics: a shoulder inertia 1e-6 larger,
+    a Coulomb level 1e-6 larger, or one substep fewer moves the recorded kernel run beyond them;
+    a rounding-sized change (1e-15) does not."""
+    import golden_numbers
+    import golden_rotor_zero as golden
+
+    stored = {"kernel_eom_shoulder": golden_numbers.read(golden.NUMBERS)["kernel_eom_shoulder"]}
+    eom = PRESETS["eom2015"].theta
+    shoulder = np.vstack([PAPER_LIKE, np.zeros(6)])
+    run = golden._kernel_run(eom, shoulder, 1500, 1e-3, 10)
+    assert golden_numbers.mismatches({"kernel_eom_shoulder": [run]}, stored) == []
+    for name, out in (
+            ("inertia", golden._kernel_run(eom * np.array([1 + 1e-6, 1, 1, 1, 1]), shoulder, 1500, 1e-3, 10)),
+            ("coulomb", golden._kernel_run(eom, shoulder * np.array([1, 1, 1, 1 + 1e-6, 1, 1]), 1500, 1e-3, 10)),
+            ("substeps", golden._kernel_run(eom, shoulder, 1500, 1e-3 * 10 / 9, 9))):
+        assert golden_numbers.mismatches({"kernel_eom_shoulder": [out]}, stored), name
+    nudged = run * (1 + 1e-15)
+    assert golden_numbers.mismatches({"kernel_eom_shoulder": [nudged]}, stored) == []
+
+
 # --- motor rotors: constant additions to the mass matrix -------------------------------------------
 
 ROTOR = np.array([2.4e-3, -4e-4, 2.3e-3])  # about DFKI's C.1 (Ir 6.3e-5, gear ratio 6, both joints)

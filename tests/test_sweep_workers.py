@@ -21,6 +21,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from pendubot_gym.training.sweep.storage import make_storage
+
 #: Workers that train every cell of the tiny grid, twice over: minutes.
 pytestmark = pytest.mark.slow
 
@@ -52,6 +54,16 @@ def postgres_url():
         yield res.stdout.strip().splitlines()[-1]
     finally:
         subprocess.run(["bash", str(script), "stop", folder], timeout=120)
+
+
+def test_the_postgresql_storage_keeps_a_small_bounded_connection_pool(postgres_url):
+    """A worker holds at most 2 pooled connections and 2 more under a burst (its queries and the
+    heartbeat thread): many workers, and the connections of killed ones, stay under the server's
+    max_connections."""
+    storage = make_storage(postgres_url)
+    pool = storage.engine.pool
+    assert pool.size() == 2 and pool._max_overflow == 2  # QueuePool keeps the overflow bound private
+    assert pool._pre_ping  # a long cell outlives idle connections
 
 
 def _grid(tmp_path: Path) -> Path:

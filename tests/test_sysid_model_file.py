@@ -95,7 +95,11 @@ def test_dfki_model_file_is_their_model_1_0():
     m = load_model(DFKI_FILE)
     assert m.params == PRESETS["dfki_c1_hw"]
     for j, cf in enumerate((0.16, 0.12)):
-        np.testing.assert_array_equal(m.friction[j], atan_law_coefficients(0.001, cf))
+        # The file holds the fit's output on the machine that wrote it; the fit is least squares,
+        # whose last digits depend on the machine's LAPACK and NumPy kernels (seen: 2.6e-8 relative
+        # apart). 1e-6 relative moves the friction torque by at most 1e-6 cf (2e-7 N m), far below
+        # the fit's own 3.2 % error, and still catches another law, k, v_max or cf.
+        np.testing.assert_allclose(m.friction[j], atan_law_coefficients(0.001, cf), rtol=1e-6, atol=0.0)
         assert m.identification["friction_map_worst_error_Nm"][j] <= 0.032 * cf
 
 

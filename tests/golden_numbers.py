@@ -13,14 +13,17 @@ threaded loop, before against after in the same process); against a recording th
 * every integer, boolean, string, dtype, shape, key and the place of every non-finite number
   exactly (success flags, step counts, substep numbers);
 * the finite floats by their count, sum, sum of magnitudes, root-sum-square, least and largest
-  value and 16 evenly spaced samples, each within ``RTOL`` of its size plus ``ATOL`` (float32
-  values within ``RTOL32``: a float64 that moved in its last bits can round to the neighbouring
-  float32).
+  value and 16 evenly spaced samples, each within ``RTOL`` of its scale (the larger of its size
+  and the values' root mean square) plus ``ATOL`` (float32 values within ``RTOL32``: a float64
+  that moved in its last bits can round to the neighbouring float32).
 
 ``RTOL = ATOL = 1e-9`` (in the quantity's own unit: rad, rad/s, N m, s, reward) is a hundred
 times the spread seen across CPUs, and a million times smaller than the smallest change of the
 physics a test cares for (a friction or inertia changed by 0.1 % moves these trajectories by
-1e-4 and more within a second); ``RTOL32 = 1e-6`` is 8 float32 ulps.
+1e-4 and more within a second); ``RTOL32 = 1e-6`` is 8 float32 ulps. Results that run a
+friction law fitted at run time (``dynamics.friction.atan_law_coefficients``, least squares:
+its coefficients differ by up to about 3e-8 relative between machines, the results by about
+2e-8) are compared within ``RTOL_FITTED = 1e-6``, still a thousand times below a 0.1 % change.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ import numpy as np
 RTOL = 1e-9
 ATOL = 1e-9
 RTOL32 = 1e-6
+RTOL_FITTED = 1e-6
 SAMPLES = 16
 
 
@@ -105,16 +109,20 @@ def _close(got: list[float], want: list[float], rtol: float) -> bool:
         return True
     g, w = np.array(got[1:]), np.array(want[1:])
     n = want[0]
-    scale = np.abs(w)
-    scale[0] = w[1]
+    # each value against the larger of its own size and the values' root mean square (a sample
+    # near zero of a quantity of size 1 is held to 1e-9 of 1, not of itself)
+    scale = np.maximum(np.abs(w), w[2] / math.sqrt(n))
+    scale[:3] = w[1], w[1], w[2]
     atol = np.full(w.size, ATOL)
     atol[:3] = ATOL * np.array([n, n, math.sqrt(n)])
     return bool(np.all(np.abs(g - w) <= rtol * scale + atol))
 
 
-def mismatches(got: dict[str, Any], stored: dict[str, dict[str, Any]]) -> list[str]:
+def mismatches(got: dict[str, Any], stored: dict[str, dict[str, Any]],
+               fitted: Any = lambda name: False) -> list[str]:
     """Names whose fingerprint in ``got`` (name: value) differs from ``stored`` (name:
-    fingerprint) beyond the tolerances above, with what differs; names missing from ``got`` too."""
+    fingerprint) beyond the tolerances above, with what differs; names missing from ``got`` too.
+    ``fitted(name)``: whether the result runs a friction law fitted at run time (``RTOL_FITTED``)."""
     out = []
     for name, want in stored.items():
         if name not in got:
@@ -123,7 +131,7 @@ def mismatches(got: dict[str, Any], stored: dict[str, dict[str, Any]]) -> list[s
         have = fingerprint(got[name])
         if have["exact"] != want["exact"]:
             out.append(f"{name}: an exact part (integers, flags, shapes, non-finite places) differs")
-        elif not _close(have["f64"], want["f64"], RTOL):
+        elif not _close(have["f64"], want["f64"], RTOL_FITTED if fitted(name) else RTOL):
             out.append(f"{name}: float64 values differ: {have['f64'][:6]} against {want['f64'][:6]}")
         elif not _close(have["f32"], want["f32"], RTOL32):
             out.append(f"{name}: float32 values differ: {have['f32'][:6]} against {want['f32'][:6]}")

@@ -6,7 +6,8 @@ The unified code makes the same floating-point operations in the same order as t
 replaced: on the recording machine every array had the same bytes. On another machine NumPy's,
 LAPACK's and torch's kernels round differently in the last bits, so the recording is compared
 within the tolerances of ``tests/golden_numbers.py`` (a hundred times the spread seen across
-CPUs, a million times below a change of the physics), every integer and flag exactly.
+CPUs, a million times below a change of the physics; the results of a friction law fitted at run
+time, whose coefficients differ across machines, within 1e-6), every integer and flag exactly.
 """
 
 from __future__ import annotations
@@ -42,4 +43,4 @@ def test_reproduces_the_code_before_the_redesign(group, stored):
     want = {k: v for k, v in stored.items() if k.split("/")[0] == group or (group == "evaluate" and
                                                                               k.startswith("rollout/"))}
     assert sorted(set(want) - set(got)) == []  # the new code may record more, never less
-    assert golden_numbers.mismatches({k: got[k] for k in want}, want) == []
+    assert golden_numbers.mismatches({k: got[k] for k in want}, want, golden.FITTED_FRICTION) == []

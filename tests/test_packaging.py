@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pendubot_gym import data
@@ -33,10 +34,15 @@ def loaded_after(statement: str) -> list[str]:
     return sorted({m.split(".")[0] for m in json.loads(out.stdout)} & set(HEAVY))
 
 
-def test_the_c1_friction_of_the_registry_is_the_fit_bit_for_bit():
+def test_the_c1_friction_of_the_registry_is_the_fit():
+    """The registry stores the fit's output (so that registering the ids runs no optimiser) as
+    computed on the machine that wrote it; the fit is least squares, whose last digits depend on
+    the machine's LAPACK and NumPy kernels (seen: 2.6e-8 relative apart), so within 1e-6 relative:
+    at most 1e-6 cf (2e-7 N m) of friction torque, far below the fit's own 3.2 % error."""
     for joint, (b, cf) in registry.C1_FRICTION_LAW.items():
-        fitted = tuple(float(v) for v in atan_law_coefficients(b, cf))
-        assert registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]["friction"][joint] == fitted
+        fitted = atan_law_coefficients(b, cf)
+        stored = registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]["friction"][joint]
+        np.testing.assert_allclose(stored, fitted, rtol=1e-6, atol=0.0, err_msg=joint)
 
 
 def test_import_pendubot_gym_loads_nothing_heavy():

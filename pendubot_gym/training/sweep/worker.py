@@ -31,6 +31,7 @@ FAIL) and goes on with the next cell; the copy that replaced it runs as any othe
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import socket
@@ -272,6 +273,11 @@ def _run_one(study: Any, objective: Callable[[Any], float]) -> tuple[Any, bool]:
             state = TrialState.PRUNED
         except optuna.exceptions.UpdateFinishedTrialError:
             return trial, True
+        except KeyboardInterrupt:
+            # stopped by hand: the cell is FAIL at once (a new run re-queues it), as Study.optimize does
+            with _quiet(optuna), contextlib.suppress(ValueError, optuna.exceptions.UpdateFinishedTrialError):
+                study.tell(trial, state=TrialState.FAIL)
+            raise
         except Exception:  # noqa: BLE001 - the objective recorded it; the cell is FAIL, the worker goes on
             state = TrialState.FAIL
     try:

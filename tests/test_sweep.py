@@ -275,6 +275,7 @@ def test_a_worker_whose_running_cell_another_process_fails_goes_on_with_the_next
     assert Path(study.trials[1].user_attrs["artefacts"], "sweep_cell.json").exists()
 
 
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage:UserWarning")  # study.ask by hand, as a worker would
 def test_the_heartbeat_thread_survives_a_failed_write(tmp_path):
     """A heartbeat write that raises (a lock held past its timeout) is a miss, not the end of
     the heartbeat: the next beat is recorded."""

@@ -8,6 +8,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -278,11 +279,13 @@ def test_a_worker_whose_running_cell_another_process_fails_goes_on_with_the_next
 @pytest.mark.filterwarnings("ignore:Heartbeat of storage:UserWarning")  # study.ask by hand, as a worker would
 def test_the_heartbeat_thread_survives_a_failed_write(tmp_path):
     """A heartbeat write that raises (a lock held past its timeout) is a miss, not the end of
-    the heartbeat: the next beat is recorded."""
+    the heartbeat: the next beat is recorded. On the study's storage, as the worker runs it
+    (Optuna wraps the storage made here in a cache)."""
     import threading
 
-    storage = make_storage(f"sqlite:///{tmp_path / 'h.db'}", heartbeat=1, grace=600)
-    study = optuna.create_study(storage=storage, study_name="hb")
+    study = optuna.create_study(storage=make_storage(f"sqlite:///{tmp_path / 'h.db'}", heartbeat=1, grace=600),
+                                study_name="hb")
+    storage = study._storage
     trial = study.ask()
     real, calls, recorded = storage.record_heartbeat, [], threading.Event()
 
@@ -298,6 +301,9 @@ def test_the_heartbeat_thread_survives_a_failed_write(tmp_path):
         assert recorded.wait(30)
     assert hb.misses == 1 and hb.beats >= 1 and hb.interval == 1
     assert storage._get_stale_trial_ids(study._study_id) == []  # a fresh heartbeat: not stale
+    storage._backend.grace_period = 0  # no grace: the trial's recorded heartbeat is stale at once
+    time.sleep(1.1)
+    assert storage._get_stale_trial_ids(study._study_id) == [trial._trial_id]  # a heartbeat was recorded
     with wk.Heartbeat(make_storage(f"journal:{tmp_path / 'j.log'}"), 0) as none:
         assert none.interval is None  # no heartbeat on the journal storage: a no-op
 

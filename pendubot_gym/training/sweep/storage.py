@@ -140,10 +140,12 @@ def _immediate_transactions(engine: Any) -> None:
 
 
 def supports_heartbeat(storage: Any) -> bool:
-    """Whether ``storage`` fails stale trials by itself (Optuna's heartbeat)."""
+    """Whether ``storage`` fails stale trials by itself (Optuna's heartbeat); ``storage`` may be
+    a study's (``study._storage``: Optuna's cache around the storage made here)."""
     from optuna.storages import RDBStorage
 
-    return isinstance(storage, RDBStorage) and storage.get_heartbeat_interval() is not None
+    backend = getattr(storage, "_backend", storage)  # optuna.storages._CachedStorage keeps it there
+    return isinstance(backend, RDBStorage) and backend.get_heartbeat_interval() is not None
 
 
 @contextmanager

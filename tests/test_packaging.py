@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pendubot_gym import data
@@ -33,10 +34,15 @@ def loaded_after(statement: str) -> list[str]:
     return sorted({m.split(".")[0] for m in json.loads(out.stdout)} & set(HEAVY))
 
 
-def test_the_c1_friction_of_the_registry_is_the_fit_bit_for_bit():
+def test_the_c1_friction_of_the_registry_is_the_fit():
+    """The registry stores the fit's output (so that registering the ids runs no optimiser) as
+    computed on the machine that wrote it; the fit is least squares, whose last digits depend on
+    the machine's LAPACK and NumPy kernels (seen: 2.6e-8 relative apart), so within 1e-6 relative:
+    at most 1e-6 cf (2e-7 N m) of friction torque, far below the fit's own 3.2 % error."""
     for joint, (b, cf) in registry.C1_FRICTION_LAW.items():
-        fitted = tuple(float(v) for v in atan_law_coefficients(b, cf))
-        assert registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]["friction"][joint] == fitted
+        fitted = atan_law_coefficients(b, cf)
+        stored = registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]["friction"][joint]
+        np.testing.assert_allclose(stored, fitted, rtol=1e-6, atol=0.0, err_msg=joint)
 
 
 def test_import_pendubot_gym_loads_nothing_heavy():
@@ -50,12 +56,19 @@ def test_every_commands_arguments_module_loads_nothing_heavy(name):
 
 
 _MISTAKES = """
-import json, sys
+import json, os, sys
+from pathlib import Path
 from pendubot_gym.benchmarks.startup import MISTAKES
 from pendubot_gym.cli.main import main
 codes = []
-for mistake in MISTAKES:
-    if mistake.kind != "bad env kwargs":  # the env's own checks: it loads to run them
+root = Path.cwd()
+for i, mistake in enumerate(MISTAKES):
+    if mistake.early:  # the others are checked by the work module (the env's own checks, the data)
+        folder = root / str(i)
+        folder.mkdir()
+        for name, text in mistake.files:
+            (folder / name).write_text(text)
+        os.chdir(folder)
         try:
             codes.append(main(list(mistake.argv)))
         except SystemExit as exc:  # argparse's exit on a parse error
@@ -65,12 +78,13 @@ print(json.dumps({"codes": codes, "modules": sorted(sys.modules)}))
 
 
 def test_the_benchmarks_mistakes_are_answered_before_anything_heavy_loads(tmp_path):
-    """Each mistake ``pendubot benchmark startup`` times (but a bad env kwarg, which the env
-    checks) is answered, exit code 2, with no heavy module loaded: before any work module."""
+    """Each mistake ``pendubot benchmark startup`` times that its arguments module answers (all but
+    those checked by the env or against the data read) is answered, exit code 2, with no heavy
+    module loaded: before any work module."""
     out = subprocess.run([sys.executable, "-c", _MISTAKES], capture_output=True, text=True, check=True, cwd=tmp_path,
                          env={**os.environ, "PENDUBOT_DEBUG": ""})
     result = json.loads(out.stdout)
-    assert len(result["codes"]) == sum(m.kind != "bad env kwargs" for m in MISTAKES), out.stderr
+    assert len(result["codes"]) == sum(m.early for m in MISTAKES) >= 20, out.stderr
     assert set(result["codes"]) == {2}, out.stderr
     assert sorted({m.split(".")[0] for m in result["modules"]} & set(HEAVY)) == []
     work = {f"{cli_main.WORK_PACKAGE}.{c.module}" for c in cli_main.COMMANDS.values()}

@@ -8,6 +8,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +21,9 @@ from pendubot_gym.cli import common as cli
 from pendubot_gym.cli.sweep import cell_options, main
 from pendubot_gym.reporting import stats
 from pendubot_gym.reporting.sweep import write_report
+from pendubot_gym.training.sweep import evaluation
 from pendubot_gym.training.sweep import worker as wk
-from pendubot_gym.training.sweep.evaluation import LADDER, EvalSet
+from pendubot_gym.training.sweep.evalset import LADDER, MAX_RUNS, EvalSet
 from pendubot_gym.training.sweep.grid import Cell, grid_from_mapping, load_grid
 from pendubot_gym.training.sweep.storage import make_storage, supports_heartbeat
 
@@ -69,18 +71,39 @@ def test_the_grid_files_load_and_cells_are_the_product():
     ({"configs": {"sac": "configs/sac.yml"}}, "'configs' names sac, not in 'algos'"),
     ({"total_steps": 0}, "'total_steps' must be a positive integer"),
     ({"train_args": ["--seed", "3"]}, "'train_args' may not give --seed"),
-    ({"evaluation": {"plant": "nope"}}, "evaluation.plant: unknown plant 'nope'"),
     ({"evaluation": {"friction_levels": [1.0, -1.0]}}, "friction_levels: every level must be a finite number >= 0"),
     ({"evaluation": {"runs_per_level": 0}}, "runs_per_level: must be an integer >= 1"),
+    # the whole evaluation set is checked when the grid is read, before any cell trains
+    ({"evaluation": {"runs_per_level": 10_000_000}},
+     r"evaluation: 60000100 runs \(episodes 100 .* runs_per_level 10000000\) exceed 20000"),
+    ({"evaluation": {"episodes": 30_000}}, r"evaluation: 30120 runs \(episodes 30000 "),
+    # keys of mixed types: sorted or dumped as canonical JSON they cannot be compared
+    ({1: "x", "zz": "y"}, "grid: key 1 is not a string but a int; every key must be a string"),
+    ({"hyperparams": {1: 2, "gamma": 0.9}}, "key 1 in hyperparams is not a string"),
+    ({"train": {"nominal": {"friction": {True: 1}}}}, r"key True in train.nominal.friction is not a string"),
+    ({"evaluation": {1.5: 2, "seed": 0}}, "key 1.5 in evaluation is not a string"),
 ])
 def test_a_bad_grid_field_is_named(changes, match):
     with pytest.raises(ValueError, match=match):
-        grid_from_mapping(tiny(**changes))
+        grid_from_mapping({**tiny(), **changes})
+
+
+def test_the_evaluation_set_is_checked_against_the_plant_and_its_bounds_are_what_they_say():
+    """An unknown plant and a ladder level whose friction needs too many RK4 substeps are refused
+    by evaluation.check (before any training); MAX_RUNS runs and a stiff level still inside the
+    substep limit are accepted."""
+    with pytest.raises(ValueError, match="evaluation.plant: unknown plant 'nope'"):
+        evaluation.check(EvalSet(plant="nope"))
+    with pytest.raises(ValueError, match=r"evaluation.friction_levels: level 1e\+09: the plant eom2015 refuses its "
+                                         r"friction: .*too many RK4 substeps"):
+        evaluation.check(EvalSet(friction_levels=(1.0, 1e9)))
+    assert EvalSet.from_mapping({"episodes": MAX_RUNS - 120}).n_runs == MAX_RUNS
+    evaluation.check(EvalSet(friction_levels=(100.0,)))
 
 
 def test_the_evaluation_set_is_the_protocols_categories_with_a_friction_ladder():
     e = EvalSet(episodes=3, randomized_episodes=2, friction_levels=(0.0, 2.0), runs_per_level=4)
-    cats = {c.name: c for c in e.categories()}
+    cats = {c.name: c for c in evaluation.categories(e)}
     assert list(cats) == ["nominal", "friction_randomized", LADDER]
     assert len(cats["nominal"].runs) == 3 and len(cats["friction_randomized"].runs) == 2
     assert cats["friction_randomized"].randomize
@@ -90,7 +113,8 @@ def test_the_evaluation_set_is_the_protocols_categories_with_a_friction_ladder()
     g1_at_2 = ladder[-1].options["friction"]["actuated"][0]
     assert ladder[0].options["friction"]["actuated"][0] == 0.0 and g1_at_2 > 0
     # the same set every time (the cells are compared on the same runs)
-    assert [r.seed for r in EvalSet(episodes=3).categories()[0].runs] == [r.seed for r in cats["nominal"].runs]
+    again = evaluation.categories(EvalSet(episodes=3))[0].runs
+    assert [r.seed for r in again] == [r.seed for r in cats["nominal"].runs]
 
 
 # -- refusals before any work -----------------------------------------------------------------------
@@ -126,6 +150,21 @@ def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys):
     err = refused(["run", str(write(tmp_path, tiny(train_args=["--eval-freq", "x"]), "e.yml")),
                    "--out", str(out / "e")], capsys)
     assert "train.py refuses" in err and "--eval-freq" in err
+    bad_level = tiny(evaluation={**tiny()["evaluation"], "friction_levels": [1.0, 1e9]})
+    err = refused(["run", str(write(tmp_path, bad_level, "g.yml")), "--out", str(out / "g")], capsys)
+    assert "evaluation.friction_levels: level 1e+09" in err and "too many RK4 substeps" in err
+    assert not (out / "g").exists()  # nothing trained, no folder made
+    mixed = write(tmp_path, tiny(), "h.yml")
+    mixed.write_text(mixed.read_text() + "1: x\nzz: y\n")
+    err = refused(["status", str(mixed), "--out", str(out / "h")], capsys)
+    assert "key 1 is not a string" in err
+    for command in ("run", "status", "report"):  # an in-memory database would hold no shared study
+        for url in ("sqlite://", "sqlite:///:memory:", "sqlite+pysqlite://"):
+            extra = ["--report-out", str(tmp_path / "r")] if command == "report" else []
+            err = refused([command, str(good), "--storage", url, "--out", str(out / "m"), *extra], capsys)
+            assert f"--storage: storage {url!r} is an in-memory SQLite database" in err, err
+    with pytest.raises(ValueError, match="in-memory SQLite"):
+        make_storage("sqlite:///file:x?mode=memory&uri=true")
     err = refused(["run", str(good), "--heartbeat", "5", "--grace", "5", "--out", str(out / "f")], capsys)
     assert "--grace 5 must exceed --heartbeat 5" in err
     # nothing trained: no cell folder anywhere
@@ -198,6 +237,75 @@ def test_journal_storage_runs_the_same_worker_and_fail_running_requeues(tmp_path
     assert result["complete"] and len(result["ran"]) == 1
     (done,) = [t for t in study.trials if t.state.name == "COMPLETE"]
     assert done.number == 1 and Path(done.user_attrs["artefacts"], "model.zip").exists()
+
+
+@pytest.mark.slow
+def test_a_worker_whose_running_cell_another_process_fails_goes_on_with_the_next_cell(tmp_path):
+    """While the worker trains its first cell, another process sets that trial FAIL through
+    Optuna's storage API (as a late heartbeat or --fail-running does): the worker says so in one
+    line, keeps that trial's folder, does not count it, and runs the next cell to completion."""
+    from optuna.trial import TrialState
+
+    data = tiny(envs=["pendubot_gym/PendubotSwingUp-v0"], seeds=[0, 1], train={"nominal": {}})
+    grid = grid_from_mapping(data)
+    url = f"sqlite:///{tmp_path / 's.db'}"
+    study = wk.open_study(make_storage(url, heartbeat=2, grace=600), grid)
+    wk.enqueue_missing(study, grid)
+    other = optuna.load_study(study_name=grid.study, storage=make_storage(url, heartbeat=2, grace=600))
+    real = cell_options(grid)
+    failed_by_other: list[int] = []
+
+    def options(cell, folder):
+        if not failed_by_other:  # the first cell: RUNNING now; the other process fails it
+            (running,) = other.get_trials(states=(TrialState.RUNNING,))
+            assert other._storage.set_trial_state_values(running._trial_id, state=TrialState.FAIL)
+            failed_by_other.append(running.number)
+        return real(cell, folder)
+
+    lines: list[str] = []
+    result = wk.run_worker(study, grid, tmp_path / "cells", options, poll=0.1, log=lines.append)
+    first, second = grid.cells()
+    assert result["taken_over"] == failed_by_other == [0] and result["ran"] == [1]
+    assert result["failed"] == [first.key()] and not result["complete"]  # a new run re-enqueues it
+    (line,) = [m for m in lines if "taken over" in m]
+    assert line.startswith(f"trial 0: cell {first.key()}: taken over") and "kept but not counted" in line
+    assert (tmp_path / "cells" / first.key() / "trial-0" / "model.zip").exists()  # kept
+    states = {t.number: t.state.name for t in study.get_trials()}
+    assert states == {0: "FAIL", 1: "COMPLETE"}
+    assert "evaluation" not in study.trials[0].user_attrs  # nothing written on the failed trial
+    assert Path(study.trials[1].user_attrs["artefacts"], "sweep_cell.json").exists()
+
+
+@pytest.mark.filterwarnings("ignore:Heartbeat of storage:UserWarning")  # study.ask by hand, as a worker would
+def test_the_heartbeat_thread_survives_a_failed_write(tmp_path):
+    """A heartbeat write that raises (a lock held past its timeout) is a miss, not the end of
+    the heartbeat: the next beat is recorded. On the study's storage, as the worker runs it
+    (Optuna wraps the storage made here in a cache)."""
+    import threading
+
+    study = optuna.create_study(storage=make_storage(f"sqlite:///{tmp_path / 'h.db'}", heartbeat=1, grace=600),
+                                study_name="hb")
+    storage = study._storage
+    trial = study.ask()
+    real, calls, recorded = storage.record_heartbeat, [], threading.Event()
+
+    def flaky(trial_id):
+        calls.append(trial_id)
+        if len(calls) == 1:
+            raise RuntimeError("database is locked")
+        real(trial_id)
+        recorded.set()
+
+    storage.record_heartbeat = flaky
+    with wk.Heartbeat(storage, trial._trial_id) as hb:
+        assert recorded.wait(30)
+    assert hb.misses == 1 and hb.beats >= 1 and hb.interval == 1
+    assert storage._get_stale_trial_ids(study._study_id) == []  # a fresh heartbeat: not stale
+    storage._backend.grace_period = 0  # no grace: the trial's recorded heartbeat is stale at once
+    time.sleep(1.1)
+    assert storage._get_stale_trial_ids(study._study_id) == [trial._trial_id]  # a heartbeat was recorded
+    with wk.Heartbeat(make_storage(f"journal:{tmp_path / 'j.log'}"), 0) as none:
+        assert none.interval is None  # no heartbeat on the journal storage: a no-op
 
 
 # -- the report -------------------------------------------------------------------------------------

@@ -17,6 +17,8 @@ from __future__ import annotations
 import argparse
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.training.sweep.grid import load_grid
+from pendubot_gym.training.sweep.storage import refuse_memory_sqlite
 
 __all__ = ["build_parser", "parse"]
 
@@ -38,7 +40,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--heartbeat", type=cli.positive_int, default=30,
                      help="s between a running cell's heartbeats (SQLAlchemy storages)")
     run.add_argument("--grace", type=cli.positive_int, default=120,
-                     help="s without a heartbeat after which a running cell is failed and re-queued")
+                     help="s without a heartbeat after which a running cell is failed and re-queued; under load "
+                          "keep it at least --heartbeat + 60 (a heartbeat may wait that long for SQLite's lock)")
     run.add_argument("--max-retry", type=cli.nonnegative_int, default=3,
                      help="re-queues of a cell whose worker died (a new run re-queues it again)")
     run.add_argument("--poll", type=cli.positive_float, default=5.0,
@@ -62,12 +65,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
-    """The arguments, checked before the grid and the storage are read: ``--grace`` against
-    ``--heartbeat``, optuna and SQLAlchemy installed (run: SB3 and torch too; report: matplotlib,
-    ``--report-out`` writable)."""
+    """The arguments, checked before the storage is opened: ``--grace`` against ``--heartbeat``,
+    ``--storage`` not an in-memory SQLite database, optuna and SQLAlchemy installed (run: SB3 and
+    torch too; report: matplotlib, ``--report-out`` writable); then the grid file is read and its
+    fields checked (``args.loaded_grid``), before the work module and its heavy layers load."""
     args = build_parser().parse_args(argv)
     if args.command == "run" and args.grace <= args.heartbeat:
         raise cli.UsageError(f"--grace {args.grace} must exceed --heartbeat {args.heartbeat}")
+    if args.storage is not None:
+        with cli.user_errors(ValueError, prefix="--storage: "):
+            refuse_memory_sqlite(args.storage)
     cli.available("optuna", "for sweeps")
     cli.available("sqlalchemy", "for sweeps")
     if args.command == "run":
@@ -76,4 +83,6 @@ def parse(argv: list[str]) -> argparse.Namespace:
     if args.command == "report":
         cli.available("matplotlib", "for the report's plots")
         cli.probe_output_dir(args.report_out, "--report-out")
+    with cli.user_errors(ValueError):
+        args.loaded_grid = load_grid(args.grid)
     return args

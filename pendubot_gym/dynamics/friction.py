@@ -7,6 +7,11 @@ Coulomb level (N m), ``g5`` its sharpness (s/rad) and ``g6`` the viscous coeffic
 A coefficient of zero switches its term off. With ``g2 >= g3`` the law is odd, C1 and
 dissipative (``v f(v) >= 0``).
 
+**Coulomb form.** The Coulomb term ``g4 tanh(g5 v)`` may instead be ``g4 atan(g5 v)``
+(``coulomb="atan"``, :data:`COULOMB_FORMS`): RealAIGym's (DFKI ``double_pendulum``) law
+``b v + cf atan(100 v)`` is then exactly the coefficients ``(0, 0, 0, cf, 100, b)``
+(:func:`atan_law`). The same coefficient checks hold for both forms.
+
 The compiled kernel evaluates the same formula (:func:`pendubot_gym.dynamics.kernel.friction_torque`);
 this module validates coefficients and evaluates them with numpy for tests and plots.
 """
@@ -23,6 +28,10 @@ __all__ = [
     "COEFFICIENT_NAMES",
     "PAPER_LIKE",
     "JOINTS",
+    "COULOMB_FORMS",
+    "ATAN_K",
+    "validate_coulomb",
+    "atan_law",
     "validate_coefficients",
     "resolve_friction",
     "friction_torque",
@@ -34,6 +43,10 @@ __all__ = [
 
 COEFFICIENT_NAMES: tuple[str, ...] = ("g1", "g2", "g3", "g4", "g5", "g6")
 JOINTS: tuple[str, ...] = ("actuated", "unactuated")
+#: The Coulomb forms: eq. (7)'s ``g4 tanh(g5 v)`` and ``g4 atan(g5 v)`` (the kernel's ``p[20]``).
+COULOMB_FORMS: tuple[str, ...] = ("tanh", "atan")
+#: RealAIGym's Coulomb sharpness: their ``cf atan(100 v)`` (s/rad).
+ATAN_K = 100.0
 
 #: Coefficients that reproduce the paper's qualitative result on the actuated joint (Table I is
 #: missing from the extracted text): the LQR alone limit-cycles at the top, the observer removes it.
@@ -105,11 +118,36 @@ def resolve_friction(friction: Mapping[str, Any] | None | str) -> np.ndarray:
     return out
 
 
-def friction_torque(v: np.ndarray | float, coefficients: Sequence[float] | np.ndarray) -> np.ndarray:
-    """Eq. (7) evaluated with numpy; ``v`` in rad/s of any shape, result in N m."""
+def validate_coulomb(coulomb: Any, name: str = "coulomb") -> str:
+    """``coulomb`` if it is a name of :data:`COULOMB_FORMS`; ``ValueError`` naming ``name`` otherwise."""
+    if not (isinstance(coulomb, str) and coulomb in COULOMB_FORMS):
+        raise ValueError(f"{name} must be one of {list(COULOMB_FORMS)} (the Coulomb term g4 tanh(g5 v) or "
+                         f"g4 atan(g5 v)), got {coulomb!r}")
+    return coulomb
+
+
+def friction_torque(v: np.ndarray | float, coefficients: Sequence[float] | np.ndarray,
+                    coulomb: str = "tanh") -> np.ndarray:
+    """Eq. (7) evaluated with numpy, its Coulomb term in the form ``coulomb``
+    (:data:`COULOMB_FORMS`); ``v`` in rad/s of any shape, result in N m."""
     g1, g2, g3, g4, g5, g6 = np.asarray(coefficients, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
-    return g1 * (np.tanh(g2 * v) - np.tanh(g3 * v)) + g4 * np.tanh(g5 * v) + g6 * v
+    shape = np.arctan if validate_coulomb(coulomb) == "atan" else np.tanh
+    return g1 * (np.tanh(g2 * v) - np.tanh(g3 * v)) + g4 * shape(g5 * v) + g6 * v
+
+
+def atan_law(b: float, cf: float, k: float = ATAN_K) -> np.ndarray:
+    """RealAIGym's joint friction ``b v + cf atan(k v)`` as the coefficients ``(0, 0, 0, cf, k, b)``
+    ``(6,)`` of the ``atan`` Coulomb form: that law exactly (no fit). ``b`` and ``cf`` may be
+    negative (their robustness sweeps; the env refuses negative coefficients); ``ValueError``
+    for non-finite values or ``k <= 0``."""
+    for name, value in (("b", b), ("cf", cf), ("k", k)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(
+                value):
+            raise ValueError(f"atan law: {name} must be a finite number, got {value!r}")
+    if not k > 0:
+        raise ValueError(f"atan law: k must be > 0, got {k!r}")
+    return np.array([0.0, 0.0, 0.0, float(cf), float(k), float(b)])
 
 
 def friction_slope_at_zero(coefficients: Sequence[float] | np.ndarray) -> float:
@@ -118,7 +156,7 @@ def friction_slope_at_zero(coefficients: Sequence[float] | np.ndarray) -> float:
     return float(g1 * (g2 - g3) + g4 * g5 + g6)
 
 
-# -- RealAIGym's friction law in eq. (7)'s terms ----------------------------------------------------
+# -- RealAIGym's friction law fitted with eq. (7)'s tanh terms (for plants of the tanh form) ---------
 
 
 def atan_law_torque(v: np.ndarray | float, b: float, cf: float, k: float = 100.0) -> np.ndarray:

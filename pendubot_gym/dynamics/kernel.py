@@ -7,15 +7,18 @@ Conventions
 -----------
 * State ``x = (qa, qu, dqa, dqu)`` (rad, rad/s), paper coordinates: ``qa`` from the horizontal,
   ``qu`` relative to link 1. Angles are not wrapped.
-* Model vector ``p`` (float64, shape ``(NP,) = (20,)``): ``p[0:5] = th1..th5``, ``p[5:11]`` the
+* Model vector ``p`` (float64, shape ``(NP,) = (21,)``): ``p[0:5] = th1..th5``, ``p[5:11]`` the
   actuated joint's friction ``g1..g6``, ``p[11:17]`` the unactuated joint's, ``p[17:20]`` the
   motor rotors' constant additions to the mass matrix ``(dM11, dM12, dM22)``
-  (:attr:`pendubot_gym.dynamics.params.PendubotParams.rotor`; zero without rotors). A batch of models is
-  ``(N, 20)``.
+  (:attr:`pendubot_gym.dynamics.params.PendubotParams.rotor`; zero without rotors), ``p[20]`` the
+  Coulomb form of both joints' friction: :data:`COULOMB_TANH` (0, eq. (7) as written) or
+  :data:`COULOMB_ATAN` (1, the term ``g4 tanh(g5 v)`` becomes ``g4 atan(g5 v)``: RealAIGym's
+  ``b v + cf atan(100 v)`` is ``(0, 0, 0, cf, 100, b)`` exactly). A batch of models is ``(N, 21)``.
 * Joint torques ``ua`` (actuated: motor plus external) and ``uu`` (unactuated: external only),
   N m, held constant over an integration call.
 
-Equations: ``M(q) ddq + C(q, dq) dq + G(q) + f(dq) = (ua, uu)`` with
+Equations: ``M(q) ddq + C(q, dq) dq + G(q) + f(dq) = (ua, uu)``, ``f`` eq. (7) per joint (or its
+``atan`` Coulomb form), with
 ``M = [[th1 + th2 + 2 th3 cos qu + dM11, th2 + th3 cos qu + dM12], [th2 + th3 cos qu + dM12, th2 + dM22]]``,
 ``C dq = (-th3 sin qu (2 dqa dqu + dqu^2), th3 sin qu dqa^2)``,
 ``G = (th4 cos qa + th5 cos(qa + qu), th5 cos(qa + qu))``.
@@ -24,14 +27,16 @@ Speed
 -----
 The batch integrator keeps the rows in columns (structure of arrays) and evaluates one RK4 stage
 of all rows in a loop the compiler turns into SIMD code (4 or 8 rows per instruction with AVX2 or
-AVX-512). A vectorised loop cannot call libm, so the sine, cosine and ``tanh`` here are this
-module's own branch-free series (:func:`sincos`, :func:`tanh`, within 2 ulp of the correctly
-rounded values). The scalar :func:`integrate` (the single env) evaluates the same stage function
+AVX-512). A vectorised loop cannot call libm, so the sine, cosine, ``tanh`` and ``atan`` here are
+this module's own branch-free series (:func:`sincos`, :func:`tanh`, :func:`atan`, within 2 ulp of
+the correctly rounded values). The scalar :func:`integrate` (the single env) evaluates the same stage function
 in the same order, so a sub-env of the batched env steps bit for bit like a single env.
 
 The rotor terms enter every formula as additions that are exact zeros when the rotors are
 absent (``x + 0.0 == x``), so a model without rotors gets the numbers of the rotor-free formulas,
-bit for bit (tested against recorded numbers), without a separate compiled loop.
+bit for bit (tested against recorded numbers), without a separate compiled loop. The Coulomb form
+is a literal flag of the compiled loops, like the elbow-friction flag: rows of the ``tanh`` form
+run the code they ran before the ``atan`` form existed, rows of both forms can share a batch.
 """
 
 from __future__ import annotations
@@ -49,9 +54,13 @@ __all__ = [
     "STATUS_OK",
     "STATUS_NONFINITE",
     "STATUS_VELOCITY_LIMIT",
+    "COULOMB_TANH",
+    "COULOMB_ATAN",
+    "COULOMB_FORMS",
     "model_vector",
     "sincos",
     "tanh",
+    "atan",
     "friction_torque",
     "accelerations",
     "rk4_step",
@@ -66,7 +75,13 @@ __all__ = [
     "inverse_dynamics_batch",
 ]
 
-NP = 20
+NP = 21
+#: ``p[20]``: the Coulomb term of eq. (7), ``g4 tanh(g5 v)``.
+COULOMB_TANH = 0.0
+#: ``p[20]``: the Coulomb term ``g4 atan(g5 v)`` (RealAIGym's law, ``g4 = cf``, ``g5 = 100``).
+COULOMB_ATAN = 1.0
+#: The Coulomb forms by name (the env's and the model file's ``coulomb``).
+COULOMB_FORMS = {"tanh": COULOMB_TANH, "atan": COULOMB_ATAN}
 STATUS_OK = 0
 STATUS_NONFINITE = 1
 STATUS_VELOCITY_LIMIT = 2
@@ -87,15 +102,27 @@ _TWO_OVER_PI = 0.63661977236758134308
 _LN2_HI = 6.93147180369123816490e-01
 _LN2_LO = 1.90821492927058770002e-10
 _INV_LN2 = 1.44269504088896338700e00
+# atan: Cephes' rational approximation on |r| <= 0.66 after reduction by pi/4 or pi/2
+_ATAN_P = (-8.750608600031904122785e-01, -1.615753718733365076637e01, -7.500855792314704667340e01,
+           -1.228866684490136173410e02, -6.485021904942025371773e01)
+_ATAN_Q = (2.485846490142306297962e01, 1.650270098316988542046e02, 4.328810604912902668951e02,
+           4.853903996359136964868e02, 1.945506571482613964425e02)
+_ATAN_MOREBITS = 6.123233995736765886130e-17  # pi/2 - fl(pi/2)
+_TAN_3PI_8 = 2.41421356237309504880
 
 
-def model_vector(theta: np.ndarray, friction: np.ndarray, rotor: np.ndarray | None = None) -> np.ndarray:
-    """Pack lumped parameters ``(5,)``, friction ``(2, 6)`` and the rotor terms ``(3,)``
-    (``PendubotParams.rotor``; default none) into the kernel's ``(20,)`` vector."""
+def model_vector(theta: np.ndarray, friction: np.ndarray, rotor: np.ndarray | None = None,
+                 coulomb: str = "tanh") -> np.ndarray:
+    """Pack lumped parameters ``(5,)``, friction ``(2, 6)``, the rotor terms ``(3,)``
+    (``PendubotParams.rotor``; default none) and the Coulomb form (a name of
+    :data:`COULOMB_FORMS`) into the kernel's ``(21,)`` vector."""
+    if coulomb not in COULOMB_FORMS:
+        raise ValueError(f"coulomb must be one of {sorted(COULOMB_FORMS)}, got {coulomb!r}")
     p = np.empty(NP, dtype=np.float64)
     p[0:5] = theta
     p[5:17] = np.asarray(friction, dtype=np.float64).reshape(12)
     p[17:20] = 0.0 if rotor is None else np.asarray(rotor, dtype=np.float64).reshape(3)
+    p[20] = COULOMB_FORMS[coulomb]
     return p
 
 
@@ -159,14 +186,39 @@ def tanh(x: float) -> float:
     return math.copysign(-e / (2.0 + e), x)
 
 
+@_inline
+def atan(x: float) -> float:
+    """``atan x`` (rad) branch-free: ``|x|`` reduced to ``|r| <= 0.66`` by ``atan a = pi/4 +
+    atan((a - 1) / (a + 1))`` (``0.66 < a <= tan(3 pi / 8)``) or ``pi/2 + atan(-1 / a)`` (above),
+    Cephes' rational function of ``r^2`` on the rest, the reduction picked by selects; the sign of
+    ``x`` (exactly odd). Within 1 ulp of the correctly rounded value (numpy's ``arctan`` on 3.2M
+    points from 1e-12 to 1e12: at most 1 ulp apart, equal on 95 %)."""
+    a = abs(x)
+    big = a > _TAN_3PI_8
+    mid = a > 0.66
+    num = -1.0 if big else (a - 1.0 if mid else a)
+    den = a if big else (a + 1.0 if mid else 1.0)
+    base = 0.5 * math.pi if big else (0.25 * math.pi if mid else 0.0)
+    extra = _ATAN_MOREBITS if big else (0.5 * _ATAN_MOREBITS if mid else 0.0)
+    r = num / den
+    z = r * r
+    pz = (((_ATAN_P[0] * z + _ATAN_P[1]) * z + _ATAN_P[2]) * z + _ATAN_P[3]) * z + _ATAN_P[4]
+    qz = ((((z + _ATAN_Q[0]) * z + _ATAN_Q[1]) * z + _ATAN_Q[2]) * z + _ATAN_Q[3]) * z + _ATAN_Q[4]
+    return math.copysign(base + ((r * (z * pz / qz) + r) + extra), x)
+
+
 # -- the model: one stage function ------------------------------------------------------------------
 
 
 @_inline
-def _friction(v, g1, g2, g3, g4, g5, g6, share):
-    """Eq. (7); ``share`` (a literal): ``g5 == g2``, so ``tanh(g5 v)`` is ``tanh(g2 v)``."""
+def _friction(v, g1, g2, g3, g4, g5, g6, share, arctan):
+    """Eq. (7), or with ``arctan`` (a literal) its Coulomb term as ``g4 atan(g5 v)``; ``share``
+    (a literal, ``tanh`` form only): ``g5 == g2``, so ``tanh(g5 v)`` is ``tanh(g2 v)``."""
     t2 = tanh(g2 * v)
-    t5 = t2 if share else tanh(g5 * v)
+    if arctan:
+        t5 = atan(g5 * v)
+    else:
+        t5 = t2 if share else tanh(g5 * v)
     return g1 * (t2 - tanh(g3 * v)) + g4 * t5 + g6 * v
 
 
@@ -185,13 +237,14 @@ def _mass(cu, th1, th2, th3, r11, r12, r22):
 
 @_inline
 def _accel(qa, qu, dqa, dqu, ua, uu, th1, th2, th3, th4, th5,
-           a1, a2, a3, a4, a5, a6, u1, u2, u3, u4, u5, u6, r11, r12, r22, elbow, share):
+           a1, a2, a3, a4, a5, a6, u1, u2, u3, u4, u5, u6, r11, r12, r22, elbow, share, arctan):
     """``(ddqa, ddqu)`` (rad/s^2) from the state, torques, ``th1..th5``, both joints' friction
     and the rotor terms.
 
-    ``elbow`` and ``share`` are literals chosen for a whole batch: ``elbow=False`` (no unactuated
-    friction) drops a term that is ``+-0``, ``share`` reuses an equal ``tanh``; every choice valid
-    for a row gives that row the same numbers.
+    ``elbow``, ``share`` and ``arctan`` are literals chosen for a whole batch: ``elbow=False`` (no
+    unactuated friction) drops a term that is ``+-0``, ``share`` reuses an equal ``tanh``; every
+    choice valid for a row gives that row the same numbers. ``arctan``: the Coulomb form of the
+    rows (``p[20]``), part of the model.
     """
     su, cu = sincos(qu)
     sa, ca = sincos(qa)
@@ -199,18 +252,18 @@ def _accel(qa, qu, dqa, dqu, ua, uu, th1, th2, th3, th4, th5,
     g12 = th5 * (ca * cu - sa * su)  # th5 cos(qa + qu)
     ha = -th3 * su * (2.0 * dqa * dqu + dqu * dqu) + th4 * ca + g12
     hu = th3 * su * dqa * dqa + g12
-    ra = ua - ha - _friction(dqa, a1, a2, a3, a4, a5, a6, share)
+    ra = ua - ha - _friction(dqa, a1, a2, a3, a4, a5, a6, share, arctan)
     ru = uu - hu
     if elbow:
-        ru = ru - _friction(dqu, u1, u2, u3, u4, u5, u6, share)
+        ru = ru - _friction(dqu, u1, u2, u3, u4, u5, u6, share, arctan)
     return (m22 * ra - m12 * ru) * inv_xi, (m11 * ru - m12 * ra) * inv_xi
 
 
 @_inline
-def _accel_p(qa, qu, dqa, dqu, ua, uu, p, elbow, share):
-    """:func:`_accel` with the parameters from a model vector ``p`` ``(20,)``."""
+def _accel_p(qa, qu, dqa, dqu, ua, uu, p, elbow, share, arctan):
+    """:func:`_accel` with the parameters from a model vector ``p`` ``(21,)``."""
     return _accel(qa, qu, dqa, dqu, ua, uu, p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10],
-                  p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18], p[19], elbow, share)
+                  p[11], p[12], p[13], p[14], p[15], p[16], p[17], p[18], p[19], elbow, share, arctan)
 
 
 # RK4 as four stages: stage s evaluates the accelerations at its input, adds w_s times the slopes
@@ -221,7 +274,7 @@ _C = (0.5, 0.5, 1.0, 0.0)
 
 
 @_inline
-def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share):
+def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share, arctan):
     """One classical RK4 step of length ``h`` (s) with the torques held, in the stage order."""
     sqa, squ, sva, svu = qa, qu, dqa, dqu
     k0 = 0.0
@@ -229,7 +282,7 @@ def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share):
     k2 = 0.0
     k3 = 0.0
     for s in range(4):
-        a, b = _accel_p(sqa, squ, sva, svu, ua, uu, p, elbow, share)
+        a, b = _accel_p(sqa, squ, sva, svu, ua, uu, p, elbow, share, arctan)
         w = _W[s]
         k0 = k0 + w * sva
         k1 = k1 + w * svu
@@ -245,45 +298,57 @@ def _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share):
 
 
 @_inline
-def _row_flags(p: np.ndarray, r: int) -> tuple[bool, bool]:
-    """``(elbow, share)`` of row ``r`` of models ``p`` ``(N, 20)``: the unactuated joint has
-    friction; ``g5 == g2`` on both joints."""
+def _row_flags(p: np.ndarray, r: int) -> tuple[bool, bool, bool]:
+    """``(elbow, share, arctan)`` of row ``r`` of models ``p`` ``(N, 21)``: the unactuated joint
+    has friction; ``g5 == g2`` on both joints and the ``tanh`` form; the ``atan`` form."""
     elbow = False
     for j in range(11, 17):
         if p[r, j] != 0.0:
             elbow = True
-    return elbow, p[r, 9] == p[r, 6] and p[r, 15] == p[r, 12]
+    arctan = p[r, 20] != COULOMB_TANH
+    return elbow, p[r, 9] == p[r, 6] and p[r, 15] == p[r, 12] and not arctan, arctan
 
 
 @_inline
-def _flags(p: np.ndarray, rows: np.ndarray) -> tuple[bool, bool]:
-    """``(elbow, share)`` valid for all the rows ``rows`` of models ``p`` ``(N, 20)``."""
+def _flags(p: np.ndarray, rows: np.ndarray) -> tuple[bool, bool, bool]:
+    """``(elbow, share, arctan)`` valid for all the rows ``rows`` of models ``p`` ``(N, 21)``
+    (rows of one Coulomb form: :func:`_plan` never mixes them in a block)."""
     elbow = False
     share = True
+    arctan = False
     for i in range(rows.size):
-        e, s = _row_flags(p, rows[i])
+        e, s, a = _row_flags(p, rows[i])
         elbow = elbow or e
         share = share and s
-    return elbow, share
+        arctan = arctan or a
+    return elbow, share, arctan
 
 
 @_jit
-def friction_torque(v: float, p: np.ndarray, offset: int) -> float:
-    """Eq. (7) with coefficients ``p[offset:offset + 6]``; ``v`` in rad/s, result in N m."""
+def friction_torque(v: float, p: np.ndarray, offset: int, coulomb: float = COULOMB_TANH) -> float:
+    """Eq. (7) with coefficients ``p[offset:offset + 6]`` and the Coulomb form ``coulomb``
+    (:data:`COULOMB_TANH` or :data:`COULOMB_ATAN`; a model vector's is ``p[20]``); ``v`` in
+    rad/s, result in N m."""
     o = offset
-    return _friction(v, p[o], p[o + 1], p[o + 2], p[o + 3], p[o + 4], p[o + 5], False)
+    if coulomb != COULOMB_TANH:
+        return _friction(v, p[o], p[o + 1], p[o + 2], p[o + 3], p[o + 4], p[o + 5], False, True)
+    return _friction(v, p[o], p[o + 1], p[o + 2], p[o + 3], p[o + 4], p[o + 5], False, False)
 
 
 @_jit
 def accelerations(qa: float, qu: float, dqa: float, dqu: float, ua: float, uu: float, p: np.ndarray):
     """``(ddqa, ddqu) = M^-1 ((ua, uu) - C dq - G - f(dq))`` in rad/s^2."""
-    return _accel_p(qa, qu, dqa, dqu, ua, uu, p, True, False)
+    if p[20] != COULOMB_TANH:
+        return _accel_p(qa, qu, dqa, dqu, ua, uu, p, True, False, True)
+    return _accel_p(qa, qu, dqa, dqu, ua, uu, p, True, False, False)
 
 
 @_jit
 def rk4_step(qa: float, qu: float, dqa: float, dqu: float, ua: float, uu: float, p: np.ndarray, h: float):
     """One classical RK4 step of length ``h`` (s) with the torques held; returns the new state."""
-    return _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, True, False)
+    if p[20] != COULOMB_TANH:
+        return _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, True, False, True)
+    return _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, True, False, False)
 
 
 @_inline
@@ -296,13 +361,13 @@ def _status(qa, qu, dqa, dqu, v_max):
 
 
 @_inline
-def _integrate_p(x, ua, uu, p, h, n_substeps, v_max, elbow, share):
+def _integrate_p(x, ua, uu, p, h, n_substeps, v_max, elbow, share, arctan):
     qa = x[0]
     qu = x[1]
     dqa = x[2]
     dqu = x[3]
     for _ in range(n_substeps):
-        qa, qu, dqa, dqu = _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share)
+        qa, qu, dqa, dqu = _rk4_p(qa, qu, dqa, dqu, ua, uu, p, h, elbow, share, arctan)
     status = _status(qa, qu, dqa, dqu, v_max)
     if status == STATUS_OK:
         x[0] = qa
@@ -319,45 +384,55 @@ def integrate(x: np.ndarray, ua: float, uu: float, p: np.ndarray, h: float, n_su
     Returns :data:`STATUS_OK`, or :data:`STATUS_NONFINITE` / :data:`STATUS_VELOCITY_LIMIT` when the
     result is not finite or a speed exceeds ``v_max`` (rad/s); then ``x`` is left unchanged.
     """
-    elbow, share = _row_flags(p.reshape((1, NP)), 0)
+    elbow, share, arctan = _row_flags(p.reshape((1, NP)), 0)
+    if arctan:
+        if elbow:
+            return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, False, True)
+        return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, False, True)
     if share:
         if elbow:
-            return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, True)
-        return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, True)
+            return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, True, False)
+        return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, True, False)
     if elbow:
-        return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, False)
-    return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, False)
+        return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, True, False, False)
+    return _integrate_p(x, ua, uu, p, h, n_substeps, v_max, False, False, False)
 
 
 # -- the batch: columns, one vectorised loop per stage ----------------------------------------------
 
 
 @_inline
-def _stage_rows(m, S, P, ua, uu, A, elbow, share):
+def _stage_rows(m, S, P, ua, uu, A, elbow, share, arctan):
     """Accelerations ``A`` ``(2m,)`` of the stage inputs ``S`` ``(4m,)`` for ``m`` rows; ``P``
-    ``(20m,)``: parameter ``j`` of row ``i`` at ``j m + i``. The loop the compiler vectorises."""
+    ``(21m,)``: parameter ``j`` of row ``i`` at ``j m + i``. The loop the compiler vectorises."""
     for i in range(m):
         A[i], A[m + i] = _accel(
             S[i], S[m + i], S[2 * m + i], S[3 * m + i], ua[i], uu[i],
             P[i], P[m + i], P[2 * m + i], P[3 * m + i], P[4 * m + i],
             P[5 * m + i], P[6 * m + i], P[7 * m + i], P[8 * m + i], P[9 * m + i], P[10 * m + i],
             P[11 * m + i], P[12 * m + i], P[13 * m + i], P[14 * m + i], P[15 * m + i], P[16 * m + i],
-            P[17 * m + i], P[18 * m + i], P[19 * m + i], elbow, share,
+            P[17 * m + i], P[18 * m + i], P[19 * m + i], elbow, share, arctan,
         )
 
 
 @_inline
-def _stage_rows_flags(m, S, P, ua, uu, A, elbow, share):
-    # one compiled loop per flag pair (literal flags fold the branches away)
-    if elbow:
-        if share:
-            _stage_rows(m, S, P, ua, uu, A, True, True)
+def _stage_rows_flags(m, S, P, ua, uu, A, elbow, share, arctan):
+    # one compiled loop per flag combination (literal flags fold the branches away); the atan
+    # form never shares a tanh
+    if arctan:
+        if elbow:
+            _stage_rows(m, S, P, ua, uu, A, True, False, True)
         else:
-            _stage_rows(m, S, P, ua, uu, A, True, False)
+            _stage_rows(m, S, P, ua, uu, A, False, False, True)
+    elif elbow:
+        if share:
+            _stage_rows(m, S, P, ua, uu, A, True, True, False)
+        else:
+            _stage_rows(m, S, P, ua, uu, A, True, False, False)
     elif share:
-        _stage_rows(m, S, P, ua, uu, A, False, True)
+        _stage_rows(m, S, P, ua, uu, A, False, True, False)
     else:
-        _stage_rows(m, S, P, ua, uu, A, False, False)
+        _stage_rows(m, S, P, ua, uu, A, False, False, False)
 
 
 @_inline
@@ -439,10 +514,10 @@ def _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, rows):
     S = X.copy()
     K = np.zeros(4 * m)
     A = np.empty(2 * m)
-    elbow, share = _flags(p, rows)
+    elbow, share, arctan = _flags(p, rows)
     for k in range(n_max):
         for s in range(4):
-            _stage_rows_flags(m, S, P, a_u, u_u, A, elbow, share)
+            _stage_rows_flags(m, S, P, a_u, u_u, A, elbow, share, arctan)
             _combine_rows(m, s, X, S, K, A, h_r, n_r, k)
     for i in range(m):
         r = rows[i]
@@ -455,7 +530,7 @@ def _integrate_rows(x, ua, uu, p, h, n_substeps, v_max, status, rows):
 
 @_jit
 def _plan(p: np.ndarray, n_substeps: np.ndarray, max_block: int):
-    """Rows ordered by (elbow friction, ``g5 == g2``, substeps) and cut into blocks of equal flags
+    """Rows ordered by (Coulomb form, elbow friction, ``g5 == g2``, substeps) and cut into blocks of equal flags
     and at most ``max_block`` rows: ``(order, bounds)``, block ``b`` being the rows
     ``order[bounds[b]:bounds[b + 1]]``. Rows without elbow friction do not pay for its terms, and
     a block ends where the substeps change once it has 32 rows, so that few rows wait (masked)
@@ -464,8 +539,8 @@ def _plan(p: np.ndarray, n_substeps: np.ndarray, max_block: int):
     n = p.shape[0]
     key = np.empty(n, dtype=np.int64)
     for i in range(n):
-        elbow, share = _row_flags(p, i)
-        key[i] = (2 * elbow + share) * (1 << 40) + n_substeps[i]
+        elbow, share, arctan = _row_flags(p, i)
+        key[i] = (4 * arctan + 2 * elbow + share) * (1 << 40) + n_substeps[i]
     order = np.argsort(key)
     bounds = np.empty(n + 1, dtype=np.int64)
     n_blocks = 0
@@ -491,7 +566,7 @@ def integrate_batch(
     status: np.ndarray,
 ) -> None:
     """:func:`integrate` for each row: ``x`` ``(N, 4)``, ``ua, uu, h, n_substeps`` ``(N,)``,
-    ``p`` ``(N, 20)``; ``status`` ``(N,)`` int receives each row's status. The same numbers as
+    ``p`` ``(N, 21)``; ``status`` ``(N,)`` int receives each row's status. The same numbers as
     :func:`integrate` row by row, bit for bit (rows are integrated in groups, see :func:`_plan`)."""
     order, bounds = _plan(p, n_substeps, x.shape[0])
     for b in range(bounds.size - 1):
@@ -532,7 +607,7 @@ def stiffness_bound(p: np.ndarray) -> float:
     The eigenvalues of ``M^-1 diag(fa', fu')`` are real and non-negative and sum to its trace
     ``(M22 fa' + M11 fu') / det M``; ``M11`` is largest at ``qu = 0`` and ``det M`` (concave in
     ``cos qu``) smallest at ``cos qu = +-1`` (both at ``qu = 0`` without rotors), and with
-    ``f' <= g1 g2 + g4 g5 + g6`` this bounds them all. Explicit RK4 stays stable on a decaying
+    ``f' <= g1 g2 + g4 g5 + g6`` (either Coulomb form: ``tanh'`` and ``atan'`` are at most 1) this bounds them all. Explicit RK4 stays stable on a decaying
     mode while ``h * lambda`` is below about 2.78.
     """
     r11, r12, r22 = p[17], p[18], p[19]
@@ -566,7 +641,7 @@ def _model_terms_columns(xc, p, out):
     for i in range(n):
         # the frictionless accelerations at zero torque, and their change per N m of ua
         fa, fu = _accel(xc[i], xc[n + i], xc[2 * n + i], xc[3 * n + i], 0.0, 0.0, th1, th2, th3, th4, th5,
-                        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, r11, r12, r22, False, True)
+                        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, r11, r12, r22, False, True, False)
         su, cu = sincos(xc[n + i])
         m11, m12, m22, inv_xi = _mass(cu, th1, th2, th3, r11, r12, r22)
         out[i] = fa
@@ -578,7 +653,7 @@ def _model_terms_columns(xc, p, out):
 def model_terms_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Frictionless affine form ``ddqa = Fa + Ga tau``, ``ddqu = Fu + Gu tau`` for each row.
 
-    ``x`` ``(N, 4)``, ``p`` ``(20,)`` (one nominal model; friction entries ignored, rotor terms
+    ``x`` ``(N, 4)``, ``p`` ``(21,)`` (one nominal model; friction entries ignored, rotor terms
     used). Returns ``(N, 4)`` with columns ``Fa, Ga, Fu, Gu`` (rad/s^2, rad/(s^2 N m)); a view of
     column-major storage, so that each column is contiguous. These are the terms the controllers
     of section III use; ``Ga = M22 / det M > 0`` (``th2 / Xi`` without rotors), ``Gu = -M12 / det M``.
@@ -615,7 +690,10 @@ def energy_batch(x: np.ndarray, p: np.ndarray) -> np.ndarray:
 def _inverse_dynamics_rows(x, ddq, p, out):
     for i in range(x.shape[0]):
         # M (ddq - ddq at zero torque): the torques that give the accelerations ddq
-        a0, b0 = _accel_p(x[i, 0], x[i, 1], x[i, 2], x[i, 3], 0.0, 0.0, p, True, False)
+        if p[20] != COULOMB_TANH:
+            a0, b0 = _accel_p(x[i, 0], x[i, 1], x[i, 2], x[i, 3], 0.0, 0.0, p, True, False, True)
+        else:
+            a0, b0 = _accel_p(x[i, 0], x[i, 1], x[i, 2], x[i, 3], 0.0, 0.0, p, True, False, False)
         su, cu = sincos(x[i, 1])
         m11, m12, m22, _ = _mass(cu, p[0], p[1], p[2], p[17], p[18], p[19])
         da = ddq[i, 0] - a0
@@ -626,7 +704,7 @@ def _inverse_dynamics_rows(x, ddq, p, out):
 
 def inverse_dynamics_batch(x: np.ndarray, ddq: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Joint torques ``(N, 2)`` (N m) that give accelerations ``ddq`` ``(N, 2)`` at states ``x``
-    ``(N, 4)`` in the model ``p`` ``(20,)``, friction included: ``M(q) ddq + C dq + G + f(dq)``,
+    ``(N, 4)`` in the model ``p`` ``(21,)``, friction included: ``M(q) ddq + C dq + G + f(dq)``,
     written as ``M (ddq - ddq_0)`` with ``ddq_0`` the accelerations at zero torque."""
     x = np.ascontiguousarray(x, dtype=np.float64)
     ddq = np.ascontiguousarray(ddq, dtype=np.float64)

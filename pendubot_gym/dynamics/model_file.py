@@ -13,6 +13,7 @@ Layout (keys other than ``params`` and ``friction`` are optional)::
     friction:          # eq. (7) per joint, g1..g6 (N m, s/rad, s/rad, N m, s/rad, N m s/rad)
       actuated: [0.01, 120.0, 12.0, 0.15, 120.0, 0.002]
       unactuated: [0.0, 0.0, 0.0, 0.1, 80.0, 0.001]
+    coulomb: tanh      # the Coulomb term g4 tanh(g5 v) (default) or g4 atan(g5 v) ("atan")
     actuation_delay: 0.004   # s: the command reaches the joint this late
     torque_lag: 0.0          # s: the recorded torque trails the acting one (a measured torque's filter)
     torque_input: commanded  # which recorded torque the model was fitted to
@@ -20,8 +21,9 @@ Layout (keys other than ``params`` and ``friction`` are optional)::
 
 :func:`model_from_dfki_yaml` reads RealAIGym's ``model_parameters.yml`` (their plant: inertias
 about the joints, one motor type with ``Ir`` and ``gr`` at both joints, friction
-``b q' + cf atan(100 q')``) into the same form, with their friction mapped to eq. (7) by
-:func:`pendubot_gym.dynamics.friction.atan_law_coefficients`.
+``b q' + cf atan(100 q')``) into the same form, with their friction exactly: the ``atan``
+Coulomb form with the coefficients ``(0, 0, 0, cf, 100, b)``
+(:func:`pendubot_gym.dynamics.friction.atan_law`).
 """
 
 from __future__ import annotations
@@ -38,25 +40,27 @@ import yaml
 from pendubot_gym import data
 from pendubot_gym.dynamics import kernel
 from pendubot_gym.dynamics.friction import (
+    ATAN_K,
     JOINTS,
-    atan_law_coefficients,
+    atan_law,
     atan_law_torque,
     friction_torque,
     resolve_friction,
+    validate_coulomb,
 )
 from pendubot_gym.dynamics.params import PendubotParams, resolve_params
 
 __all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_dfki_yaml", "FORMAT"]
 
 FORMAT = "pendubot_gym.model/1"
-_KEYS = {"format", "name", "params", "friction", "actuation_delay", "torque_lag", "torque_input", "identification",
-         "notes"}
+_KEYS = {"format", "name", "params", "friction", "coulomb", "actuation_delay", "torque_lag", "torque_input",
+         "identification", "notes"}
 
 
 @dataclass(frozen=True)
 class ModelFile:
     """A rig's model: physical parameters (rotors included), friction ``(2, 6)`` (rows: actuated,
-    unactuated joint), actuation delay (s; the command acts this late), the lag of the recorded
+    unactuated joint) in the Coulomb form ``coulomb`` (``"tanh"``: eq. (7); ``"atan"``), actuation delay (s; the command acts this late), the lag of the recorded
     torque behind the acting one (s; a model of a *measured* torque input, for replays) and
     free-form provenance."""
 
@@ -67,6 +71,7 @@ class ModelFile:
     torque_input: str | None = None
     identification: Mapping[str, Any] = field(default_factory=dict)
     torque_lag: float = 0.0
+    coulomb: str = "tanh"
 
     @property
     def replay_delay(self) -> float:
@@ -74,14 +79,15 @@ class ModelFile:
         return self.actuation_delay - self.torque_lag
 
     def env_kwargs(self) -> dict[str, Any]:
-        """The ``gym.make`` keyword arguments of this model's plant (``params`` and ``friction``)."""
+        """The ``gym.make`` keyword arguments of this model's plant (``params``, ``friction``, ``coulomb``)."""
         return {"params": self.params,
-                "friction": {joint: tuple(float(v) for v in self.friction[j]) for j, joint in enumerate(JOINTS)}}
+                "friction": {joint: tuple(float(v) for v in self.friction[j]) for j, joint in enumerate(JOINTS)},
+                "coulomb": self.coulomb}
 
     def model_vector(self) -> np.ndarray:
-        """The kernel's model vector ``(20,)`` of this plant."""
+        """The kernel's model vector ``(21,)`` of this plant."""
 
-        return kernel.model_vector(self.params.theta, self.friction, self.params.rotor)
+        return kernel.model_vector(self.params.theta, self.friction, self.params.rotor, self.coulomb)
 
 
 def model_path(spec: str | Path) -> Path:
@@ -119,6 +125,7 @@ def load_model(path: str | Path) -> ModelFile:
     try:
         params = resolve_params(data["params"])
         friction = resolve_friction(data["friction"])
+        coulomb = validate_coulomb(data.get("coulomb", "tanh"))
     except ValueError as exc:
         raise ValueError(f"model file {path}: {exc}") from None
     times = {}
@@ -129,7 +136,7 @@ def load_model(path: str | Path) -> ModelFile:
         times[key] = float(v)
     friction.flags.writeable = False
     return ModelFile(params, friction, times["actuation_delay"], str(data.get("name", path.stem)),
-                     data.get("torque_input"), dict(data.get("identification") or {}), times["torque_lag"])
+                     data.get("torque_input"), dict(data.get("identification") or {}), times["torque_lag"], coulomb)
 
 
 def _plain(value: Any) -> Any:
@@ -153,8 +160,10 @@ def save_model(model: ModelFile, path: str | Path, header: str = "") -> Path:
         "name": model.name,
         "params": {k: float(v) for k, v in model.params.as_dict().items()},
         "friction": {joint: [float(v) for v in model.friction[j]] for j, joint in enumerate(JOINTS)},
-        "actuation_delay": float(model.actuation_delay),
     }
+    if model.coulomb != "tanh":
+        data["coulomb"] = model.coulomb
+    data["actuation_delay"] = float(model.actuation_delay)
     if model.torque_lag:
         data["torque_lag"] = float(model.torque_lag)
     if model.torque_input is not None:
@@ -169,7 +178,9 @@ def save_model(model: ModelFile, path: str | Path, header: str = "") -> Path:
 
 
 def model_from_dfki_yaml(path: str | Path, v_max: float = 20.0) -> ModelFile:
-    """RealAIGym's ``model_parameters.yml`` as a :class:`ModelFile` (see the module docstring)."""
+    """RealAIGym's ``model_parameters.yml`` as a :class:`ModelFile` (see the module docstring);
+    ``v_max`` (rad/s): the speed range over which the recorded check of the friction (the
+    kernel's law against ``b v + cf atan(100 v)``) runs."""
     path = Path(path)
     data = yaml.safe_load(Path(path).read_text())
     need = ["m1", "m2", "l1", "l2", "r1", "r2", "I1", "I2", "g"]
@@ -183,9 +194,11 @@ def model_from_dfki_yaml(path: str | Path, v_max: float = 20.0) -> ModelFile:
                             Ir1=ir, gr1=gr, Ir2=ir, gr2=gr)
     b = [float(data.get("b1", 0.0)), float(data.get("b2", 0.0))]
     cf = [float(data.get("cf1", 0.0)), float(data.get("cf2", 0.0))]
-    friction = np.vstack([atan_law_coefficients(b[j], cf[j], v_max=v_max) for j in range(2)])
+    friction = np.vstack([atan_law(b[j], cf[j], ATAN_K) for j in range(2)])
     v = np.linspace(-v_max, v_max, 40001)
-    worst = [float(np.abs(friction_torque(v, friction[j]) - atan_law_torque(v, b[j], cf[j])).max()) for j in range(2)]
+    worst = [float(np.abs(friction_torque(v, friction[j], "atan") - atan_law_torque(v, b[j], cf[j])).max())
+             for j in range(2)]
     return ModelFile(params, friction, 0.0, path.stem, None,
-                     {"source": str(path), "friction_law": "b v + cf atan(100 v) mapped to eq. (7)",
-                      "b": b, "cf": cf, "friction_map_worst_error_Nm": worst, "friction_map_v_max": v_max})
+                     {"source": str(path), "friction_law": "b v + cf atan(100 v), exact (Coulomb form atan)",
+                      "b": b, "cf": cf, "friction_map_worst_error_Nm": worst, "friction_map_v_max": v_max},
+                     coulomb="atan")

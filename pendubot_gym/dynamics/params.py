@@ -181,7 +181,7 @@ def _dfki_c1_hw() -> PendubotParams:
     ``model_parameters.yml`` at full precision), rotors included: one qdd100 motor type at both
     joints, ``Ir = 6.287e-5 kg m^2``, gear ratio 6. Their friction (``b q' + cf atan(100 q')``,
     ``b = 0.001``, ``cf = 0.16 / 0.12``) is not a physical parameter: it lives with these values
-    in the model file ``configs/models/dfki_c1_model_1.0.yaml``, mapped to eq. (7)."""
+    in the model file ``configs/models/dfki_c1_model_1.0.yaml``, exactly (the ``atan`` Coulomb form)."""
     m = (0.5234602302310271, 0.6255677234174437)
     r = (0.2, 0.25569305436052964)
     i_joint = (0.031887199591513114, 0.05086984812807257)

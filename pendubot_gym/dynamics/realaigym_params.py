@@ -14,14 +14,13 @@ maps exactly onto the kernel's lumped form (``qa = q1 - pi/2``, ``qu = q2``)::
 because ``I_joint = I_com + m r^2``; the motor inertia ``Ir`` (geared ``gr``, one motor type at
 both joints) is the kernel's rotor terms (:attr:`RealAIGymParams.rotor`).
 
-Friction is the one approximation: the kernel has eq. (7), not ``atan``. ``b q'`` is its viscous
-``g6`` exactly; ``cf atan(100 q')`` is the project's one fit of that law
-(:func:`pendubot_gym.dynamics.friction.atan_law_coefficients`: within 3.2 % of ``cf`` over
-``|q'| <= 20`` rad/s) with ``cf``'s sign (:func:`~pendubot_gym.dynamics.friction.signed_atan_law_coefficients`).
-The benchmark varies ``b`` and ``cf`` through negative values, which the env refuses
-(``friction.validate_coefficients``: eq. (7)'s coefficients are >= 0, friction dissipates). This
-module builds kernel vectors directly, without that check: signed friction exists only in this
-benchmark path, as in their benchmark.
+Friction is their law exactly: the kernel's ``atan`` Coulomb form with the coefficients
+``(0, 0, 0, cf, 100, b)`` per joint (:func:`pendubot_gym.dynamics.friction.atan_law`; ``100`` is
+their sharpness :data:`~pendubot_gym.dynamics.friction.ATAN_K`), so ``F_i = b_i q_i' + cf_i
+atan(100 q_i')`` to within an ulp of their ``np.arctan``. The benchmark varies ``b`` and ``cf``
+through negative values, which the env refuses (``friction.validate_coefficients``: the
+coefficients are >= 0, friction dissipates). This module builds kernel vectors directly, without
+that check: signed friction exists only in this benchmark path, as in their benchmark.
 """
 
 from __future__ import annotations
@@ -33,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pendubot_gym.dynamics import kernel
-from pendubot_gym.dynamics.friction import signed_atan_law_coefficients
+from pendubot_gym.dynamics.friction import ATAN_K, atan_law
 
 __all__ = [
     "DT",
@@ -114,16 +113,18 @@ class RealAIGymParams:
         Ir``, ``gr1 = gr2 = gr``: ``((gr^2 + 1) Ir, -gr Ir, gr^2 Ir)``, their mass matrix's terms."""
         return np.array([(self.gr ** 2 + 1.0) * self.Ir, -self.gr * self.Ir, self.gr ** 2 * self.Ir])
 
+    #: The Coulomb form of :attr:`friction` (the kernel's ``p[20]``).
+    coulomb = "atan"
+
     @property
     def friction(self) -> np.ndarray:
-        """Eq. (7) coefficients ``(2, 6)`` of ``b q' + cf atan(100 q')`` per joint, signed
-        (:func:`pendubot_gym.dynamics.friction.signed_atan_law_coefficients`)."""
-        return np.stack([signed_atan_law_coefficients(self.b1, self.cf1),
-                         signed_atan_law_coefficients(self.b2, self.cf2)])
+        """The ``atan``-form coefficients ``(2, 6)`` of ``b q' + cf atan(100 q')`` per joint,
+        ``(0, 0, 0, cf, 100, b)``, signed (:func:`pendubot_gym.dynamics.friction.atan_law`)."""
+        return np.stack([atan_law(self.b1, self.cf1, ATAN_K), atan_law(self.b2, self.cf2, ATAN_K)])
 
     def model_vector(self) -> np.ndarray:
-        """The kernel's model vector ``(NP,)``."""
-        return kernel.model_vector(self.theta, self.friction, self.rotor)
+        """The kernel's model vector ``(NP,)``: their plant, their friction law exactly."""
+        return kernel.model_vector(self.theta, self.friction, self.rotor, self.coulomb)
 
 
 #: RealAIGym's pendubot design C.1, model 1.0, identified parameters as published

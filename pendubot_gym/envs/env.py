@@ -326,7 +326,8 @@ class PendubotEnv(gym.Env[np.ndarray, np.ndarray]):
     |---------------------|-----------|----------------|---------|
     | ``params``          | plant     | ``"eom2015"``  | preset name (``"eom2015"``, ``"dfki_c1"``), a mapping of ``m1, m2, l1, lc1, lc2, I1, I2, g, l2`` (optionally with ``"preset"`` to override one), or ``PendubotParams`` |
     | ``friction``        | plant     | paper-like on the shoulder | ``{"actuated": g1..g6 or None, "unactuated": g1..g6 or None}``; default ``(0.02, 200, 20, 0.05, 200, 0.005)`` on the shoulder, none on the elbow; ``"none"`` for a frictionless plant |
-    | ``model``           | plant     | ``None``       | a model file (``pendubot_gym.sysid``, e.g. an identified rig): sets ``params``, ``friction`` and ``actuation_delay`` |
+    | ``coulomb``         | plant     | ``"tanh"``     | the Coulomb term of the friction: ``"tanh"`` (eq. (7), ``g4 tanh(g5 v)``) or ``"atan"`` (``g4 atan(g5 v)``: RealAIGym's ``b v + cf atan(100 v)`` is ``(0, 0, 0, cf, 100, b)`` exactly; the C.1 id's law) |
+    | ``model``           | plant     | ``None``       | a model file (``pendubot_gym.sysid``, e.g. an identified rig): sets ``params``, ``friction``, ``coulomb`` and ``actuation_delay`` |
     | ``control_dt``      | plant     | 0.01           | s, control period (torque held) |
     | ``sim_dt``          | plant     | 0.001          | s, largest RK4 substep |
     | ``max_velocity``    | plant     | 200.0          | rad/s, observation bound and divergence limit |

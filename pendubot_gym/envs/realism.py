@@ -409,10 +409,13 @@ def pulse_torques(pulses: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray
 DEFAULT_COMPENSATION_BOUND = 0.5
 
 
-def validate_compensation(spec: Any, elbow_friction: np.ndarray) -> tuple[np.ndarray, bool] | None:
-    """The env's ``elbow_compensation`` argument as ``(model_and_bound (7,), per_episode)``:
-    the compensator's friction model ``g1..g6`` of the elbow and the bound (N m), and whether the
-    model is each episode's own elbow friction instead; ``None`` when off.
+def validate_compensation(spec: Any, elbow_friction: np.ndarray,
+                          coulomb: str = "tanh") -> tuple[np.ndarray, bool] | None:
+    """The env's ``elbow_compensation`` argument as ``(model (8,), per_episode)``: the
+    compensator's friction model ``g1..g6`` of the elbow, the bound (N m) and the Coulomb form
+    (the plant's ``coulomb``, :data:`pendubot_gym.dynamics.kernel.COULOMB_FORMS`; its
+    coefficients are read in that form), and whether the model is each episode's own elbow
+    friction instead; ``None`` when off.
 
     ``None`` or ``False``: off. ``True``: the model is the env's configured elbow friction
     (``elbow_friction``, the identified law, not an episode's draw), bound
@@ -446,9 +449,10 @@ def validate_compensation(spec: Any, elbow_friction: np.ndarray) -> tuple[np.nda
     else:
         raise ValueError("elbow_compensation must be None, a boolean or a mapping {'friction': g1..g6 or 'episode', "
                          f"'bound': N m}}, got {spec!r}")
-    out = np.empty(7)
+    out = np.empty(8)
     out[:6] = model
     out[6] = bound
+    out[7] = kernel.COULOMB_FORMS[coulomb]
     out.flags.writeable = False
     return out, per_episode
 
@@ -456,14 +460,15 @@ def validate_compensation(spec: Any, elbow_friction: np.ndarray) -> tuple[np.nda
 @nb.njit(cache=True, nogil=True)
 def compensation_torque(v: float, spec: np.ndarray) -> float:
     """The elbow motor's torque (N m) for a measured elbow speed ``v`` (rad/s): its friction model
-    eq. (7) at ``v`` (``spec[:6]``, evaluated by the kernel), clipped at ``+-spec[6]``."""
-    f = kernel.friction_torque(v, spec, 0)
+    eq. (7) at ``v`` (``spec[:6]`` in the Coulomb form ``spec[7]``, evaluated by the kernel),
+    clipped at ``+-spec[6]``."""
+    f = kernel.friction_torque(v, spec, 0, spec[7])
     return min(max(f, -spec[6]), spec[6])
 
 
 @nb.njit(cache=True, nogil=True)
 def compensation_torques(v: np.ndarray, spec: np.ndarray, out: np.ndarray) -> None:
     """:func:`compensation_torque` of each entry of ``v`` ``(N,)`` with its row of ``spec``
-    ``(N, 7)`` into ``out`` ``(N,)``."""
+    ``(N, 8)`` into ``out`` ``(N,)``."""
     for i in range(v.shape[0]):
         out[i] = compensation_torque(v[i], spec[i])

@@ -13,14 +13,11 @@ __all__ = ["ENV_IDS", "register", "C1_FRICTION_LAW"]
 #: DFKI's identified friction of RealAIGym's pendubot C.1 rig, ``b v + cf atan(100 v)`` with
 #: ``b = 1e-3 N m s`` and ``cf = (0.16, 0.12) N m`` (shoulder, elbow).
 C1_FRICTION_LAW = {"actuated": (1e-3, 0.16), "unactuated": (1e-3, 0.12)}
-#: That law on eq. (7): ``pendubot_gym.dynamics.friction.atan_law_coefficients(b, cf)`` per joint,
-#: written out so that registering the ids runs no fit (the fit imports scipy.optimize; a test
-#: checks that these are its floats, bit for bit).
+#: That law exactly: the ``atan`` Coulomb form's coefficients ``(0, 0, 0, cf, 100, b)`` per joint
+#: (``pendubot_gym.dynamics.friction.atan_law``; written out so that registering imports nothing).
 _C1_FRICTION = {
-    "actuated": (0.1762085751285835, 80.93104793063492, 12.206729551970609, 0.24923627296600281,
-                 12.206714773513596, 0.001),
-    "unactuated": (0.13215643134643762, 80.93104793063492, 12.206729551970609, 0.18692720472450208,
-                   12.206714773513596, 0.001),
+    "actuated": (0.0, 0.0, 0.0, 0.16, 100.0, 0.001),
+    "unactuated": (0.0, 0.0, 0.0, 0.12, 100.0, 0.001),
 }
 
 #: Registered ids and the keyword arguments they pass to :class:`PendubotEnv`.
@@ -30,11 +27,11 @@ ENV_IDS: dict[str, dict] = {
     "pendubot_gym/PendubotSwingUpRandomized-v0": {"task": "swing_up", "randomize": True},
     "pendubot_gym/PendubotBalanceRandomized-v0": {"task": "balance", "randomize": True},
     # The C.1 friction scenario: RealAIGym's C.1 rig at their settings (6 N m, 2 ms, RK4 at 2 ms, start
-    # at rest, their final-state box), its identified friction on both joints, every coefficient
-    # x log-U[0.5, 2] per episode; 10 s = 5000 steps.
+    # at rest, their final-state box), its identified friction on both joints in their law (b, cf
+    # and the sharpness 100 each x log-U[0.5, 2] per episode); 10 s = 5000 steps.
     "pendubot_gym/PendubotC1SwingUpFriction-v0": {
         "task": "swing_up", "params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "sim_dt": 0.002,
-        "init_noise": 0.0, "upright_region": (0.35, 0.35, 1.0, 1.0), "friction": _C1_FRICTION,
+        "init_noise": 0.0, "upright_region": (0.35, 0.35, 1.0, 1.0), "friction": _C1_FRICTION, "coulomb": "atan",
         "randomize": {"friction": {"actuated": (0.5, 2.0), "unactuated": (0.5, 2.0)}, "distribution": "log-uniform"},
     },
 }

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from pendubot_gym.dynamics import checks, kernel
-from pendubot_gym.dynamics.friction import JOINTS, PAPER_LIKE, resolve_friction, validate_coefficients
+from pendubot_gym.dynamics.friction import JOINTS, PAPER_LIKE, resolve_friction, validate_coefficients, validate_coulomb
 from pendubot_gym.dynamics.model_file import ModelFile, load_model
 from pendubot_gym.dynamics.params import PendubotParams, resolve_params
 from pendubot_gym.envs.randomize import Randomization
@@ -107,8 +107,10 @@ class PlantSettings:
     ``friction``: eq. (7) coefficients ``g1..g6`` ``(2, 6)`` (rows: actuated, unactuated joint),
     read-only; ``control_dt`` (s): the control period, the torque held over it; ``sim_dt`` (s): the
     largest RK4 substep; ``max_velocity`` (rad/s): the divergence limit of the integration and the
-    bound of the observed speeds; ``model``: the model file that set ``params`` and ``friction``
-    (and the actuator's default ``actuation_delay``), or ``None``.
+    bound of the observed speeds; ``model``: the model file that set ``params``, ``friction`` and
+    ``coulomb`` (and the actuator's default ``actuation_delay``), or ``None``; ``coulomb``: the
+    Coulomb term's form, ``"tanh"`` (eq. (7)) or ``"atan"`` (``g4 atan(g5 v)``, RealAIGym's law
+    ``b v + cf atan(100 v)`` as ``(0, 0, 0, cf, 100, b)``).
     """
 
     params: PendubotParams
@@ -117,6 +119,7 @@ class PlantSettings:
     sim_dt: float
     max_velocity: float
     model: ModelFile | None = None
+    coulomb: str = "tanh"
 
     @classmethod
     def from_kwargs(
@@ -127,6 +130,7 @@ class PlantSettings:
         control_dt: float = 0.01,
         sim_dt: float = 0.001,
         max_velocity: float = 200.0,
+        coulomb: str | None = None,
     ) -> PlantSettings:
         control_dt = _positive("control_dt", control_dt)
         sim_dt = _positive("sim_dt", sim_dt)
@@ -145,17 +149,21 @@ class PlantSettings:
             if not isinstance(model, (str, os.PathLike)):
                 raise ValueError(f"model must be the path of a model file, got {model!r}")
             loaded = load_model(model)
-            params, friction = loaded.params, loaded.env_kwargs()["friction"]
+            if coulomb is not None and validate_coulomb(coulomb) != loaded.coulomb:
+                raise ValueError(f"model sets the Coulomb form ({loaded.coulomb!r}): pass either model or coulomb "
+                                 f"({coulomb!r})")
+            params, friction, coulomb = loaded.params, loaded.env_kwargs()["friction"], loaded.coulomb
         max_velocity = _positive("max_velocity", max_velocity)
         if max_velocity > MAX_VELOCITY_LIMIT:
             raise ValueError(
                 f"max_velocity must be <= {MAX_VELOCITY_LIMIT:.4g} rad/s (the float32 range of the observation), "
                 f"got {max_velocity!r}"
             )
+        coulomb = "tanh" if coulomb is None else validate_coulomb(coulomb)
         friction = resolve_friction(friction)
         friction.flags.writeable = False
         return cls(params=resolve_params(params), friction=friction, control_dt=control_dt, sim_dt=sim_dt,
-                   max_velocity=max_velocity, model=loaded)
+                   max_velocity=max_velocity, model=loaded, coulomb=coulomb)
 
 
 @dataclass(frozen=True)
@@ -302,7 +310,7 @@ class ActuatorSettings:
     response ``tau += k (tau_cmd - tau)`` per control step, or ``None`` (immediate);
     ``actuation_delay`` (s): how late a command reaches the joint; ``torque_pulses`` ``(K, 4)``:
     external pulses ``(t_start s, duration s, tau_a N m, tau_u N m)``; ``elbow_compensation``: the
-    elbow motor cancelling its own friction, ``((7,) model g1..g6 and bound (N m), per_episode)``
+    elbow motor cancelling its own friction, ``((8,) model g1..g6, bound (N m) and Coulomb form, per_episode)``
     or ``None`` (off; see :func:`pendubot_gym.envs.realism.validate_compensation`).
     """
 
@@ -354,11 +362,12 @@ class ActuatorSettings:
             torque_response=torque_response,
             actuation_delay=float(actuation_delay),
             torque_pulses=validate_pulses(torque_pulses),
-            elbow_compensation=validate_compensation(elbow_compensation, plant.friction[1]),
+            elbow_compensation=validate_compensation(elbow_compensation, plant.friction[1], plant.coulomb),
         )
 
     def compensation_spec(self, episode_friction: np.ndarray) -> np.ndarray | None:
-        """The elbow motor's ``(7,)`` model and bound for an episode with this friction ``(2, 6)``."""
+        """The elbow motor's ``(8,)`` model, bound and Coulomb form for an episode with this
+        friction ``(2, 6)``."""
         if self.elbow_compensation is None:
             return None
         spec, per_episode = self.elbow_compensation
@@ -452,6 +461,7 @@ class EnvConfig:
     # each setting under its argument's name (config.torque_limit is config.actuator.torque_limit)
     params: PendubotParams = _view()
     friction: np.ndarray = _view()
+    coulomb: str = _view()
     control_dt: float = _view()
     sim_dt: float = _view()
     max_velocity: float = _view()
@@ -508,7 +518,8 @@ class EnvConfig:
         return config
 
     def compensation_spec(self, episode_friction: np.ndarray) -> np.ndarray | None:
-        """The elbow motor's ``(7,)`` model and bound for an episode with this friction ``(2, 6)``."""
+        """The elbow motor's ``(8,)`` model, bound and Coulomb form for an episode with this
+        friction ``(2, 6)``."""
         return self.actuator.compensation_spec(episode_friction)
 
     def _check_substeps(self) -> None:
@@ -524,7 +535,8 @@ class EnvConfig:
             plants = self.randomization.check(plant.params, plant.friction)
             what = "randomize (at the ends of its ranges)"
         for params, friction in plants:
-            p = _model(params, friction, "params" if self.randomization is None else "randomize.params")
+            p = _model(params, friction, "params" if self.randomization is None else "randomize.params",
+                       plant.coulomb)
             try:
                 kernel.substeps_for(p, plant.control_dt, plant.sim_dt, limit=kernel.MAX_SUBSTEPS)
             except ValueError as exc:
@@ -566,8 +578,8 @@ class EnvConfig:
         pulses = (self.actuator.torque_pulses if "torque_pulses" not in options
                   else validate_pulses(options["torque_pulses"]))
         given = "friction" in options or "params" in options
-        p = (_model(params, friction, "options['params']") if given
-             else kernel.model_vector(params.theta, friction, params.rotor))
+        p = (_model(params, friction, "options['params']", plant.coulomb) if given
+             else kernel.model_vector(params.theta, friction, params.rotor, plant.coulomb))
         # A plant given in the options may need too many substeps; a randomised draw never fails
         # here (its ranges were checked at construction, see _check_substeps).
         try:
@@ -599,7 +611,7 @@ class EnvConfig:
 MIN_MASS_MATRIX_CONDITION = 1e-9
 
 
-def _model(params: PendubotParams, friction: np.ndarray, name: str) -> np.ndarray:
+def _model(params: PendubotParams, friction: np.ndarray, name: str, coulomb: str = "tanh") -> np.ndarray:
     """The kernel's model vector of a plant, checked: ``th1..th5`` finite and > 0, the mass matrix
     well enough conditioned (:data:`MIN_MASS_MATRIX_CONDITION`) and the height's normaliser finite."""
     try:
@@ -615,7 +627,7 @@ def _model(params: PendubotParams, friction: np.ndarray, name: str) -> np.ndarra
             f"{name}: the lumped parameters th1..th5 = {theta.tolist()} are not a usable plant (each must be finite "
             f"and > 0, th1 th2 and th4 + th5 finite, 1 - th3^2 / (th1 th2) >= {MIN_MASS_MATRIX_CONDITION:g})"
         )
-    return kernel.model_vector(theta, friction, params.rotor)  # rotors only add a PSD part to M
+    return kernel.model_vector(theta, friction, params.rotor, coulomb)  # rotors only add a PSD part to M
 
 
 def _check_reward_bound(weights: np.ndarray, max_velocity: float) -> None:

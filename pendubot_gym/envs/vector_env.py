@@ -245,7 +245,7 @@ class PendubotVectorEnv(VectorEnv):
         self._applied = np.zeros(n)
         self._ext = np.zeros((n, 2))
         self._compensation = np.zeros(n)  # the elbow motor's torque (elbow_compensation), N m
-        self._compensation_spec = np.zeros((n, 7))  # its model g1..g6 and bound per sub-env
+        self._compensation_spec = np.zeros((n, 8))  # its model g1..g6, bound and Coulomb form per sub-env
         self._filter_state = np.zeros((n, 2, 2))
         self._delay = DelayLine(cfg.delay, (n, 4))
         self._act = ActuationDelay(cfg.actuation_delay, cfg.control_dt, (n,)) if cfg.actuation_delay else None

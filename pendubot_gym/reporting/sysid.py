@@ -74,7 +74,7 @@ def _plot_friction(path: Path, binned, models: Mapping[str, ModelFile], extra: M
                     label="data: recorded torque − identified rigid body (bin mean ± std)")
         v = np.linspace(b["v"].min(), b["v"].max(), 800)
         for name, m in models.items():
-            ax.plot(v, friction_torque(v, m.friction[j]), lw=1.6, label=f"{name} (eq. 7)")
+            ax.plot(v, friction_torque(v, m.friction[j], m.coulomb), lw=1.6, label=f"{name} (eq. 7, {m.coulomb})")
         for name, fn in extra.items():
             ax.plot(v, fn(v, j), "--", lw=1.2, label=name)
         ax.set_title(f"friction, {_JOINTS[j]}")

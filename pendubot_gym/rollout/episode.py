@@ -60,7 +60,7 @@ def trace_episode(env: Any, policy: Any, seed: int, seconds: float, frames: int 
     batch = LockstepEnvs(lambda: env, [seed], [None])
     try:
         r = run_batch(batch, policy, n_steps, ("state", "time", "torque", "returns"), [seed], on_step=on_step)
-        params, friction = env.unwrapped.episode.params, env.unwrapped.episode.friction
+        p = env.unwrapped.episode.p.copy()  # the model in force: rotors and Coulomb form included
     finally:
         batch.close()
     steps = int(r.length[0])
@@ -68,5 +68,5 @@ def trace_episode(env: Any, policy: Any, seed: int, seconds: float, frames: int 
     if r.terminated[0] or r.truncated[0]:
         end = "diverged" if r.diverged[0] else ("terminated" if r.terminated[0] else "truncated")
     return EpisodeTrace(dt, r.extra["time"][0, :steps], r.states[0, :steps], r.torque[0, :steps],
-                        r.upright[0, :steps], float(r.returns[0]), end, kernel.model_vector(params.theta, friction),
+                        r.upright[0, :steps], float(r.returns[0]), end, p,
                         shots, shot_steps)

@@ -112,7 +112,7 @@ def plan(times: np.ndarray, torque_times: np.ndarray, torques: np.ndarray, delay
 
 def run(segments: Plan, p: np.ndarray, x0: np.ndarray, sim_dt: float = 1e-3, v_max: float = 1e3,
         parallel: bool = False, max_substeps: int = 1000) -> Simulation:
-    """Integrate a :class:`Plan`'s windows with the models ``p`` (``(20,)`` or ``(W, 20)``) from
+    """Integrate a :class:`Plan`'s windows with the models ``p`` (``(21,)`` or ``(W, 21)``) from
     ``x0`` ``(W, 4)``. A window whose model would need more than ``max_substeps`` RK4 substeps
     in one segment (friction so stiff, or a mass matrix so near singular, that the step shrinks
     without bound) is not integrated and counts as diverged."""
@@ -178,7 +178,7 @@ def simulate(
 ) -> Simulation:
     """Integrate ``W`` windows side by side.
 
-    ``p``: kernel model vector ``(20,)`` (all windows) or ``(W, 20)``; ``x0`` ``(W, 4)``;
+    ``p``: kernel model vector ``(21,)`` (all windows) or ``(W, 21)``; ``x0`` ``(W, 4)``;
     ``times`` ``(W, K)`` strictly increasing sample times (s) at which the states are returned;
     ``torque_times`` ``(W, J)`` increasing times of the commands and ``torques`` ``(W, J, 2)``
     the commands (N m; column 1 the elbow, zero on a passive one); ``delay`` (s, ``>= 0``): the

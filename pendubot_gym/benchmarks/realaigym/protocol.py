@@ -40,8 +40,9 @@ Run lengths follow their loops: ``while t < t_final: t += dt`` gives 5000 steps.
 Differences, each deliberate (docs/realaigym.md): their noise and perturbations come
 from numpy's unseeded global generator (different on every run of their benchmark); here each run
 has its own seeded generator (:func:`run_seed`) and the 50 profiles come from their algorithm on
-``np.random.RandomState(seed)``. ``cf atan(100 q')`` is the project's eq. (7) fit of that law,
-signed (:func:`pendubot_gym.dynamics.friction.signed_atan_law_coefficients`). The motor inertia ``Ir``
+``np.random.RandomState(seed)``. Their friction ``b q' + cf atan(100 q')`` is exact: the kernel's
+``atan`` Coulomb form (:attr:`~pendubot_gym.dynamics.realaigym_params.RealAIGymParams.friction`),
+signed as their sweeps need. The motor inertia ``Ir``
 (0 to 1e-4 kg m^2, their gear ratio 6) is the kernel's rotor terms
 (:attr:`~pendubot_gym.dynamics.realaigym_params.RealAIGymParams.rotor`); ``include_rotor_inertia=False``
 leaves its 21 runs out of the model category (189 runs instead of 210, ``complete: false``).
@@ -637,7 +638,7 @@ def simulation_benchmark(policy: Any, params: RealAIGymParams = LEADERBOARD) -> 
         res = {k: float("nan") for k in scoring.CRITERIA}
         res.update(success=0.0, score_v2=0.0, score_v2_real_hardware=0.0, score_v1=0.0)
     else:
-        res = scoring.score_trajectory(t, x, u, (params.l1, params.l2))
+        res = scoring.score_trajectory(t, x, u, (params.l1, params.l2), t_final=T_FINAL)
         res["score_v2"] = res.pop("score_v2_simulation")
     res.update(t=t, x=x, u=u, diverged=bool(out.diverged[0]), wall_time_s=out.wall_time)
     return res

@@ -22,6 +22,10 @@ the code wins; docs/realaigym.md lists these):
   to index 1, the time is that of the first sample of the final uninterrupted "up" stretch. The
   last sample is never tested and index 0 is never chosen; when the second-to-last sample is not
   up, the time is ``t[-1]``.
+* A trajectory that ends early (``t[-1] < 0.99 t_final``, their ``get_swingup_time``'s
+  ``t_final``: a run cut short, e.g. by a failure) has an infinite swing-up time, so no success;
+  ``t_final=None`` (the default here, for trajectories of any length) skips that rule, the
+  simulation benchmark passes their 10 s.
 * Success: ``swingup_time < t[-1]`` (strictly).
 * Energy ``sum_j sum_k |(q_j[k+1] - q_j[k]) u_j[k]|``; maximum torque ``max |u|`` over both
   joints; integrated torque ``sum_j sum_k |u_j[k]| dt_k``; torque cost ``sum_k u[k]^T u[k] dt_k``;
@@ -29,7 +33,8 @@ the code wins; docs/realaigym.md lists these):
   ``sum_k dq[k]^T dq[k] dt_k``. Sums run over ``k = 0 .. N-2``.
 * Score v2: ``success * (1 - 1/5 sum_i tanh(pi w_i c_i / n_i))`` over swing-up time, energy,
   torque cost, smoothness and velocity cost, ``w_i = 1`` (the published formula omits the pi; their
-  code has it). Score v1: ``success * (1 - sum_i w_i c_i / n_i)`` over all seven criteria.
+  code has it). Score v1: ``success * (1 - sum_i w_i c_i / n_i)`` over all seven criteria, 0
+  without success (their formula gives NaN there when the swing-up time is infinite).
 
 Normalisers: :data:`V2_SIMULATION` (the simulation leaderboard) and :data:`V2_REAL_HARDWARE`
 (the real-hardware leaderboards: 20 / 60 / 100 / 4 / 400 in their scripts, which reproduce the
@@ -135,12 +140,13 @@ def end_effector_height(x: np.ndarray, lengths: tuple[float, float] = LINK_LENGT
 
 
 def swingup_time(t: np.ndarray, x: np.ndarray, lengths: tuple[float, float] = LINK_LENGTHS,
-                 height: float = 0.9) -> np.ndarray:
+                 height: float = 0.9, t_final: float | None = None) -> np.ndarray:
     """Their ``get_swingup_time(method="height", has_to_stay=True)``, batched: ``(...)`` in s.
 
     The index is the first of the final run of "up" samples among indices ``1 .. N-2``; ``N-1``
     when sample ``N-2`` is not up (so the time is ``t[-1]`` and the run does not count as a
-    success)."""
+    success). With ``t_final`` (s, the run's intended length): ``inf`` where the trajectory ends
+    before ``0.99 t_final`` (their rule for runs cut short)."""
     x = np.asarray(x, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
     n = x.shape[-2]
@@ -154,18 +160,26 @@ def swingup_time(t: np.ndarray, x: np.ndarray, lengths: tuple[float, float] = LI
         last_not_up = scan.shape[-1] - 1 - np.argmax(not_up[..., ::-1], axis=-1)
         start = np.where(not_up.any(axis=-1), last_not_up + 1, 0) + 1  # back to full indices
         index = np.where(scan[..., -1], start, n - 1)
-    return np.take_along_axis(np.broadcast_to(t, up.shape), index[..., None], axis=-1)[..., 0]
+    out = np.take_along_axis(np.broadcast_to(t, up.shape), index[..., None], axis=-1)[..., 0]
+    if t_final is not None:
+        if not (isinstance(t_final, (int, float, np.integer, np.floating)) and not isinstance(t_final, bool)
+                and np.isfinite(t_final) and t_final > 0):
+            raise ValueError(f"t_final must be a finite duration > 0 s or None, got {t_final!r}")
+        out = np.where(np.broadcast_to(t, up.shape)[..., -1] < 0.99 * t_final, np.inf, out)
+    return out
 
 
-def criteria(t: Any, x: Any, u: Any, lengths: tuple[float, float] = LINK_LENGTHS) -> dict[str, np.ndarray]:
-    """Every criterion of :data:`CRITERIA` and ``success`` (float 0/1), batched over leading axes.
+def criteria(t: Any, x: Any, u: Any, lengths: tuple[float, float] = LINK_LENGTHS,
+             t_final: float | None = None) -> dict[str, np.ndarray]:
+    """Every criterion of :data:`CRITERIA` and ``success`` (float 0/1), batched over leading axes;
+    ``t_final``: see :func:`swingup_time`.
 
     Units: s, J, N m, N m s, N^2 m^2 s, N m, rad^2/s."""
     t, x, u = _checked(t, x, u)
     dt = np.diff(t, axis=-1)
     u0 = u[..., :-1, :]
     v0 = x[..., :-1, 2:]
-    su = swingup_time(t, x, lengths)
+    su = swingup_time(t, x, lengths, t_final=t_final)
     out = {
         "swingup_time": su,
         "energy": np.abs(np.diff(x[..., :2], axis=-2) * u0).sum(axis=-2).sum(axis=-1),
@@ -201,14 +215,19 @@ def score_v2(crit: Mapping[str, Any], normalisers: str | Mapping[str, float] = "
 
 def score_v1(crit: Mapping[str, Any]) -> np.ndarray:
     """``success * (1 - sum w c / n)`` over all seven criteria (:data:`V1_WEIGHTS`)."""
-    total = sum(V1_WEIGHTS[k] * np.asarray(crit[k], dtype=np.float64) / V1_NORMALISERS[k] for k in CRITERIA)
-    return np.asarray(crit["success"], dtype=np.float64) * (1.0 - total)
+    success = np.asarray(crit["success"], dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        total = sum(V1_WEIGHTS[k] * np.asarray(crit[k], dtype=np.float64) / V1_NORMALISERS[k] for k in CRITERIA)
+        # an infinite swing-up time (a run cut short) has no success: 0, not 0 * -inf
+        return np.where(success > 0.0, success * (1.0 - total), 0.0)
 
 
-def score_trajectory(t: Any, x: Any, u: Any, lengths: tuple[float, float] = LINK_LENGTHS) -> dict[str, Any]:
+def score_trajectory(t: Any, x: Any, u: Any, lengths: tuple[float, float] = LINK_LENGTHS,
+                     t_final: float | None = None) -> dict[str, Any]:
     """Every criterion, ``success``, ``score_v2_simulation``, ``score_v2_real_hardware`` and
-    ``score_v1`` of a trajectory (or a batch) in their layout; scalars become Python floats."""
-    crit = criteria(t, x, u, lengths)
+    ``score_v1`` of a trajectory (or a batch) in their layout; scalars become Python floats.
+    ``t_final``: the run's intended length (s), see :func:`swingup_time`."""
+    crit = criteria(t, x, u, lengths, t_final)
     out: dict[str, Any] = dict(crit)
     out["score_v2_simulation"] = score_v2(crit, "simulation")
     out["score_v2_real_hardware"] = score_v2(crit, "real_hardware")
@@ -255,6 +274,7 @@ def write_trajectory_csv(path: str | Path, t: Any, x: Any, u: Any) -> Path:
     return write_recording(rec, path, layout="dfki")
 
 
-def score_csv(path: str | Path, lengths: tuple[float, float] = LINK_LENGTHS) -> dict[str, Any]:
+def score_csv(path: str | Path, lengths: tuple[float, float] = LINK_LENGTHS,
+              t_final: float | None = None) -> dict[str, Any]:
     """:func:`score_trajectory` of a CSV file in their layout."""
-    return score_trajectory(*read_trajectory_csv(path), lengths=lengths)
+    return score_trajectory(*read_trajectory_csv(path), lengths=lengths, t_final=t_final)

@@ -63,6 +63,8 @@ def _kwargs(env_id: str, name: str) -> dict:
     kwargs = dict(OPTIONS[name])
     if name == "model" and "params" in gym.spec(env_id).kwargs:
         kwargs["params"] = kwargs["friction"] = None  # the model file sets the plant
+        if "coulomb" in gym.spec(env_id).kwargs:
+            kwargs["coulomb"] = None  # its friction law too
     return kwargs
 
 

@@ -11,15 +11,17 @@ import pytest
 import pendubot_gym  # noqa: F401
 from agents.dfki_friction import HARDWARE, hardware_friction, hardware_randomization
 from pendubot_gym.benchmarks.comparison import C1_FRICTION
-from pendubot_gym.dynamics.friction import atan_law_coefficients, atan_law_torque, friction_torque
+from pendubot_gym.dynamics.friction import atan_law, atan_law_coefficients, atan_law_torque, friction_torque
 
 
 def test_hardware_values_are_the_one_mapping_of_the_identified_law():
     assert np.array_equal(HARDWARE["actuated"], atan_law_coefficients(1e-3, 0.16))
     assert np.array_equal(HARDWARE["unactuated"], atan_law_coefficients(1e-3, 0.12))
-    # the same law wherever the project names it: the registered id and the comparison's category
+    # the same fit wherever the project applies the law to a plant of the tanh form (the comparison's
+    # category); the registered C.1 id runs the law itself (the atan Coulomb form)
     env = gym.make("pendubot_gym/PendubotC1SwingUpFriction-v0")
-    assert np.array_equal(env.unwrapped.config.friction, np.stack([HARDWARE["actuated"], HARDWARE["unactuated"]]))
+    assert env.unwrapped.config.coulomb == "atan"
+    assert np.array_equal(env.unwrapped.config.friction, [atan_law(1e-3, 0.16), atan_law(1e-3, 0.12)])
     assert all(np.array_equal(C1_FRICTION[j], HARDWARE[j]) for j in HARDWARE)
     # the elbow's level at speed is cf pi/2 (about 0.2 N m), the law DFKI's within 3.2 % of cf
     v = np.linspace(0.0, 20.0, 4001)

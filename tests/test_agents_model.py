@@ -117,6 +117,6 @@ def test_from_env_carries_the_rotors():
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", params="dfki_c1_hw", control_dt=0.002)
     m = NominalModel.from_env(env)
     np.testing.assert_array_equal(m.rotor, PRESETS["dfki_c1_hw"].rotor)
-    np.testing.assert_array_equal(m.p[17:], PRESETS["dfki_c1_hw"].rotor)
+    np.testing.assert_array_equal(m.p[17:20], PRESETS["dfki_c1_hw"].rotor)
     with pytest.raises(ValueError, match="rotor"):
         NominalModel(PRESETS["eom2015"].theta, rotor=np.array([0.0, np.nan, 0.0]))

@@ -603,7 +603,7 @@ def test_rotor_energy_formula_and_conservation(theta):
     assert _relative_drift(states, p) < 1e-6
     # the energy without the rotors' kinetic energy is not conserved along the same motion
     p0 = p.copy()
-    p0[17:] = 0.0
+    p0[17:20] = 0.0
     assert _relative_drift(states, p0) > 1e-4
 
 
@@ -655,10 +655,11 @@ def test_rotor_batch_bit_identical_to_scalar(theta_eom):
 
 
 def test_rotor_terms_enter_only_through_the_rotor_entries(theta_eom):
-    """Packing: the rotor entries are the last three; omitted, they are zeros."""
+    """Packing: the rotor entries are p[17:20], the Coulomb form p[20]; omitted, the rotors are zeros
+    and the form is eq. (7)'s tanh."""
     p = kernel.model_vector(theta_eom, np.zeros((2, 6)), ROTOR)
-    np.testing.assert_array_equal(p[17:], ROTOR)
-    assert kernel.NP == 20 and np.all(kernel.model_vector(theta_eom, np.zeros((2, 6)))[17:] == 0.0)
+    np.testing.assert_array_equal(p[17:20], ROTOR)
+    assert kernel.NP == 21 and np.all(kernel.model_vector(theta_eom, np.zeros((2, 6)))[17:] == 0.0)
 
 
 def test_inverse_dynamics_inverts_the_accelerations(theta):

@@ -16,7 +16,7 @@ import pytest
 from pendubot_gym import data
 from pendubot_gym.benchmarks.startup import MISTAKES
 from pendubot_gym.cli import main as cli_main
-from pendubot_gym.dynamics.friction import atan_law_coefficients
+from pendubot_gym.dynamics.friction import atan_law
 from pendubot_gym.dynamics.model_file import load_model, model_path
 from pendubot_gym.envs import registry
 from pendubot_gym.training import zoo
@@ -33,10 +33,11 @@ def loaded_after(statement: str) -> list[str]:
     return sorted({m.split(".")[0] for m in json.loads(out.stdout)} & set(HEAVY))
 
 
-def test_the_c1_friction_of_the_registry_is_the_fit_bit_for_bit():
+def test_the_c1_friction_of_the_registry_is_their_law_exactly():
+    kwargs = registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]
+    assert kwargs["coulomb"] == "atan"
     for joint, (b, cf) in registry.C1_FRICTION_LAW.items():
-        fitted = tuple(float(v) for v in atan_law_coefficients(b, cf))
-        assert registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]["friction"][joint] == fitted
+        assert kwargs["friction"][joint] == tuple(float(v) for v in atan_law(b, cf))
 
 
 def test_import_pendubot_gym_loads_nothing_heavy():

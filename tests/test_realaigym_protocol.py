@@ -79,8 +79,8 @@ def test_model_parameters_change_as_theirs():
     th = by[("m2r2", round(lev["m2r2"][0], 12))].params.theta
     assert th[0] == base[0] and th[2] == pytest.approx(0.75 * base[2]) and th[4] == pytest.approx(0.75 * base[4])
     fr = by[("cf2", -0.2)].params.friction
-    assert fr[0].tolist() == [0.0] * 6 and fr[1, 0] < 0 and fr[1, 3] < 0
-    assert pl.LEADERBOARD.replace(b1=-0.1).friction[0].tolist() == [0, 0, 0, 0, 0, -0.1]
+    assert fr[0].tolist() == [0, 0, 0, 0, 100, 0] and fr[1].tolist() == [0, 0, 0, -0.2, 100, 0]  # their law
+    assert pl.LEADERBOARD.replace(b1=-0.1).friction[0].tolist() == [0, 0, 0, 0, 100, -0.1]
 
 
 def test_final_state_success_wraps_like_theirs():
@@ -218,39 +218,35 @@ def test_plant_matches_their_equations(change):
     sched = 0.8 * np.sin(np.arange(n) * 0.006) + 0.2 * np.sign(np.sin(np.arange(n) * 0.05))
     runs = [rp.Run("model", 0.0, params=par)]
     out = rp.simulate(Probe(np.concatenate([sched, np.zeros(N_STEPS - n)])), runs, record=True)
-    ref = their_rk4(par, 6.0 * sched.astype(np.float32).astype(np.float64), exact_atan=False)
+    ref = their_rk4(par, 6.0 * sched.astype(np.float32).astype(np.float64))
     assert np.abs(out.x[0, : n + 1] - ref).max() < 1e-9
     if par.Ir:  # the motor terms matter: without them the motion differs
-        assert np.abs(their_rk4(par.replace(Ir=0.0), 6.0 * sched.astype(np.float32).astype(np.float64),
-                                exact_atan=False) - ref).max() > 1e-3
+        assert np.abs(their_rk4(par.replace(Ir=0.0), 6.0 * sched.astype(np.float32).astype(np.float64))
+                      - ref).max() > 1e-3
 
 
-def test_coulomb_fit_against_atan():
-    v = np.linspace(-20, 20, 400001)
-    unit = friction.friction_torque(v, friction.signed_atan_law_coefficients(0.0, 1.0))
-    assert np.abs(unit - np.arctan(100 * v)).max() < 0.032  # 3.2 % of cf
-    # signed: a negative cf or b flips the law; b is g6 exactly
+def test_signed_coulomb_law_is_theirs_exactly():
+    v = np.linspace(-20, 20, 40001)
+    # signed: a negative cf or b flips the law; b is g6 exactly, through the kernel to an ulp
     for b, cf in ((-0.1, -0.2), (0.05, 0.13), (-0.03, 0.0)):
-        coeff = friction.signed_atan_law_coefficients(b, cf)
-        assert np.allclose(friction.friction_torque(v, coeff), cf * unit + b * v, atol=1e-15)
         p = pl.LEADERBOARD.replace(b1=b, cf1=cf, b2=b, cf2=cf).model_vector()
-        for vel in (-3.0, -0.004, 0.02, 7.0):  # through the kernel
-            want = float(friction.friction_torque(vel, coeff))
-            assert kernel.friction_torque(vel, p, 5) == pytest.approx(want, rel=1e-12, abs=1e-15)
+        want = b * v + cf * np.arctan(100 * v)
+        got = np.array([kernel.friction_torque(vel, p, 5, p[20]) for vel in v])
+        assert np.abs(got - want).max() <= 2 * np.spacing(np.abs(want).max())
     with pytest.raises(ValueError, match="cf must be finite"):
         friction.signed_atan_law_coefficients(0.0, float("nan"))
-    # the trajectory under their exact law stays close for 0.5 s of forced motion, Coulomb on both
-    # joints (longer, this open-loop motion is chaotic and any difference grows)
+    # 1 s of forced motion, Coulomb on both joints, follows their exact law (the former two-tanh
+    # fit of the law is 0.01 rad off by then: this open-loop motion is chaotic)
     par = pl.LEADERBOARD.replace(cf1=0.2, cf2=-0.2)
-    n = 250
+    n = 500
     sched = 0.6 * np.sin(np.arange(n) * 0.01)
     torques = 6.0 * sched.astype(np.float32).astype(np.float64)
     exact = their_rk4(par, torques)
     fitted = their_rk4(par, torques, exact_atan=False)
     out = rp.simulate(Probe(np.concatenate([sched, np.zeros(N_STEPS - n)])), [rp.Run("model", 0.2, params=par)],
                      record=True)
-    assert np.abs(out.x[0, : n + 1] - fitted).max() < 1e-8  # the kernel is the fitted law exactly
-    assert np.abs(exact - fitted)[:, :2].max() < 0.02  # rad
+    assert np.abs(out.x[0, : n + 1] - exact).max() < 1e-9
+    assert np.abs(exact - fitted)[:, :2].max() > 1e-4
 
 
 def test_rotor_terms_and_bad_params():
@@ -423,10 +419,10 @@ def _their_rk4_closed_loop(policy, pars: list[pl.RealAIGymParams]) -> np.ndarray
 
 
 @pytest.mark.parametrize("spec", ["reference", "models/realaigym_trajopt_tvlqr"])
-def test_coulomb_fit_keeps_the_outcomes_of_their_exact_law(spec, reference):
+def test_coulomb_runs_have_the_outcomes_of_their_exact_law(spec, reference):
     """The 42 Coulomb-friction runs of the model category (cf1, cf2 from -0.2 to 0.2 N m): the
-    successes of the reference and of the shipped controller with the kernel's fitted law
-    (friction.signed_atan_law_coefficients) equal those under their exact atan law."""
+    successes of the reference and of the shipped controller equal those under their exact atan
+    law (all deterministic categories of all shipped policies: tests/test_realaigym_exact.py)."""
     policy = reference if spec == "reference" else rp.make_policy(spec)
     runs = [r for r in rp.robustness_runs(0) if r.sub in ("cf1", "cf2")]
     exact = rp.final_state_success(_their_rk4_closed_loop(policy, [r.params for r in runs]))

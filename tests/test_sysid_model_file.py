@@ -12,6 +12,7 @@ import pendubot_gym  # noqa: F401
 from agents import ReferencePolicy
 from pendubot_gym import data
 from pendubot_gym.dynamics.friction import (
+    atan_law,
     atan_law_coefficients,
     atan_law_torque,
     friction_torque,
@@ -90,13 +91,13 @@ def test_atan_law_refuses_bad_input():
 
 
 def test_dfki_model_file_is_their_model_1_0():
-    """The shipped file: the preset dfki_c1_hw and their friction mapped to eq. (7) by
-    atan_law_coefficients (recorded worst error within 3.2 % of cf)."""
+    """The shipped file: the preset dfki_c1_hw and their friction exactly (the atan Coulomb form,
+    coefficients (0, 0, 0, cf, 100, b))."""
     m = load_model(DFKI_FILE)
-    assert m.params == PRESETS["dfki_c1_hw"]
+    assert m.params == PRESETS["dfki_c1_hw"] and m.coulomb == "atan"
     for j, cf in enumerate((0.16, 0.12)):
-        np.testing.assert_array_equal(m.friction[j], atan_law_coefficients(0.001, cf))
-        assert m.identification["friction_map_worst_error_Nm"][j] <= 0.032 * cf
+        np.testing.assert_array_equal(m.friction[j], atan_law(0.001, cf))
+        assert m.identification["friction_map_worst_error_Nm"][j] == 0.0
 
 
 def test_dfki_yml_import(tmp_path):
@@ -105,7 +106,8 @@ def test_dfki_yml_import(tmp_path):
                     "Ir: 1e-4\ngr: 6\nb1: 0.01\nb2: 0.0\ncf1: 0.1\ncf2: 0.0\n")
     m = model_from_dfki_yaml(path)
     assert m.params.I1 == pytest.approx(0.03 - 0.5 * 0.04) and m.params.Ir2 == 1e-4 and m.params.gr1 == 6
-    assert m.friction[0, 5] == 0.01 and np.all(m.friction[1] == 0.0)
+    assert m.coulomb == "atan" and m.friction[0].tolist() == [0, 0, 0, 0.1, 100.0, 0.01]
+    assert m.friction[1].tolist() == [0, 0, 0, 0, 100.0, 0]  # cf = b = 0: no friction
     path.write_text("m1: 1\n")
     with pytest.raises(ValueError, match="missing"):
         model_from_dfki_yaml(path)

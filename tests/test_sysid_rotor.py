@@ -81,7 +81,7 @@ def test_env_simulates_the_rotors():
     """The env's model vector carries the preset's rotor terms, and they change the motion."""
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", params="dfki_c1_hw", friction="none", control_dt=0.002)
     env0 = gym.make("pendubot_gym/PendubotSwingUp-v0", params="dfki_c1", friction="none", control_dt=0.002)
-    np.testing.assert_array_equal(env.unwrapped.episode.p[17:], PRESETS["dfki_c1_hw"].rotor)
+    np.testing.assert_array_equal(env.unwrapped.episode.p[17:20], PRESETS["dfki_c1_hw"].rotor)
     s = []
     for e in (env, env0):
         e.reset(seed=0, options={"state": (-1.0, 0.3, 0.0, 0.0)})

@@ -607,8 +607,9 @@ def stiffness_bound(p: np.ndarray) -> float:
     The eigenvalues of ``M^-1 diag(fa', fu')`` are real and non-negative and sum to its trace
     ``(M22 fa' + M11 fu') / det M``; ``M11`` is largest at ``qu = 0`` and ``det M`` (concave in
     ``cos qu``) smallest at ``cos qu = +-1`` (both at ``qu = 0`` without rotors), and with
-    ``f' <= g1 g2 + g4 g5 + g6`` (either Coulomb form: ``tanh'`` and ``atan'`` are at most 1) this bounds them all. Explicit RK4 stays stable on a decaying
-    mode while ``h * lambda`` is below about 2.78.
+    ``f' <= g1 g2 + g4 g5 + g6`` (either Coulomb form: ``tanh'`` and ``atan'`` are at most 1)
+    this bounds them all. Explicit RK4 stays stable on a decaying mode while ``h * lambda`` is
+    below about 2.78.
     """
     r11, r12, r22 = p[17], p[18], p[19]
     m11 = p[0] + p[1] + 2.0 * p[2] + r11

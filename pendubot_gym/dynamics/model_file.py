@@ -60,9 +60,9 @@ _KEYS = {"format", "name", "params", "friction", "coulomb", "actuation_delay", "
 @dataclass(frozen=True)
 class ModelFile:
     """A rig's model: physical parameters (rotors included), friction ``(2, 6)`` (rows: actuated,
-    unactuated joint) in the Coulomb form ``coulomb`` (``"tanh"``: eq. (7); ``"atan"``), actuation delay (s; the command acts this late), the lag of the recorded
-    torque behind the acting one (s; a model of a *measured* torque input, for replays) and
-    free-form provenance."""
+    unactuated joint) in the Coulomb form ``coulomb`` (``"tanh"``: eq. (7); ``"atan"``), actuation
+    delay (s; the command acts this late), the lag of the recorded torque behind the acting one
+    (s; a model of a *measured* torque input, for replays) and free-form provenance."""
 
     params: PendubotParams
     friction: np.ndarray

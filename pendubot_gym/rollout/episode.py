@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 
-from pendubot_gym.dynamics import kernel
 from pendubot_gym.rollout.batch import LockstepEnvs
 from pendubot_gym.rollout.loop import run_batch
 

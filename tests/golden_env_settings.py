@@ -7,8 +7,10 @@ seeded actions, and hashes what the env returns (observations, rewards, ends, th
 the torques of ``info``). Only ``gym.make`` / ``gym.make_vec`` and their keyword arguments are
 used, so the same file runs on any version of the package. The SHA-256 digests in
 ``tests/data/golden_env_settings.json`` were written by ``python tests/golden_env_settings.py``
-with the code before the env settings were grouped (commit d2c80a8);
-``tests/test_env_settings.py`` recomputes them and compares bit for bit.
+with the code before the env settings were grouped (commit d2c80a8), those of the C.1 id's own
+plant again when it took RealAIGym's exact friction law (the ``atan`` Coulomb form; every other
+digest was unchanged by that); ``tests/test_env_settings.py`` recomputes them and compares bit for
+bit.
 """
 
 from __future__ import annotations

@@ -230,12 +230,11 @@ def signed_atan_law_coefficients(b: float, cf: float, k: float = 100.0, v_max: f
     :func:`atan_law_coefficients` of ``|cf|`` with ``cf``'s sign on the two levels ``g1, g4`` and
     ``g6 = b`` (the same fit, the same error bound: 3.2 % of ``|cf|`` at ``k = 100``).
 
-    Only for RealAIGym's robustness benchmark (``pendubot_gym.benchmarks.realaigym``), whose model sweeps run
-    ``b`` and ``cf`` through negative values (friction that feeds energy in): the kernel evaluates
-    such coefficients as given, while the env refuses them (:func:`validate_coefficients`:
-    friction dissipates). On the benchmark's 42 Coulomb runs the outcomes with these coefficients
-    equal those under the exact ``atan`` law (tested). ``ValueError`` for non-finite ``b, cf`` or
-    ``k, v_max <= 0``."""
+    RealAIGym's robustness benchmark sweeps ``b`` and ``cf`` through negative values (friction that
+    feeds energy in) and now runs their law exactly (:func:`atan_law`, the ``atan`` Coulomb form);
+    this fit of it in the ``tanh`` form remains for comparisons with that exact law (the fit flips
+    one run of the shipped residual learner, at ``cf2 = -0.14``). ``ValueError`` for non-finite
+    ``b, cf`` or ``k, v_max <= 0``."""
     for name, value in (("b", b), ("cf", cf)):
         if not np.isfinite(value):
             raise ValueError(f"atan law: {name} must be finite, got {value!r}")

@@ -153,8 +153,13 @@ def test_c1_id_and_dfki_model_file_run_the_exact_law():
     env.close()
     with pytest.raises(ValueError, match="coulomb must be one of"):
         gym.make("pendubot_gym/PendubotSwingUp-v0", coulomb="sin")
-    with pytest.raises(ValueError, match="Coulomb form"):
+    with pytest.raises(ValueError, match="model sets params, friction and coulomb: pass either model or coulomb"):
         gym.make("pendubot_gym/PendubotSwingUp-v0", model="dfki_c1_model_1.0", coulomb="tanh")
+    # a model replaces the C.1 id's plant, its Coulomb form included
+    env = gym.make(C1_ID, model="dfki_c1_identified")
+    env.reset(seed=0)
+    assert env.unwrapped.config.coulomb == "tanh" and env.unwrapped.episode.p[20] == kernel.COULOMB_TANH
+    env.close()
 
 
 def test_batched_c1_env_matches_single_env_bit_for_bit():

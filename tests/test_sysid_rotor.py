@@ -164,7 +164,7 @@ def test_model_kwarg_sets_the_plant_and_refuses_a_second_one():
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", model=str(MODEL))
     cfg = env.unwrapped.config
     assert cfg.params == m.params and np.array_equal(cfg.friction, m.friction) and cfg.actuation_delay == 0.0
-    with pytest.raises(ValueError, match="model sets params and friction"):
+    with pytest.raises(ValueError, match="model sets params, friction and coulomb"):
         gym.make("pendubot_gym/PendubotSwingUp-v0", model=str(MODEL), params="dfki_c1")
     with pytest.raises(ValueError, match="actuation_delay"):
         gym.make("pendubot_gym/PendubotSwingUp-v0", actuation_delay=-0.001)

@@ -66,7 +66,9 @@ EXTRAS = {
     "rl_zoo3": "zoo", "sb3_contrib": "zoo",  # sb3_contrib comes with rl_zoo3
     # optuna also comes with rl_zoo3; pandas: rl_zoo3 -optimize writes its trials table with it
     "optuna": "sweep", "sqlalchemy": "sweep", "psycopg": "sweep", "pandas": "sweep",
+    "can": "rig",  # python-can
     "pytest": "dev", "hypothesis": "dev",
+    "motor_driver": "dev",  # mini-cheetah-motor-driver-socketcan: the codec's reference in the tests
 }
 
 
@@ -261,7 +263,12 @@ def output_file(path: str | Path, flag: str) -> Path:
 
 def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str = "--env-kwargs") -> None:
     """Build and reset ``env_id`` once with ``env_kwargs``: a bad argument (the env's ``ValueError``
-    or ``TypeError`` naming it) becomes a :class:`UsageError` before any long work."""
+    or ``TypeError`` naming it) becomes a :class:`UsageError` before any long work.
+    ``max_episode_steps`` (Gymnasium's own argument) must be an integer >= 1: Gymnasium reads a
+    negative one as no limit, and the evaluations need episodes that end."""
+    steps = (env_kwargs or {}).get("max_episode_steps")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
+        raise UsageError(f"{flag}: max_episode_steps must be an integer >= 1 (the steps of an episode), got {steps!r}")
     try:
         env = gym.make(env_id, **(env_kwargs or {}))
         try:
@@ -370,7 +377,8 @@ def debug_requested(argv: list[str]) -> bool:
 
 def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: str | None = None,
         invocation: Sequence[str] | None = None) -> int:
-    """``main(argv)`` as a command: 0 when it returns, 2 and one line on stderr for a
+    """``main(argv)`` as a command: 0 when it returns (or the exit status it returns as an
+    ``int``: ``pendubot run-rig``'s 1 after a safety stop), 2 and one line on stderr for a
     :class:`UsageError` (the traceback with ``--debug`` or ``PENDUBOT_DEBUG=1``), 130 on Ctrl-C.
     ``invocation``: the words that ran it (for :func:`command_line`; default ``pendubot <name>``)."""
     argv = sys.argv[1:] if argv is None else list(argv)
@@ -378,7 +386,7 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
     token = _INVOCATION.set(tuple(invocation) if invocation else None)
     prog_token = _PROG.set(prog)
     try:
-        main(argv)
+        result = main(argv)
     except UsageError as exc:
         if debug_requested(argv):
             raise
@@ -392,7 +400,7 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
     finally:
         _INVOCATION.reset(token)
         _PROG.reset(prog_token)
-    return 0
+    return result if type(result) is int else 0
 
 
 def json_default(obj: Any) -> Any:

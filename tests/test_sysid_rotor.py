@@ -91,7 +91,7 @@ def test_env_simulates_the_rotors():
     assert np.abs(s[0] - s[1]).max() > 1e-3
     vec = gym.make_vec("pendubot_gym/PendubotSwingUp-v0", num_envs=3, params="dfki_c1_hw")
     vec.reset(seed=0)
-    np.testing.assert_array_equal(vec.unwrapped.model_vectors[:, 17:], np.tile(PRESETS["dfki_c1_hw"].rotor, (3, 1)))
+    np.testing.assert_array_equal(vec.unwrapped.model_vectors[:, 17:20], np.tile(PRESETS["dfki_c1_hw"].rotor, (3, 1)))
 
 
 def test_rotor_fields_round_trip_through_a_mapping():

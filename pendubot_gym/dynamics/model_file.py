@@ -323,7 +323,7 @@ def model_from_dfki_yaml(path: str | Path, v_max: float = 20.0) -> ModelFile:
         cf = [number("cf1", 0.0), number("cf2", 0.0)]
         for name, value in (("b1", b[0]), ("b2", b[1]), ("cf1", cf[0]), ("cf2", cf[1])):
             if value < 0:  # friction dissipates (the env refuses negative coefficients too)
-                raise ValueError(f"{name} must be >= 0, got {value!r}")
+                raise ValueError(f"atan law: {name} must be >= 0, got {value!r}")
         friction = np.vstack([atan_law(b[j], cf[j], ATAN_K) for j in range(2)])
     except ValueError as exc:
         message = str(exc)

@@ -132,7 +132,7 @@ def test_substeps_for_raises_above_its_limit_and_keeps_every_count_below():
     with _raises("too many RK4 substeps"):  # not finite: refused even without a limit
         kernel.substeps_for(kernel.model_vector(theta, np.array([(1e300,) * 6, [0.0] * 6])), 0.01, 0.001)
     paper = kernel.model_vector(theta, np.array([(0.02, 200, 20, 0.05, 200, 0.005), [0.0] * 6]))
-    doubled = paper * np.r_[np.ones(5), np.full(12, 2.0), np.ones(3)]  # friction doubled, rotors kept
+    doubled = paper * np.r_[np.ones(5), np.full(12, 2.0), np.ones(4)]  # friction doubled, rotors and form kept
     want = int(np.ceil(0.01 * kernel.stiffness_bound(doubled) / 2.0 - 1e-9))  # the formula as it was
     assert kernel.substeps_for(paper, 0.01, 0.001) == 10 and kernel.substeps_for(doubled, 0.01, 0.001) == want == 34
 

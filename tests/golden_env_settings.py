@@ -7,13 +7,14 @@ seeded actions, and hashes what the env returns (observations, rewards, ends, th
 torques of ``info``). Only ``gym.make`` / ``gym.make_vec`` and their keyword arguments are used, so
 the same file runs on any version of the package. The SHA-256 digests in
 ``tests/data/golden_env_settings.json`` were written by ``python tests/golden_env_settings.py`` with
-the code before the env settings were grouped (commit d2c80a8). Those digests hold only on a machine
-like the one that wrote them (``tests/golden_numbers.py`` says why), so the test compares
-fingerprints with tolerances, in ``tests/data/golden_env_settings_numbers.json``, written by
-``python tests/golden_env_settings.py --numbers`` on a machine where today's code reproduced every
-recorded digest bit for bit (so they are the old code's numbers). ``tests/test_env_settings.py``
-recomputes the runs and compares; bit for bit within one run, the batched env's sub-env 0 equals the
-single env elsewhere (``tests/test_vector_env.py``)."""
+the code before the env settings were grouped (commit d2c80a8), those of the C.1 id's own plant again
+when it took RealAIGym's exact friction law (the ``atan`` Coulomb form; every other digest was
+unchanged by that). Those digests hold only on a machine like the one that wrote them
+(``tests/golden_numbers.py`` says why), so the test compares fingerprints with tolerances, in
+``tests/data/golden_env_settings_numbers.json``, written by ``python tests/golden_env_settings.py
+--numbers`` on a machine where today's code reproduced every recorded digest bit for bit.
+``tests/test_env_settings.py`` recomputes the runs and compares; bit for bit within one run, the
+batched env's sub-env 0 equals the single env elsewhere (``tests/test_vector_env.py``)."""
 
 from __future__ import annotations
 
@@ -68,6 +69,8 @@ def _kwargs(env_id: str, name: str) -> dict:
     kwargs = dict(OPTIONS[name])
     if name == "model" and "params" in gym.spec(env_id).kwargs:
         kwargs["params"] = kwargs["friction"] = None  # the model file sets the plant
+        if "coulomb" in gym.spec(env_id).kwargs:
+            kwargs["coulomb"] = None  # its friction law too
     return kwargs
 
 

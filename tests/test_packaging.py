@@ -11,13 +11,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from pendubot_gym import data
 from pendubot_gym.benchmarks.startup import MISTAKES
 from pendubot_gym.cli import main as cli_main
-from pendubot_gym.dynamics.friction import atan_law_coefficients
+from pendubot_gym.dynamics.friction import atan_law
 from pendubot_gym.dynamics.model_file import load_model, model_path
 from pendubot_gym.envs import registry
 from pendubot_gym.training import zoo
@@ -34,15 +33,11 @@ def loaded_after(statement: str) -> list[str]:
     return sorted({m.split(".")[0] for m in json.loads(out.stdout)} & set(HEAVY))
 
 
-def test_the_c1_friction_of_the_registry_is_the_fit():
-    """The registry stores the fit's output (so that registering the ids runs no optimiser) as
-    computed on the machine that wrote it; the fit is least squares, whose last digits depend on
-    the machine's LAPACK and NumPy kernels (seen: 2.6e-8 relative apart), so within 1e-6 relative:
-    at most 1e-6 cf (2e-7 N m) of friction torque, far below the fit's own 3.2 % error."""
+def test_the_c1_friction_of_the_registry_is_their_law_exactly():
+    kwargs = registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]
+    assert kwargs["coulomb"] == "atan"
     for joint, (b, cf) in registry.C1_FRICTION_LAW.items():
-        fitted = atan_law_coefficients(b, cf)
-        stored = registry.ENV_IDS["pendubot_gym/PendubotC1SwingUpFriction-v0"]["friction"][joint]
-        np.testing.assert_allclose(stored, fitted, rtol=1e-6, atol=0.0, err_msg=joint)
+        assert kwargs["friction"][joint] == tuple(float(v) for v in atan_law(b, cf))
 
 
 def test_import_pendubot_gym_loads_nothing_heavy():
@@ -56,19 +51,12 @@ def test_every_commands_arguments_module_loads_nothing_heavy(name):
 
 
 _MISTAKES = """
-import json, os, sys
-from pathlib import Path
+import json, sys
 from pendubot_gym.benchmarks.startup import MISTAKES
 from pendubot_gym.cli.main import main
 codes = []
-root = Path.cwd()
-for i, mistake in enumerate(MISTAKES):
-    if mistake.early:  # the others are checked by the work module (the env's own checks, the data)
-        folder = root / str(i)
-        folder.mkdir()
-        for name, text in mistake.files:
-            (folder / name).write_text(text)
-        os.chdir(folder)
+for mistake in MISTAKES:
+    if mistake.kind != "bad env kwargs":  # the env's own checks: it loads to run them
         try:
             codes.append(main(list(mistake.argv)))
         except SystemExit as exc:  # argparse's exit on a parse error
@@ -78,13 +66,12 @@ print(json.dumps({"codes": codes, "modules": sorted(sys.modules)}))
 
 
 def test_the_benchmarks_mistakes_are_answered_before_anything_heavy_loads(tmp_path):
-    """Each mistake ``pendubot benchmark startup`` times that its arguments module answers (all but
-    those checked by the env or against the data read) is answered, exit code 2, with no heavy
-    module loaded: before any work module."""
+    """Each mistake ``pendubot benchmark startup`` times (but a bad env kwarg, which the env
+    checks) is answered, exit code 2, with no heavy module loaded: before any work module."""
     out = subprocess.run([sys.executable, "-c", _MISTAKES], capture_output=True, text=True, check=True, cwd=tmp_path,
                          env={**os.environ, "PENDUBOT_DEBUG": ""})
     result = json.loads(out.stdout)
-    assert len(result["codes"]) == sum(m.early for m in MISTAKES) >= 20, out.stderr
+    assert len(result["codes"]) == sum(m.kind != "bad env kwargs" for m in MISTAKES), out.stderr
     assert set(result["codes"]) == {2}, out.stderr
     assert sorted({m.split(".")[0] for m in result["modules"]} & set(HEAVY)) == []
     work = {f"{cli_main.WORK_PACKAGE}.{c.module}" for c in cli_main.COMMANDS.values()}

@@ -81,7 +81,7 @@ def test_env_simulates_the_rotors():
     """The env's model vector carries the preset's rotor terms, and they change the motion."""
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", params="dfki_c1_hw", friction="none", control_dt=0.002)
     env0 = gym.make("pendubot_gym/PendubotSwingUp-v0", params="dfki_c1", friction="none", control_dt=0.002)
-    np.testing.assert_array_equal(env.unwrapped.episode.p[17:], PRESETS["dfki_c1_hw"].rotor)
+    np.testing.assert_array_equal(env.unwrapped.episode.p[17:20], PRESETS["dfki_c1_hw"].rotor)
     s = []
     for e in (env, env0):
         e.reset(seed=0, options={"state": (-1.0, 0.3, 0.0, 0.0)})
@@ -91,7 +91,7 @@ def test_env_simulates_the_rotors():
     assert np.abs(s[0] - s[1]).max() > 1e-3
     vec = gym.make_vec("pendubot_gym/PendubotSwingUp-v0", num_envs=3, params="dfki_c1_hw")
     vec.reset(seed=0)
-    np.testing.assert_array_equal(vec.unwrapped.model_vectors[:, 17:], np.tile(PRESETS["dfki_c1_hw"].rotor, (3, 1)))
+    np.testing.assert_array_equal(vec.unwrapped.model_vectors[:, 17:20], np.tile(PRESETS["dfki_c1_hw"].rotor, (3, 1)))
 
 
 def test_rotor_fields_round_trip_through_a_mapping():
@@ -164,7 +164,7 @@ def test_model_kwarg_sets_the_plant_and_refuses_a_second_one():
     env = gym.make("pendubot_gym/PendubotSwingUp-v0", model=str(MODEL))
     cfg = env.unwrapped.config
     assert cfg.params == m.params and np.array_equal(cfg.friction, m.friction) and cfg.actuation_delay == 0.0
-    with pytest.raises(ValueError, match="model sets params and friction"):
+    with pytest.raises(ValueError, match="model sets params, friction and coulomb"):
         gym.make("pendubot_gym/PendubotSwingUp-v0", model=str(MODEL), params="dfki_c1")
     with pytest.raises(ValueError, match="actuation_delay"):
         gym.make("pendubot_gym/PendubotSwingUp-v0", actuation_delay=-0.001)

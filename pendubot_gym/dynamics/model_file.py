@@ -13,6 +13,7 @@ Layout (keys other than ``params`` and ``friction`` are optional)::
     friction:          # eq. (7) per joint, g1..g6 (N m, s/rad, s/rad, N m, s/rad, N m s/rad)
       actuated: [0.01, 120.0, 12.0, 0.15, 120.0, 0.002]
       unactuated: [0.0, 0.0, 0.0, 0.1, 80.0, 0.001]
+    coulomb: tanh      # the Coulomb term g4 tanh(g5 v) (default) or g4 atan(g5 v) ("atan")
     actuation_delay: 0.004   # s: the command reaches the joint this late
     torque_lag: 0.0          # s: the recorded torque trails the acting one (a measured torque's filter)
     torque_input: commanded  # which recorded torque the model was fitted to
@@ -28,8 +29,9 @@ the file (and the field).
 
 :func:`model_from_dfki_yaml` reads RealAIGym's ``model_parameters.yml`` (their plant: inertias
 about the joints, one motor type with ``Ir`` and ``gr`` at both joints, friction
-``b q' + cf atan(100 q')``) into the same form, with their friction mapped to eq. (7) by
-:func:`pendubot_gym.dynamics.friction.atan_law_coefficients`.
+``b q' + cf atan(100 q')``) into the same form, with their friction exactly: the ``atan``
+Coulomb form with the coefficients ``(0, 0, 0, cf, 100, b)``
+(:func:`pendubot_gym.dynamics.friction.atan_law`).
 """
 
 from __future__ import annotations
@@ -48,11 +50,13 @@ import yaml
 from pendubot_gym import data
 from pendubot_gym.dynamics import checks, kernel
 from pendubot_gym.dynamics.friction import (
+    ATAN_K,
     JOINTS,
-    atan_law_coefficients,
+    atan_law,
     atan_law_torque,
     friction_torque,
     resolve_friction,
+    validate_coulomb,
 )
 from pendubot_gym.dynamics.params import PendubotParams, plant_problem, resolve_params
 
@@ -60,8 +64,8 @@ __all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_df
            "MAX_MODEL_BYTES", "MAX_MODEL_NODES"]
 
 FORMAT = "pendubot_gym.model/1"
-_KEYS = {"format", "name", "params", "friction", "actuation_delay", "torque_lag", "torque_input", "identification",
-         "notes"}
+_KEYS = {"format", "name", "params", "friction", "coulomb", "actuation_delay", "torque_lag", "torque_input",
+         "identification", "notes"}
 #: Largest model file read (bytes, 256 KiB); a rig's model is a few kB. With the node budget below,
 #: the densest file of this size (every value explicitly tagged, which the parser builds before any
 #: check can run) loads or is refused in under 0.4 s at a load of 19 on 2 cores.
@@ -142,9 +146,9 @@ def read_yaml(path: str | os.PathLike, what: str = "model file") -> Any:
 @dataclass(frozen=True)
 class ModelFile:
     """A rig's model: physical parameters (rotors included), friction ``(2, 6)`` (rows: actuated,
-    unactuated joint), actuation delay (s; the command acts this late), the lag of the recorded
-    torque behind the acting one (s; a model of a *measured* torque input, for replays) and
-    free-form provenance."""
+    unactuated joint) in the Coulomb form ``coulomb`` (``"tanh"``: eq. (7); ``"atan"``), actuation
+    delay (s; the command acts this late), the lag of the recorded torque behind the acting one
+    (s; a model of a *measured* torque input, for replays) and free-form provenance."""
 
     params: PendubotParams
     friction: np.ndarray
@@ -153,6 +157,7 @@ class ModelFile:
     torque_input: str | None = None
     identification: Mapping[str, Any] = field(default_factory=dict)
     torque_lag: float = 0.0
+    coulomb: str = "tanh"
     path: Path | None = None  # the file it was read from (None: built in code)
 
     @property
@@ -166,14 +171,15 @@ class ModelFile:
         return self.actuation_delay - self.torque_lag
 
     def env_kwargs(self) -> dict[str, Any]:
-        """The ``gym.make`` keyword arguments of this model's plant (``params`` and ``friction``)."""
+        """The ``gym.make`` keyword arguments of this model's plant (``params``, ``friction``, ``coulomb``)."""
         return {"params": self.params,
-                "friction": {joint: tuple(float(v) for v in self.friction[j]) for j, joint in enumerate(JOINTS)}}
+                "friction": {joint: tuple(float(v) for v in self.friction[j]) for j, joint in enumerate(JOINTS)},
+                "coulomb": self.coulomb}
 
     def model_vector(self) -> np.ndarray:
-        """The kernel's model vector ``(20,)`` of this plant."""
+        """The kernel's model vector ``(21,)`` of this plant."""
 
-        return kernel.model_vector(self.params.theta, self.friction, self.params.rotor)
+        return kernel.model_vector(self.params.theta, self.friction, self.params.rotor, self.coulomb)
 
 
 def _spec_path(spec: Any) -> Path:
@@ -226,6 +232,7 @@ def load_model(path: str | Path) -> ModelFile:
     try:
         params = resolve_params(doc["params"])
         friction = resolve_friction(doc["friction"])
+        coulomb = validate_coulomb(doc.get("coulomb", "tanh"))
     except ValueError as exc:
         raise ValueError(f"model file {path}: {exc}") from None
     problem = plant_problem(params)
@@ -245,7 +252,7 @@ def load_model(path: str | Path) -> ModelFile:
                          f"got {type(identification).__name__}: {identification!r}"[:300])
     friction.flags.writeable = False
     return ModelFile(params, friction, times["actuation_delay"], str(name), torque_input, dict(identification or {}),
-                     times["torque_lag"], path)
+                     times["torque_lag"], coulomb=coulomb, path=path)
 
 
 def _plain(value: Any) -> Any:
@@ -269,8 +276,10 @@ def save_model(model: ModelFile, path: str | Path, header: str = "") -> Path:
         "name": model.name,
         "params": {k: float(v) for k, v in model.params.as_dict().items()},
         "friction": {joint: [float(v) for v in model.friction[j]] for j, joint in enumerate(JOINTS)},
-        "actuation_delay": float(model.actuation_delay),
     }
+    if model.coulomb != "tanh":
+        data["coulomb"] = model.coulomb
+    data["actuation_delay"] = float(model.actuation_delay)
     if model.torque_lag:
         data["torque_lag"] = float(model.torque_lag)
     if model.torque_input is not None:
@@ -287,7 +296,9 @@ def save_model(model: ModelFile, path: str | Path, header: str = "") -> Path:
 def model_from_dfki_yaml(path: str | Path, v_max: float = 20.0) -> ModelFile:
     """RealAIGym's ``model_parameters.yml`` as a :class:`ModelFile` (see the module docstring);
     ``ValueError`` naming the file and the field for anything wrong. ``Ir`` defaults to 0 and ``gr``
-    to 1 only when absent: a gear ratio of 0 is refused, not replaced."""
+    to 1 only when absent: a gear ratio of 0 is refused, not replaced. ``v_max`` (rad/s): the speed
+    range over which the recorded check of the friction (the kernel's law against
+    ``b v + cf atan(100 v)``) runs."""
     path = Path(path)
     doc = read_yaml(path, what="RealAIGym model_parameters.yml")
     need = ["m1", "m2", "l1", "l2", "r1", "r2", "I1", "I2", "g"]
@@ -310,7 +321,10 @@ def model_from_dfki_yaml(path: str | Path, v_max: float = 20.0) -> ModelFile:
                                 Ir1=ir, gr1=gr, Ir2=ir, gr2=gr)
         b = [number("b1", 0.0), number("b2", 0.0)]
         cf = [number("cf1", 0.0), number("cf2", 0.0)]
-        friction = np.vstack([atan_law_coefficients(b[j], cf[j], v_max=v_max) for j in range(2)])
+        for name, value in (("b1", b[0]), ("b2", b[1]), ("cf1", cf[0]), ("cf2", cf[1])):
+            if value < 0:  # friction dissipates (the env refuses negative coefficients too)
+                raise ValueError(f"atan law: {name} must be >= 0, got {value!r}")
+        friction = np.vstack([atan_law(b[j], cf[j], ATAN_K) for j in range(2)])
     except ValueError as exc:
         message = str(exc)
         raise ValueError(message if message.startswith("RealAIGym") else
@@ -320,8 +334,9 @@ def model_from_dfki_yaml(path: str | Path, v_max: float = 20.0) -> ModelFile:
     if problem:
         raise ValueError(f"RealAIGym model_parameters.yml {path}: {problem}")
     v = np.linspace(-v_max, v_max, 40001)
-    worst = [float(np.abs(friction_torque(v, friction[j]) - atan_law_torque(v, b[j], cf[j])).max()) for j in range(2)]
+    worst = [float(np.abs(friction_torque(v, friction[j], "atan") - atan_law_torque(v, b[j], cf[j])).max())
+             for j in range(2)]
     return ModelFile(params, friction, 0.0, path.stem, None,
-                     {"source": str(path), "friction_law": "b v + cf atan(100 v) mapped to eq. (7)",
+                     {"source": str(path), "friction_law": "b v + cf atan(100 v), exact (Coulomb form atan)",
                       "b": b, "cf": cf, "friction_map_worst_error_Nm": worst, "friction_map_v_max": v_max},
-                     path=path)
+                     coulomb="atan", path=path)

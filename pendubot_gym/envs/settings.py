@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from pendubot_gym.dynamics import checks, kernel
-from pendubot_gym.dynamics.friction import JOINTS, PAPER_LIKE, resolve_friction, validate_coefficients
+from pendubot_gym.dynamics.friction import JOINTS, PAPER_LIKE, resolve_friction, validate_coefficients, validate_coulomb
 from pendubot_gym.dynamics.model_file import ModelFile, load_model
 from pendubot_gym.dynamics.params import PendubotParams, plant_problem, resolve_params
 from pendubot_gym.envs.randomize import Randomization
@@ -109,8 +109,10 @@ class PlantSettings:
     ``friction``: eq. (7) coefficients ``g1..g6`` ``(2, 6)`` (rows: actuated, unactuated joint),
     read-only; ``control_dt`` (s): the control period, the torque held over it; ``sim_dt`` (s): the
     largest RK4 substep; ``max_velocity`` (rad/s): the divergence limit of the integration and the
-    bound of the observed speeds; ``model``: the model file that set ``params`` and ``friction``
-    (and the actuator's default ``actuation_delay``), or ``None``.
+    bound of the observed speeds; ``model``: the model file that set ``params``, ``friction`` and
+    ``coulomb`` (and the actuator's default ``actuation_delay``), or ``None``; ``coulomb``: the
+    Coulomb term's form, ``"tanh"`` (eq. (7)) or ``"atan"`` (``g4 atan(g5 v)``, RealAIGym's law
+    ``b v + cf atan(100 v)`` as ``(0, 0, 0, cf, 100, b)``).
     """
 
     params: PendubotParams
@@ -119,6 +121,7 @@ class PlantSettings:
     sim_dt: float
     max_velocity: float
     model: ModelFile | None = None
+    coulomb: str = "tanh"
 
     @classmethod
     def from_kwargs(
@@ -129,6 +132,7 @@ class PlantSettings:
         control_dt: float = 0.01,
         sim_dt: float = 0.001,
         max_velocity: float = 200.0,
+        coulomb: str | None = None,
     ) -> PlantSettings:
         control_dt = _positive("control_dt", control_dt)
         sim_dt = _positive("sim_dt", sim_dt)
@@ -139,30 +143,31 @@ class PlantSettings:
                 f"sim_dt ({sim_dt} s) must be at least control_dt / {kernel.MAX_SUBSTEPS} "
                 f"({control_dt / kernel.MAX_SUBSTEPS} s): at most kernel.MAX_SUBSTEPS RK4 substeps per control step"
             )
-        given = {name: value for name, value in (("params", params), ("friction", friction))
+        given = {name: value for name, value in (("params", params), ("friction", friction), ("coulomb", coulomb))
                  if value is not None and not isinstance(value, IdDefault)}
         loaded = None
         if model is not None:
-            # a model file (pendubot_gym.dynamics.model_file) sets the plant: params, friction, delay;
+            # a model file (pendubot_gym.dynamics.model_file) sets the plant: params, friction, coulomb, delay;
             # it replaces a registered id's plant (IdDefault), not one the call passes
             if given:
-                raise ValueError(f"model sets params and friction: pass either model or {' and '.join(given)}, "
-                                 "not both")
+                raise ValueError(f"model sets params, friction and coulomb: pass either model or "
+                                 f"{' and '.join(given)}, not both")
             if not isinstance(model, (str, os.PathLike)):
                 raise ValueError(f"model must be the path of a model file or a shipped model's name, got "
                                  f"{type(model).__name__}: {model!r}")
             loaded = load_model(model)
-            params, friction = loaded.params, loaded.env_kwargs()["friction"]
+            params, friction, coulomb = loaded.params, loaded.env_kwargs()["friction"], loaded.coulomb
         max_velocity = _positive("max_velocity", max_velocity)
         if max_velocity > MAX_VELOCITY_LIMIT:
             raise ValueError(
                 f"max_velocity must be <= {MAX_VELOCITY_LIMIT:.4g} rad/s (the float32 range of the observation), "
                 f"got {max_velocity!r}"
             )
+        coulomb = "tanh" if coulomb is None else str(validate_coulomb(coulomb))
         friction = resolve_friction(friction)
         friction.flags.writeable = False
         return cls(params=resolve_params(params), friction=friction, control_dt=control_dt, sim_dt=sim_dt,
-                   max_velocity=max_velocity, model=loaded)
+                   max_velocity=max_velocity, model=loaded, coulomb=coulomb)
 
 
 @dataclass(frozen=True)
@@ -309,7 +314,7 @@ class ActuatorSettings:
     response ``tau += k (tau_cmd - tau)`` per control step, or ``None`` (immediate);
     ``actuation_delay`` (s): how late a command reaches the joint; ``torque_pulses`` ``(K, 4)``:
     external pulses ``(t_start s, duration s, tau_a N m, tau_u N m)``; ``elbow_compensation``: the
-    elbow motor cancelling its own friction, ``((7,) model g1..g6 and bound (N m), per_episode)``
+    elbow motor cancelling its own friction, ``((8,) model g1..g6, bound (N m) and Coulomb form, per_episode)``
     or ``None`` (off; see :func:`pendubot_gym.envs.realism.validate_compensation`).
     """
 
@@ -363,11 +368,12 @@ class ActuatorSettings:
             torque_response=torque_response,
             actuation_delay=float(actuation_delay),
             torque_pulses=validate_pulses(torque_pulses),
-            elbow_compensation=validate_compensation(elbow_compensation, plant.friction[1]),
+            elbow_compensation=validate_compensation(elbow_compensation, plant.friction[1], plant.coulomb),
         )
 
     def compensation_spec(self, episode_friction: np.ndarray) -> np.ndarray | None:
-        """The elbow motor's ``(7,)`` model and bound for an episode with this friction ``(2, 6)``."""
+        """The elbow motor's ``(8,)`` model, bound and Coulomb form for an episode with this
+        friction ``(2, 6)``."""
         if self.elbow_compensation is None:
             return None
         spec, per_episode = self.elbow_compensation
@@ -461,6 +467,7 @@ class EnvConfig:
     # each setting under its argument's name (config.torque_limit is config.actuator.torque_limit)
     params: PendubotParams = _view()
     friction: np.ndarray = _view()
+    coulomb: str = _view()
     control_dt: float = _view()
     sim_dt: float = _view()
     max_velocity: float = _view()
@@ -517,7 +524,8 @@ class EnvConfig:
         return config
 
     def compensation_spec(self, episode_friction: np.ndarray) -> np.ndarray | None:
-        """The elbow motor's ``(7,)`` model and bound for an episode with this friction ``(2, 6)``."""
+        """The elbow motor's ``(8,)`` model, bound and Coulomb form for an episode with this
+        friction ``(2, 6)``."""
         return self.actuator.compensation_spec(episode_friction)
 
     def _check_substeps(self) -> None:
@@ -543,7 +551,7 @@ class EnvConfig:
                 what += f" on the plant of {plant.model.source}"
         for params, friction in plants:
             p = _model(params, friction, ("randomize.params" if self.randomization is not None else "params")
-                       + ("" if plant.model is None else f" on the plant of {plant.model.source}"))
+                       + ("" if plant.model is None else f" on the plant of {plant.model.source}"), plant.coulomb)
             try:
                 kernel.substeps_for(p, plant.control_dt, plant.sim_dt, limit=kernel.MAX_SUBSTEPS)
             except ValueError as exc:
@@ -585,8 +593,8 @@ class EnvConfig:
         pulses = (self.actuator.torque_pulses if "torque_pulses" not in options
                   else validate_pulses(options["torque_pulses"]))
         given = "friction" in options or "params" in options
-        p = (_model(params, friction, "options['params']") if given
-             else kernel.model_vector(params.theta, friction, params.rotor))
+        p = (_model(params, friction, "options['params']", plant.coulomb) if given
+             else kernel.model_vector(params.theta, friction, params.rotor, plant.coulomb))
         # A plant given in the options may need too many substeps; a randomised draw never fails
         # here (its ranges were checked at construction, see _check_substeps).
         try:
@@ -613,13 +621,14 @@ class EnvConfig:
         return np.clip(np.asarray(friction).reshape(12) / FRICTION_OBS_SCALE, 0.0, FRICTION_OBS_HIGH)
 
 
-def _model(params: PendubotParams, friction: np.ndarray, name: str) -> np.ndarray:
-    """The kernel's model vector of a plant, checked (:func:`pendubot_gym.dynamics.params.plant_problem`:
-    ``th1..th5`` finite and > 0, the mass matrix, rotors included, well enough conditioned)."""
+def _model(params: PendubotParams, friction: np.ndarray, name: str, coulomb: str = "tanh") -> np.ndarray:
+    """The kernel's model vector of a plant in the Coulomb form ``coulomb``, checked
+    (:func:`pendubot_gym.dynamics.params.plant_problem`: ``th1..th5`` finite and > 0, the mass
+    matrix, rotors included, well enough conditioned)."""
     problem = plant_problem(params)
     if problem:
         raise ValueError(f"{name}: {problem}")
-    return kernel.model_vector(params.theta, friction, params.rotor)
+    return kernel.model_vector(params.theta, friction, params.rotor, coulomb)
 
 
 def check_reward_bound(weights: np.ndarray, max_velocity: float, limit: float = MAX_REWARD, why: str = "") -> None:

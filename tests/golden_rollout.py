@@ -46,8 +46,9 @@ NUMBERS = Path(__file__).parent / "data" / "golden_rollout_numbers.json"
 
 
 def FITTED_FRICTION(name: str) -> bool:  # noqa: N802 - a predicate named as the set it tests
-    """Whether the result ``name`` runs DFKI's friction law through its run-time fit (the elbow
-    study, RealAIGym's simulator, the comparison's hardware-friction category)."""
+    """Whether the result ``name`` runs DFKI's friction law: through its run-time fit (the elbow
+    study, the comparison's hardware-friction category) or exactly, as the ``atan`` Coulomb form
+    (RealAIGym's simulator, which took it after the digests were recorded)."""
     return name.startswith(("elbow/", "realaigym/")) or "/hardware_friction/" in name
 
 SWING = "pendubot_gym/PendubotSwingUp-v0"
@@ -373,10 +374,10 @@ if __name__ == "__main__":
         fixed = json.loads((GOLDEN.parent / "golden_rollout_fixed.json").read_text())["digests"]
         golden_numbers.write(NUMBERS, values, "fingerprints of the old code's results (the fixed ones: the new "
                              "code's): python tests/golden_rollout.py --numbers; the results in not_reproduced_here "
-                             "run a friction law fitted at run time (dynamics.friction.atan_law_coefficients: "
-                             "least squares, whose last digits depend on the machine), so their digests hold only "
-                             "on the recording machine: those fingerprints are today's code's on the machine that "
-                             "wrote this file", {k: digest(v) for k, v in values.items()}, {**old, **fixed},
+                             "run DFKI's friction law, fitted at run time (dynamics.friction.atan_law_coefficients: "
+                             "least squares, whose last digits depend on the machine) or exactly (RealAIGym's "
+                             "simulator, the atan Coulomb form since the digests were recorded): those fingerprints "
+                             "are today's code's on the machine that wrote this file", {k: digest(v) for k, v in values.items()}, {**old, **fixed},
                              allowed=[k for k in old if FITTED_FRICTION(k)])
         print(f"wrote {NUMBERS}")
         sys.exit(0)

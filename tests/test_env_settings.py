@@ -4,6 +4,7 @@ terms in ``info`` adding up to the reward."""
 
 from __future__ import annotations
 
+import json
 import re
 
 import golden_env_settings as golden

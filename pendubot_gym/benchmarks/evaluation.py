@@ -19,10 +19,10 @@ import numpy as np
 from gymnasium.wrappers import RecordVideo
 
 from pendubot_gym.policies.spec import load_policy
-from pendubot_gym.rollout.batch import LockstepEnvs
+from pendubot_gym.rollout.batch import BatchedRows, LockstepEnvs
 from pendubot_gym.rollout.loop import Rollout, run_batch, run_lockstep, success_and_time
 
-__all__ = ["evaluate", "run_episodes", "record_video", "load_for_env"]
+__all__ = ["evaluate", "run_episodes", "run_episodes_batched", "success_rate", "record_video", "load_for_env"]
 
 
 def load_for_env(spec: Any, env_id: str, env_kwargs: dict[str, Any]) -> Any:
@@ -42,6 +42,39 @@ def run_episodes(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[st
     ``(Rollout, returns (B,))``."""
     rollout = run_lockstep(env_id, policy, seeds, env_kwargs=env_kwargs, record=("returns",))
     return rollout, rollout.returns
+
+
+def run_episodes_batched(policy: Any, env_id: str, seeds: list[int], env_kwargs: dict[str, Any] | None = None
+                         ) -> Rollout:
+    """The episodes of :func:`run_episodes` on one batched env (sub-env ``i`` reset with
+    ``seeds[i]`` is the single env reset with that seed, bit for bit): one compiled step for
+    all rows instead of ``len(seeds)`` Python steps, for evaluations repeated during a
+    training. Runs the env's ``max_episode_steps`` (its spec's unless ``env_kwargs`` gives
+    one); records the returns."""
+    kwargs = dict(env_kwargs or {})
+    n_steps = kwargs.get("max_episode_steps") or gym.spec(env_id).max_episode_steps
+    if n_steps is None:
+        raise ValueError(f"{env_id}: a batched evaluation needs episodes of a bounded length (max_episode_steps)")
+    # one step past the horizon: no row is restarted by the autoreset within the episodes scored
+    kwargs["max_episode_steps"] = int(n_steps) + 1
+    env = gym.make_vec(env_id, num_envs=len(seeds), vectorization_mode="vector_entry_point", parallel=False,
+                       **kwargs)
+    try:
+        env.reset(seed=[int(s) for s in seeds])
+        return run_batch(BatchedRows([(env, np.arange(len(seeds)))], obs_dim=6), policy, int(n_steps),
+                         ("returns",), seeds)
+    finally:
+        env.close()
+
+
+def success_rate(policy: Any, env_id: str, episodes: int = 100, seed: int = 0,
+                 env_kwargs: dict[str, Any] | None = None, hold: float = 2.0) -> float:
+    """The share (0..1) of ``episodes`` seeded episodes (seeds ``seed, seed+1, ...``) of
+    ``env_id`` that ``policy`` (a policy object) swings up and holds, by the rule of
+    :func:`evaluate`, run on one batched env (:func:`run_episodes_batched`)."""
+    rollout = run_episodes_batched(policy, env_id, [seed + i for i in range(episodes)], env_kwargs)
+    success, _ = success_and_time(rollout, hold=hold)
+    return float(success.mean())
 
 
 def evaluate(spec: Any, env_id: str, episodes: int = 100, seed: int = 0, env_kwargs: dict[str, Any] | None = None,

@@ -74,7 +74,8 @@ COMMANDS: dict[str, Command] = {
     "realaigym-optimize": Command("realaigym_optimize", "optimise a swing-up for RealAIGym's leaderboard, "
                                   "ship it as a controller"),
     "realaigym-residual": Command("realaigym_residual", "train a PPO residual on a RealAIGym controller"),
-    "benchmark": Command("benchmark", "speed: the envs' steps per second (env), start-up and CLI errors (startup)"),
+    "benchmark": Command("benchmark", "speed: the envs' steps per second (env), start-up and CLI errors (startup), "
+                         "wall time of a training to a working policy (training)"),
 }
 
 
@@ -95,7 +96,9 @@ def run_command(name: str, argv: Sequence[str], prog: str, invocation: Sequence[
 
     def main(words: list[str]) -> Any:
         args = arguments.parse(words)  # a mistake: UsageError (or argparse's exit 2) before the work loads
-        work = importlib.import_module(f"{WORK_PACKAGE}.{command.module}")
+        # an arguments module may send some subcommands to another work module (work_module(args))
+        module = arguments.work_module(args) if hasattr(arguments, "work_module") else command.module
+        work = importlib.import_module(f"{WORK_PACKAGE}.{module}")
         return work.run(args, words)
 
     return cli.run(main, list(argv), prog=prog, invocation=invocation)

@@ -22,7 +22,7 @@ import os
 import platform
 import shlex
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,7 +42,7 @@ from pendubot_gym.training.zoo import (
     split_hyperparams,
 )
 
-__all__ = ["TrainOptions", "TrainPlan", "prepare", "train", "make_env", "versions", "FINAL_EVAL_SEED"]
+__all__ = ["TrainOptions", "TrainPlan", "prepare", "build_model", "train", "make_env", "versions", "FINAL_EVAL_SEED"]
 
 #: First seed of the final evaluation (away from the training's and the periodic evaluation's seeds).
 FINAL_EVAL_SEED = 1_000_000
@@ -223,21 +223,26 @@ def _command(command: Sequence[str] | None, vec_kind: str) -> str | None:
     return " ".join(shlex.quote(a) for a in argv)
 
 
-def train(plan: TrainPlan | TrainOptions) -> dict[str, Any]:
-    """Run a training (a :class:`TrainOptions` is prepared first) and write its files; the record
-    (``record.json``'s content)."""
-    plan = prepare(plan) if isinstance(plan, TrainOptions) else plan
+def build_model(plan: TrainPlan, wrap_env: Callable[[Any], Any] | None = None, tensorboard: str | None = None
+                ) -> tuple[Any, Any, Any, str]:
+    """The algorithm of ``plan`` on its training env: ``(model, train_env, eval_env, vec_kind)``.
+
+    ``train_env`` is the ``VecEnv`` the model steps (under ``VecNormalize`` when the config
+    normalises); ``wrap_env`` wraps the raw vectorised env first (below the normalisation: a
+    timer sees the env's own steps only). ``eval_env`` is a separate one-env ``VecEnv`` of the
+    evaluation kwargs on other seeds, with frozen normalisation statistics (SB3's
+    ``EvalCallback`` syncs them). ``tensorboard``: a log folder, ``None`` for none. Sets torch's
+    threads to ``plan.options.threads``."""
     opts = plan.options
     # optional dependencies (the rl extra)
     import torch
-    from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
     torch.set_num_threads(opts.threads)
-    out = plan.out
-    out.mkdir(parents=True, exist_ok=True)
-    settings, n_envs, total = plan.settings, plan.n_envs, plan.total
+    settings, n_envs = plan.settings, plan.n_envs
     venv, vec_kind = make_env(opts.env, n_envs, opts.seed, plan.env_kwargs, opts.vec_env)
+    if wrap_env is not None:
+        venv = wrap_env(venv)
     # A separate evaluation env: other seeds, same normalisation settings, statistics frozen.
     if vec_kind == "adapter":
         # make_sb3_vec_env wraps in VecMonitor; mirror it so EvalCallback can sync VecNormalize.
@@ -253,9 +258,24 @@ def train(plan: TrainPlan | TrainOptions) -> dict[str, Any]:
     cls = algo_class(opts.algo)
     try:
         model = cls(settings["policy"], venv, seed=opts.seed, verbose=opts.verbose, device="cpu",
-                    tensorboard_log=str(out / "tb"), **plan.algo_kwargs)
+                    tensorboard_log=tensorboard, **plan.algo_kwargs)
     except (ValueError, TypeError, AssertionError) as exc:
         raise ConfigError(f"{opts.algo.upper()} hyperparameters: {' '.join(str(exc).split())}") from exc
+    return model, venv, eval_env, vec_kind
+
+
+def train(plan: TrainPlan | TrainOptions) -> dict[str, Any]:
+    """Run a training (a :class:`TrainOptions` is prepared first) and write its files; the record
+    (``record.json``'s content)."""
+    plan = prepare(plan) if isinstance(plan, TrainOptions) else plan
+    opts = plan.options
+    # optional dependency (the rl extra)
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    out = plan.out
+    out.mkdir(parents=True, exist_ok=True)
+    settings, n_envs, total = plan.settings, plan.n_envs, plan.total
+    model, venv, eval_env, vec_kind = build_model(plan, tensorboard=str(out / "tb"))
 
     callbacks = []
     if opts.checkpoint_freq > 0:

@@ -45,6 +45,7 @@ PARSERS = {"train": train_args.build_parser(), "evaluate": evaluate_args.build_p
            "rollout": rollout_args.build_parser(), "reproduce_paper": reproduce_paper_args.build_parser(),
            "benchmark_env": benchmark_args.build_env_parser(), "compare": compare_args.build_parser(),
            "benchmark_startup": benchmark_args.build_startup_parser(), "identify": identify_args.build_parser(),
+           "benchmark_training": benchmark_args.build_training_parser(),
            "elbow_friction": elbow_friction_args.build_parser(),
            "realaigym_residual": realaigym_residual_args.build_parser()}
 

@@ -105,7 +105,7 @@ def test_the_data_is_package_data():
     package = Path(data.__file__).parent
     for path in (data.reference_config(), data.zoo_config("ppo"), data.model_file("dfki_c1_identified")):
         assert path.is_file() and package in path.parents
-    assert data.zoo_algos() == ["ppo", "sac", "td3"]
+    assert data.zoo_algos() == ["ppo", "ppo_fast", "sac", "td3"]
     assert data.model_names() == ["dfki_c1_identified", "dfki_c1_model_1.0"]
     assert data.zoo_config("nope") is None and data.model_file("nope") is None
     from agents.reference import DEFAULT_CONFIG_PATH

@@ -5,7 +5,8 @@
 * ``models/<name>.yaml``: the shipped model files of real rigs (:mod:`pendubot_gym.dynamics.model_file`),
   loadable by name: ``gym.make(env_id, model="dfki_c1_identified")``;
 * ``zoo/<algo>.yml``: the RL Zoo hyperparameter files ``pendubot train`` uses by default
-  (:mod:`pendubot_gym.training.zoo`); ``python -m rl_zoo3.train -conf`` takes them too.
+  (:mod:`pendubot_gym.training.zoo`), and ``zoo/ppo_fast.yml``, the PPO recipe tuned for training
+  wall time (``--config ppo_fast``); ``python -m rl_zoo3.train -conf`` takes them too.
 
 The functions return real file paths: the package is installed as files (no zip import).
 """
@@ -40,7 +41,7 @@ def model_file(name: str) -> Path | None:
 
 
 def zoo_algos() -> list[str]:
-    """Algorithms with a shipped RL Zoo file (``ppo``, ``sac``, ``td3``), sorted."""
+    """Names of the shipped RL Zoo files (``ppo``, ``ppo_fast``, ``sac``, ``td3``), sorted."""
     return sorted(p.stem for p in data_path("zoo").glob("*.yml"))
 
 

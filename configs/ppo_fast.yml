@@ -1,0 +1,1 @@
+../pendubot_gym/data/zoo/ppo_fast.yml

@@ -269,3 +269,17 @@ def test_discussion_says_when_a_category_separates_nothing():
     assert "No policy succeeds in any run of `pulses`" in text and "`model`" not in text.split("No policy")[1]
     data.policies["b"].categories["pulses"] = category(1, 50, success=0.0, score=0.0)
     assert "No policy succeeds" not in " ".join(rp.discussion(data))
+
+
+def test_the_summary_gives_each_learners_training_cost_from_its_record(tmp_path, monkeypatch):
+    record = json.loads((Path(__file__).resolve().parents[1] / SWING_MODEL / "record.json").read_text())
+    expected = (record["wall_time_s"], record["total_timesteps"])
+    assert rp.training_cost(SWING_MODEL) == expected
+    assert rp.training_cost(f"hybrid:{SWING_MODEL}") == expected
+    assert rp.training_cost("reference") == (None, None)
+    folder = tmp_path / "no_figures"
+    folder.mkdir()
+    (folder / "record.json").write_text('{"algo": "ppo"}')
+    assert rp.training_cost(str(folder)) == (None, None)
+    assert ("training_s", "training wall time (s, record.json)") in rp.SUMMARY_COLUMNS
+    assert "training wall time (s, record.json)" in rp.DEFINITIONS and "training env steps" in rp.DEFINITIONS

@@ -32,12 +32,13 @@ from pendubot_gym.benchmarks.comparison_results import (
 )
 from pendubot_gym.benchmarks.records import to_json_dict
 from pendubot_gym.policies.grammar import parse_spec
+from pendubot_gym.policies.search import record_file
 from pendubot_gym.reporting.figures import pyplot, save
 from pendubot_gym.reporting.tables import columns_of, format_value, markdown_table, write_csv
 from pendubot_gym.rollout.metrics import V2_NORMALISATION, break_at_wraps
 
-__all__ = ["write_report", "summary_rows", "robustness_rows", "balance_rows", "DEFINITIONS", "category_figure",
-           "elbow_coulomb_figure", "trajectory_figure", "discussion"]
+__all__ = ["write_report", "summary_rows", "training_cost", "robustness_rows", "balance_rows", "DEFINITIONS",
+           "category_figure", "elbow_coulomb_figure", "trajectory_figure", "discussion"]
 
 SUMMARY_COLUMNS = [
     ("policy", "policy"),
@@ -57,6 +58,8 @@ SUMMARY_COLUMNS = [
     ("v2_score", "v2 score (nominal)"),
     ("robustness_score", "robustness (7)"),
     ("robustness_score_v2_six", "robustness (v2 six)"),
+    ("training_s", "training wall time (s, record.json)"),
+    ("training_steps", "training env steps"),
 ]
 
 BALANCE_COLUMNS = [
@@ -132,6 +135,10 @@ DEFINITIONS: dict[str, str] = {
                            "`friction` category (`mean (v2 six)` there). Its levels are those of the categories "
                            "table, so it is not the number of RealAIGym's leaderboard (another arm, another "
                            "control period, two categories with other levels).",
+    "training wall time (s, record.json)": "a learner's training wall time as its folder's `record.json` recorded "
+                                           "it (`wall_time_s`: that run's machine and load; a hybrid: its "
+                                           "learner's); none for a controller.",
+    "training env steps": "the env steps of that training (`total_timesteps` of `record.json`).",
     "mean (7)": "the mean of the seven category scores of the row.",
     "mean (v2 six)": "the mean of the six RealAIGym v2 categories (all but `friction`).",
     "all": "successful runs (or runs that kept the arm up) / runs over the seven robustness categories.",
@@ -165,8 +172,23 @@ def _policies_with(data: ComparisonResults, c: str) -> list[str]:
     return [p for p in _swing_up_policies(data) if c in data.policies[p].categories]
 
 
+def training_cost(spec: str) -> tuple[float | None, int | None]:
+    """A learner's training wall time (s) and env steps from its folder's ``record.json``
+    (``wall_time_s``, ``total_timesteps``; a hybrid's: its learner's); ``(None, None)`` for a
+    policy without a record or a record without them."""
+    try:
+        path = record_file(spec)
+        record = json.loads(path.read_text()) if path is not None else {}
+    except (OSError, ValueError):
+        return None, None
+    wall, steps = record.get("wall_time_s"), record.get("total_timesteps")
+    return (float(wall) if isinstance(wall, int | float) else None,
+            int(steps) if isinstance(steps, int | float) else None)
+
+
 def summary_rows(data: ComparisonResults) -> list[dict[str, Any]]:
-    """One row per policy built for the swing-up: nominal metrics (over the nominal successes)."""
+    """One row per policy built for the swing-up: nominal metrics (over the nominal successes),
+    the learners' training cost (:func:`training_cost`)."""
     rows = []
     for spec in _swing_up_policies(data):
         s = data.policies[spec]
@@ -195,6 +217,7 @@ def summary_rows(data: ComparisonResults) -> list[dict[str, Any]]:
             "robustness_score": s.robustness_score,
             "robustness_score_v2_six": s.robustness_score_v2_six,
         })
+        rows[-1]["training_s"], rows[-1]["training_steps"] = training_cost(spec)
     return rows
 
 

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from pendubot_gym.benchmarks.evaluation import run_episodes, run_episodes_batched, success_rate
+from pendubot_gym.benchmarks.evaluation import run_episodes, run_episodes_batched, score_batched
 from pendubot_gym.cli.main import main
 from pendubot_gym.rollout.loop import success_and_time
 
@@ -51,8 +51,8 @@ def test_batched_evaluation_is_the_lockstep_one(env_id):
     np.testing.assert_array_equal(batched.returns, returns)
     for a, b in zip(success_and_time(batched, hold=0.5), success_and_time(lockstep, hold=0.5), strict=True):
         np.testing.assert_array_equal(a, b)
-    rate = success_rate(Pumping(), env_id, 6, 1_000_000, {"max_episode_steps": 300}, hold=0.5)
-    assert rate == pytest.approx(success_and_time(lockstep, hold=0.5)[0].mean())
+    rate = score_batched(Pumping(), env_id, 6, 1_000_000, {"max_episode_steps": 300}, hold=0.5)
+    assert rate == (pytest.approx(success_and_time(lockstep, hold=0.5)[0].mean()), pytest.approx(returns.mean()))
 
 
 def test_tiny_benchmark_writes_its_report(tmp_path, capsys):

@@ -22,7 +22,7 @@ from pendubot_gym.policies.spec import load_policy
 from pendubot_gym.rollout.batch import BatchedRows, LockstepEnvs
 from pendubot_gym.rollout.loop import Rollout, run_batch, run_lockstep, success_and_time
 
-__all__ = ["evaluate", "run_episodes", "run_episodes_batched", "success_rate", "record_video", "load_for_env"]
+__all__ = ["evaluate", "run_episodes", "run_episodes_batched", "score_batched", "record_video", "load_for_env"]
 
 
 def load_for_env(spec: Any, env_id: str, env_kwargs: dict[str, Any]) -> Any:
@@ -67,14 +67,14 @@ def run_episodes_batched(policy: Any, env_id: str, seeds: list[int], env_kwargs:
         env.close()
 
 
-def success_rate(policy: Any, env_id: str, episodes: int = 100, seed: int = 0,
-                 env_kwargs: dict[str, Any] | None = None, hold: float = 2.0) -> float:
+def score_batched(policy: Any, env_id: str, episodes: int = 100, seed: int = 0,
+                 env_kwargs: dict[str, Any] | None = None, hold: float = 2.0) -> tuple[float, float]:
     """The share (0..1) of ``episodes`` seeded episodes (seeds ``seed, seed+1, ...``) of
     ``env_id`` that ``policy`` (a policy object) swings up and holds, by the rule of
-    :func:`evaluate`, run on one batched env (:func:`run_episodes_batched`)."""
+    :func:`evaluate`, run on one batched env (:func:`run_episodes_batched`), and the mean return."""
     rollout = run_episodes_batched(policy, env_id, [seed + i for i in range(episodes)], env_kwargs)
     success, _ = success_and_time(rollout, hold=hold)
-    return float(success.mean())
+    return float(success.mean()), float(rollout.returns.mean())
 
 
 def evaluate(spec: Any, env_id: str, episodes: int = 100, seed: int = 0, env_kwargs: dict[str, Any] | None = None,

@@ -15,7 +15,7 @@ Clocks (``time.perf_counter``, seconds):
 * every ``interval`` s of the training clock the callback :class:`TimeToSuccess` pauses, builds
   the policy as trained so far (:class:`~pendubot_gym.policies.sb3.SB3ModelPolicy` over the live
   model and the current normalisation statistics) and scores it on ``episodes`` episodes seeded
-  ``eval_seed, eval_seed+1, ...`` (:func:`pendubot_gym.benchmarks.evaluation.success_rate`: the
+  ``eval_seed, eval_seed+1, ...`` (:func:`pendubot_gym.benchmarks.evaluation.score_batched`: the
   rollout loop on one batched env, the env's success rule); its wall time is reported apart;
 * the **profile** splits the training clock by timers hooked on the training: env stepping (a
   ``VecEnvWrapper`` timing ``step_wait`` and ``reset`` of the vectorised env, below the
@@ -40,7 +40,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pendubot_gym.benchmarks.evaluation import success_rate
+from pendubot_gym.benchmarks.evaluation import score_batched
 from pendubot_gym.policies.sb3 import SB3ModelPolicy
 from pendubot_gym.training.train import FINAL_EVAL_SEED, TrainOptions, build_model, prepare
 
@@ -71,12 +71,14 @@ class Recipe:
 
 @dataclass(frozen=True)
 class Checkpoint:
-    """One evaluation: training clock (s), env steps so far, success rate (0..1), its wall time (s)."""
+    """One evaluation: training clock (s), env steps so far, success rate (0..1), its wall time
+    (s), the mean return of its episodes."""
 
     train_s: float
     steps: int
     success: float
     eval_s: float
+    mean_return: float
 
 
 @dataclass
@@ -202,10 +204,10 @@ def _callback_class() -> type:
             t = time.perf_counter()
             clock = t - self.t0 - self.eval_s
             policy = SB3ModelPolicy(self.model, self.model.get_vec_normalize_env(), name="training")
-            rate = success_rate(policy, self.env_id, self.episodes, self.eval_seed)
+            rate, mean_return = score_batched(policy, self.env_id, self.episodes, self.eval_seed)
             spent = time.perf_counter() - t
             self.eval_s += spent
-            point = Checkpoint(round(clock, 3), int(self.num_timesteps), rate, round(spent, 3))
+            point = Checkpoint(round(clock, 3), int(self.num_timesteps), rate, round(spent, 3), round(mean_return, 1))
             self.checkpoints.append(point)
             if self.reached is None and rate >= self.target:
                 self.reached = point

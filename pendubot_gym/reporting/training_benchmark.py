@@ -53,7 +53,7 @@ def plot_env(runs: Sequence[SeedRun], env: str, path: str | Path, target: float)
     groups = _groups(runs, env)
     end = max((c.train_s for r in runs if r.env == env for c in r.checkpoints), default=1.0)
     grid = np.linspace(0.0, max(end, 1e-3), 400)
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
     for k, (name, group) in enumerate(groups.items()):
         color = f"C{k}"
         curves = np.stack([success_curve(r, grid) for r in group]) * 100
@@ -63,14 +63,15 @@ def plot_env(runs: Sequence[SeedRun], env: str, path: str | Path, target: float)
             ax.step(t, s, where="post", color=color, lw=0.6, alpha=0.45)
         ax.fill_between(grid, curves.min(0), curves.max(0), color=color, alpha=0.15, step="post")
         ax.step(grid, np.median(curves, 0), where="post", color=color, lw=2.0,
-                label=f"{name}: median of {len(group)} seeds (band: worst to best)")
+                label=f"{name}: median of {len(group)} seed{'s' if len(group) > 1 else ''} (band: worst to best)")
     ax.axhline(100 * target, color="k", ls="--", lw=0.8)
     ax.set_xlabel("training wall time (s, evaluations excluded)")
     ax.set_ylabel("success on the evaluation set (%)")
     ax.set_ylim(-2, 102)
     ax.set_xlim(0, grid[-1])
     ax.set_title(env.split("/")[-1])
-    ax.legend(loc="lower right", fontsize=8)
+    # below the axes: the curves jump from 0 to 100 % anywhere in the panel
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, ncol=2, frameon=False)
     ax.grid(alpha=0.3)
     return figures.save(fig, path, tight=True)
 

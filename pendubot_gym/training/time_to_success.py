@@ -326,7 +326,7 @@ def summarise(runs: list[SeedRun]) -> dict[str, Any]:
         "reached": len(runs) - len(never),
         "median_s": median(times),
         "worst_s": None if never or not runs else max(times),
-        "median_steps": median(steps),
+        "median_steps": None if median(steps) is None else int(round(median(steps))),
         "worst_steps": None if never or not runs else max(steps),
         "never": never,
         "steps_per_s": float(np.median([r.steps_per_s for r in runs])) if runs else None,

@@ -74,11 +74,11 @@ def recipe(text: str) -> tuple[str, str]:
 
 
 def _training_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--recipes", type=recipe, nargs="+", default=[recipe(r) for r in TRAINING_RECIPES],
+    parser.add_argument("--recipes", type=recipe, nargs="+", default=None,
                         metavar="ALGO:CONFIG", help="recipes: an algorithm and an RL Zoo file (a path or a shipped "
                         f"file's name) (default: {' '.join(TRAINING_RECIPES)})")
-    parser.add_argument("--envs", type=cli.env_id, nargs="+", default=list(TRAINING_ENVS),
-                        help="env ids to train and evaluate on")
+    parser.add_argument("--envs", type=cli.env_id, nargs="+", default=None,
+                        help=f"env ids to train and evaluate on (default: {' '.join(TRAINING_ENVS)})")
     parser.add_argument("--seeds", type=cli.positive_int, default=5, help="training seeds per recipe and env (0..N-1)")
     parser.add_argument("--budget", type=cli.float_above(0.0), default=300.0,
                         help="training wall time (s, evaluations excluded) after which a training stops")
@@ -140,6 +140,8 @@ def parse(argv: list[str]) -> argparse.Namespace:
         if args.json is not None:
             cli.output_file(args.json, "--json")
         return args
+    args.recipes = args.recipes or [recipe(r) for r in TRAINING_RECIPES]
+    args.envs = args.envs or list(TRAINING_ENVS)
     cli.available("stable_baselines3", "to train")
     cli.available("torch", "to train")
     if args.target > 1.0:

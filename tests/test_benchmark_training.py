@@ -69,6 +69,8 @@ def test_tiny_benchmark_writes_its_report(tmp_path, capsys):
         assert run["checkpoints"][-1]["steps"] == 512  # the last evaluation is at the end
         clocks = [c["train_s"] for c in run["checkpoints"]]
         assert clocks == sorted(clocks) and clocks[-1] <= run["train_s"] + 1e-6
+        cpu = [c["cpu_s"] for c in run["checkpoints"]]
+        assert cpu == sorted(cpu) and 0 < cpu[-1] <= run["cpu_s"] + 1e-6
         # a random policy never holds the top: no time to the target
         assert run["reached_s"] is None and all(c["success"] == 0.0 for c in run["checkpoints"])
         profile = run["profile"]

@@ -84,6 +84,7 @@ def summary_rows(runs: Sequence[SeedRun], envs: Sequence[str]) -> list[dict[str,
             s = summarise(group)
             rows.append({"env": env.split("/")[-1], "recipe": name, "seeds": len(group),
                          "reached": f"{s['reached']}/{len(group)}", "median_s": s["median_s"], "worst_s": s["worst_s"],
+                         "median_cpu_s": s["median_cpu_s"],
                          "never": ", ".join(map(str, s["never"])) or "none", "median_steps": s["median_steps"],
                          "steps_per_s": s["steps_per_s"],
                          "eval_s": sum(r.profile.evaluation for r in group),
@@ -94,7 +95,7 @@ def summary_rows(runs: Sequence[SeedRun], envs: Sequence[str]) -> list[dict[str,
 def seed_rows(runs: Sequence[SeedRun]) -> list[dict[str, Any]]:
     """One row per training: time and steps to the target, last success, training clock, steps, rate, load."""
     return [{"env": r.env.split("/")[-1], "recipe": r.recipe, "seed": r.seed, "reached_s": r.reached_s,
-             "reached_steps": r.reached_steps,
+             "reached_cpu_s": r.reached_cpu_s, "reached_steps": r.reached_steps,
              "last_success": r.checkpoints[-1].success if r.checkpoints else None,
              "checkpoints": len(r.checkpoints), "train_s": r.train_s, "steps": r.steps, "steps_per_s": r.steps_per_s,
              "eval_s": r.profile.evaluation, "load_start": round(r.load[0], 2), "load_end": round(r.load[1], 2)}
@@ -147,11 +148,14 @@ def write_report(out: str | Path, runs: Sequence[SeedRun], envs: Sequence[str], 
               "## Time to the target", "",
               markdown_table(summary_rows(runs, envs),
                              ["env", "recipe", "seeds", "reached", ("median_s", "median s"), ("worst_s", "worst s"),
+                              ("median_cpu_s", "median CPU s"),
                               ("never", "never reached"), ("median_steps", "median env-steps"),
                               ("steps_per_s", "env-steps/s"), ("eval_s", "evaluation s (apart)"), "load"], fmt=_fmt),
               "",
               "Median and worst over the seeds; a seed that never got there counts as the slowest (no median "
-              "when half or more never did, no worst when any never did).", ""]
+              "when half or more never did, no worst when any never did). CPU s: the training process's CPU time "
+              "to the target (evaluations excluded); with one thread it is about what the training clock would "
+              "read on an idle machine (a little more: a busy machine's caches are shared).", ""]
     for env in envs:
         name = env.split("/")[-1]
         if any(r.env == env for r in runs):
@@ -159,6 +163,7 @@ def write_report(out: str | Path, runs: Sequence[SeedRun], envs: Sequence[str], 
             lines += [f"![success against training time on {name}](success_{name}.png)", ""]
     lines += ["## Per seed", "",
               markdown_table(seed_rows(runs), ["env", "recipe", "seed", ("reached_s", "to target s"),
+                                               ("reached_cpu_s", "to target CPU s"),
                                                ("reached_steps", "to target env-steps"),
                                                ("last_success", "last success"), "checkpoints",
                                                ("train_s", "training s"), "steps",

@@ -72,13 +72,16 @@ class Recipe:
 @dataclass(frozen=True)
 class Checkpoint:
     """One evaluation: training clock (s), env steps so far, success rate (0..1), its wall time
-    (s), the mean return of its episodes."""
+    (s), the mean return of its episodes, and the training's CPU time so far (s, this process's,
+    evaluations excluded: on a loaded machine close to what the training clock would read on an
+    idle one, one thread being used)."""
 
     train_s: float
     steps: int
     success: float
     eval_s: float
     mean_return: float
+    cpu_s: float = float("nan")
 
 
 @dataclass
@@ -104,7 +107,8 @@ class Profile:
 @dataclass
 class SeedRun:
     """One training of a recipe: its checkpoints, the training clock and env steps at the first
-    checkpoint at or above the target (``None``: never), the training's total clock and steps,
+    checkpoint at or above the target (``None``: never) and the training's CPU time then (see
+    :class:`Checkpoint`), the training's total clock, CPU time and steps,
     env-steps per second of training clock, its profile, the load average (1 min) before and after."""
 
     recipe: str
@@ -113,7 +117,9 @@ class SeedRun:
     checkpoints: list[Checkpoint] = field(default_factory=list)
     reached_s: float | None = None
     reached_steps: int | None = None
+    reached_cpu_s: float | None = None
     train_s: float = 0.0
+    cpu_s: float = 0.0
     steps: int = 0
     steps_per_s: float = 0.0
     profile: Profile = field(default_factory=Profile)
@@ -169,12 +175,17 @@ def _callback_class() -> type:
             self.gradient_s = 0.0
             self.reached: Checkpoint | None = None
 
+        def cpu_clock(self) -> float:
+            """The training's CPU time: process time since the start less the evaluations'."""
+            return time.process_time() - self.cpu0 - self.eval_cpu
+
         def clock(self) -> float:
             """The training clock: wall time since the start less the evaluations'."""
             return time.perf_counter() - self.t0 - self.eval_s
 
         def _on_training_start(self) -> None:
             self.t0 = time.perf_counter()
+            self.cpu0, self.eval_cpu = time.process_time(), 0.0
             self.next_eval = self.interval
             self.mark, self.eval_mark, self.in_rollout = self.t0, 0.0, False
             self.after_rollout: float | None = None
@@ -200,14 +211,17 @@ def _callback_class() -> type:
                 self.gradient_s += time.perf_counter() - self.after_rollout
                 self.after_rollout = None
 
-        def evaluate(self) -> Checkpoint:
-            t = time.perf_counter()
-            clock = t - self.t0 - self.eval_s
+        def evaluate(self, at: tuple[float, float] | None = None) -> Checkpoint:
+            """A checkpoint now (``at``: the training and CPU clocks it stands for, after the training)."""
+            t, cpu = time.perf_counter(), time.process_time()
+            clock, cpu_clock = at if at is not None else (t - self.t0 - self.eval_s, self.cpu_clock())
             policy = SB3ModelPolicy(self.model, self.model.get_vec_normalize_env(), name="training")
             rate, mean_return = score_batched(policy, self.env_id, self.episodes, self.eval_seed)
             spent = time.perf_counter() - t
             self.eval_s += spent
-            point = Checkpoint(round(clock, 3), int(self.num_timesteps), rate, round(spent, 3), round(mean_return, 1))
+            self.eval_cpu += time.process_time() - cpu
+            point = Checkpoint(round(clock, 3), int(self.num_timesteps), rate, round(spent, 3), round(mean_return, 1),
+                               round(cpu_clock, 3))
             self.checkpoints.append(point)
             if self.reached is None and rate >= self.target:
                 self.reached = point
@@ -272,10 +286,11 @@ def train_to_success(recipe: Recipe, seed: int, budget: float, interval: float, 
     try:
         model.learn(total_timesteps=plan.total, callback=callback, progress_bar=False)
         wall = time.perf_counter() - callback.t0
+        cpu = callback.cpu_clock()
         eval_during = callback.eval_s
         last = callback.checkpoints[-1] if callback.checkpoints else None
         if (last is None or last.steps < model.num_timesteps) and (callback.reached is None or keep_going):
-            callback.evaluate()
+            callback.evaluate(at=(wall - eval_during, cpu))
     finally:
         venv.close()
         torch.set_num_threads(threads_before)
@@ -288,8 +303,8 @@ def train_to_success(recipe: Recipe, seed: int, budget: float, interval: float, 
     reached = callback.reached
     run = SeedRun(recipe.name, recipe.env, seed, list(callback.checkpoints),
                   reached.train_s if reached else None, reached.steps if reached else None,
-                  round(train_s, 3), int(model.num_timesteps), round(model.num_timesteps / max(train_s, 1e-9), 1),
-                  profile, (load_start, os.getloadavg()[0]))
+                  reached.cpu_s if reached else None, round(train_s, 3), round(cpu, 3), int(model.num_timesteps),
+                  round(model.num_timesteps / max(train_s, 1e-9), 1), profile, (load_start, os.getloadavg()[0]))
     return run
 
 
@@ -309,11 +324,12 @@ def run_recipe(recipe: Recipe, seeds: list[int], budget: float, interval: float,
 
 
 def summarise(runs: list[SeedRun]) -> dict[str, Any]:
-    """The seeds' time to the target: median and worst training clock (s) and env steps over the
+    """The seeds' time to the target: median and worst training clock (s), median CPU time (s) and env steps over the
     seeds that got there (a seed that never did counts as infinitely slow in the median: the
     median is ``None`` when half or more never got there), the seeds that never did, the median
     env-steps per second of training clock."""
     times = sorted(r.reached_s if r.reached_s is not None else math.inf for r in runs)
+    cpu = sorted(r.reached_cpu_s if r.reached_cpu_s is not None else math.inf for r in runs)
     steps = sorted(r.reached_steps if r.reached_steps is not None else math.inf for r in runs)
     never = [r.seed for r in runs if r.reached_s is None]
 
@@ -326,6 +342,7 @@ def summarise(runs: list[SeedRun]) -> dict[str, Any]:
         "reached": len(runs) - len(never),
         "median_s": median(times),
         "worst_s": None if never or not runs else max(times),
+        "median_cpu_s": median(cpu),
         "median_steps": None if median(steps) is None else int(round(median(steps))),
         "worst_steps": None if never or not runs else max(steps),
         "never": never,

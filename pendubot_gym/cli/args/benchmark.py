@@ -32,6 +32,7 @@ the machine's load: it is printed and written beside them.
 from __future__ import annotations
 
 import argparse
+import os
 
 from pendubot_gym.cli import common as cli
 from pendubot_gym.training import zoo
@@ -132,14 +133,20 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
-    """The arguments, checked before the benchmark: ``--json`` writable; for ``training``: SB3 and
-    torch installed, ``--target`` at most 1, ``--out`` writable, each recipe's config file with an
+    """The arguments, checked before the benchmark: ``--json`` writable; for ``training``: one
+    OpenMP and numba thread (unless the environment sets them), SB3 and torch installed, ``--target`` at most 1, ``--out`` writable, each recipe's config file with an
     entry for each env."""
     args = build_parser().parse_args(argv)
     if args.what != "training":
         if args.json is not None:
             cli.output_file(args.json, "--json")
         return args
+    # One OpenMP and numba thread unless asked otherwise, set before either loads (the work module):
+    # on shared cores the batched env's and torch's parallel regions wait at every barrier for a
+    # descheduled thread (a training at a load of 20: 250 env-steps/s with numba's default threads);
+    # --threads still sets torch's. The env benchmark keeps the defaults: it times the threaded rows.
+    for key in ("OMP_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(key, "1")
     args.recipes = args.recipes or [recipe(r) for r in TRAINING_RECIPES]
     args.envs = args.envs or list(TRAINING_ENVS)
     cli.available("stable_baselines3", "to train")

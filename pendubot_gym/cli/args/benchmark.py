@@ -134,8 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def parse(argv: list[str]) -> argparse.Namespace:
     """The arguments, checked before the benchmark: ``--json`` writable; for ``training``: one
-    OpenMP and numba thread (unless the environment sets them), SB3 and torch installed, ``--target`` at most 1, ``--out`` writable, each recipe's config file with an
-    entry for each env."""
+    OpenMP and numba thread (unless the environment sets them), SB3 and torch installed,
+    ``--target`` at most 1, ``--out`` writable, each recipe's config file with an entry for each env."""
     args = build_parser().parse_args(argv)
     if args.what != "training":
         if args.json is not None:

@@ -63,6 +63,7 @@ def test_tiny_benchmark_writes_its_report(tmp_path, capsys):
                  "--interval", "0.1", "--episodes", "3", "--budget", "60", "--out", str(out)])
     assert code == 0
     result = json.loads((out / "results.json").read_text())
+    assert result["command"].startswith("pendubot benchmark training --recipes ppo:")
     assert [r["seed"] for r in result["runs"]] == [0, 1]
     for run in result["runs"]:
         assert run["steps"] == 512 and run["checkpoints"]

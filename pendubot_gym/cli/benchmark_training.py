@@ -36,7 +36,10 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict[str, Any]:
     """The benchmark of checked ``args`` (:func:`pendubot_gym.cli.args.benchmark.parse`); returns
     the runs and the summary."""
     recipes = _recipes(args)
-    command = cli.quoted(cli.command_line("benchmark", argv))
+    words = cli.command_line("benchmark", argv)
+    if words[:2] != ["pendubot", "benchmark"]:  # scripts/benchmark_training.py: the script names the subcommand
+        words = [*words[:len(words) - len(argv)], *argv[1:]]
+    command = cli.quoted(words)
     settings = {k: getattr(args, k) for k in ("seeds", "budget", "interval", "episodes", "eval_seed", "target",
                                               "max_steps", "keep_going", "threads")}
     settings["recipes"] = [f"{a}:{c}" for a, c in args.recipes]

@@ -175,7 +175,7 @@ def write_report(out: str | Path, runs: Sequence[SeedRun], envs: Sequence[str], 
               "inference (the rest of the rollout collection: the policy's forward pass, the buffer, the "
               "normalisation), gradient updates (from the end of a rollout to the start of the next: the "
               "algorithm's `train()` and its logging), evaluation, overhead (the rest of the training clock).", "",
-              markdown_table(profile_rows(runs, envs), fmt=_fmt), ""]
+              markdown_table(profile_rows(runs, envs), fmt=lambda v: format_value(v, 1, "f")), ""]
     path = out / "report.md"
     path.write_text("\n".join(lines))
     return path

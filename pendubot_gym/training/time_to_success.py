@@ -327,7 +327,8 @@ def summarise(runs: list[SeedRun]) -> dict[str, Any]:
     """The seeds' time to the target: median and worst training clock (s), median CPU time (s) and env steps over the
     seeds that got there (a seed that never did counts as infinitely slow in the median: the
     median is ``None`` when half or more never got there), the seeds that never did, the median
-    env-steps per second of training clock."""
+    env-steps per second of training clock, the lowest and highest load average (1 min) seen at a
+    training's start or end."""
     times = sorted(r.reached_s if r.reached_s is not None else math.inf for r in runs)
     cpu = sorted(r.reached_cpu_s if r.reached_cpu_s is not None else math.inf for r in runs)
     steps = sorted(r.reached_steps if r.reached_steps is not None else math.inf for r in runs)
@@ -347,5 +348,5 @@ def summarise(runs: list[SeedRun]) -> dict[str, Any]:
         "worst_steps": None if never or not runs else max(steps),
         "never": never,
         "steps_per_s": float(np.median([r.steps_per_s for r in runs])) if runs else None,
-        "load": [min(r.load[0] for r in runs), max(r.load[1] for r in runs)] if runs else None,
+        "load": [min(min(r.load) for r in runs), max(max(r.load) for r in runs)] if runs else None,
     }

@@ -86,7 +86,7 @@ def summary_rows(runs: Sequence[SeedRun], envs: Sequence[str]) -> list[dict[str,
                          "reached": f"{s['reached']}/{len(group)}", "median_s": s["median_s"], "worst_s": s["worst_s"],
                          "median_cpu_s": s["median_cpu_s"],
                          "never": ", ".join(map(str, s["never"])) or "none", "median_steps": s["median_steps"],
-                         "steps_per_s": s["steps_per_s"],
+                         "steps_per_s": None if s["steps_per_s"] is None else int(round(s["steps_per_s"])),
                          "eval_s": sum(r.profile.evaluation for r in group),
                          "load": f"{s['load'][0]:.1f}–{s['load'][1]:.1f}"})
     return rows
@@ -97,7 +97,7 @@ def seed_rows(runs: Sequence[SeedRun]) -> list[dict[str, Any]]:
     return [{"env": r.env.split("/")[-1], "recipe": r.recipe, "seed": r.seed, "reached_s": r.reached_s,
              "reached_cpu_s": r.reached_cpu_s, "reached_steps": r.reached_steps,
              "last_success": r.checkpoints[-1].success if r.checkpoints else None,
-             "checkpoints": len(r.checkpoints), "train_s": r.train_s, "steps": r.steps, "steps_per_s": r.steps_per_s,
+             "checkpoints": len(r.checkpoints), "train_s": r.train_s, "steps": r.steps, "steps_per_s": int(round(r.steps_per_s)),
              "eval_s": r.profile.evaluation, "load_start": round(r.load[0], 2), "load_end": round(r.load[1], 2)}
             for r in runs]
 

@@ -97,7 +97,8 @@ def seed_rows(runs: Sequence[SeedRun]) -> list[dict[str, Any]]:
     return [{"env": r.env.split("/")[-1], "recipe": r.recipe, "seed": r.seed, "reached_s": r.reached_s,
              "reached_cpu_s": r.reached_cpu_s, "reached_steps": r.reached_steps,
              "last_success": r.checkpoints[-1].success if r.checkpoints else None,
-             "checkpoints": len(r.checkpoints), "train_s": r.train_s, "steps": r.steps, "steps_per_s": int(round(r.steps_per_s)),
+             "checkpoints": len(r.checkpoints), "train_s": r.train_s, "steps": r.steps,
+             "steps_per_s": int(round(r.steps_per_s)),
              "eval_s": r.profile.evaluation, "load_start": round(r.load[0], 2), "load_end": round(r.load[1], 2)}
             for r in runs]
 

@@ -377,7 +377,8 @@ if __name__ == "__main__":
                              "run DFKI's friction law, fitted at run time (dynamics.friction.atan_law_coefficients: "
                              "least squares, whose last digits depend on the machine) or exactly (RealAIGym's "
                              "simulator, the atan Coulomb form since the digests were recorded): those fingerprints "
-                             "are today's code's on the machine that wrote this file", {k: digest(v) for k, v in values.items()}, {**old, **fixed},
+                             "are today's code's on the machine that wrote this file",
+                             {k: digest(v) for k, v in values.items()}, {**old, **fixed},
                              allowed=[k for k in old if FITTED_FRICTION(k)])
         print(f"wrote {NUMBERS}")
         sys.exit(0)

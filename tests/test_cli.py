@@ -18,7 +18,9 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
+import yaml
 
+from pendubot_gym import data
 from pendubot_gym.benchmarks import comparison, comparison_run
 from pendubot_gym.cli import benchmark, compare, evaluate, reproduce_paper, rollout, train
 from pendubot_gym.cli import common as cli
@@ -31,6 +33,7 @@ from pendubot_gym.cli.args import realaigym_residual as realaigym_residual_args
 from pendubot_gym.cli.args import reproduce_paper as reproduce_paper_args
 from pendubot_gym.cli.args import rollout as rollout_args
 from pendubot_gym.cli.args import train as train_args
+from pendubot_gym.training import zoo
 
 ROOT = Path(__file__).resolve().parents[1]
 SWING_UP = "pendubot_gym/PendubotSwingUp-v0"
@@ -197,7 +200,7 @@ def test_help_documents_every_option_in_plain_text(name):
     assert not re.search(r"\bhere\b|this machine|~\s*\d+ ?min", text), text
 
 
-# -- item 7 of the review and the rest of the bad inputs: one line, exit code 2 ---------------------
+# -- bad inputs: one line, exit code 2 -------------------------------------------------------------
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -206,15 +209,37 @@ def test_help_documents_every_option_in_plain_text(name):
     (["--n-envs", "0"], "--n-envs: must be >= 1, got 0"),
     (["--hyperparams", "{bogus: 1}"], "'bogus' is neither an RL Zoo setting nor an argument of PPO"),
     (["--hyperparams", "{batch_sise: 64}"], "did you mean batch_size"),
-    (["--hyperparams", "{learning_rate: lin_x}"], "hyperparameters: could not convert"),
+    (["--hyperparams", "{learning_rate: lin_x}"], "--hyperparams: learning_rate must be a number in (0, inf)"),
+    (["--hyperparams", "{gamma: 2.0}"], "--hyperparams: gamma 2.0 is out of range: a discount factor in (0, 1]"),
+    (["--hyperparams", "{gamma: 0}"], "gamma 0 is out of range"),
+    (["--hyperparams", "{batch_size: 0}"], "--hyperparams: batch_size 0 is out of range"),
+    (["--hyperparams", "{n_steps: 12.5}"], "--hyperparams: n_steps must be an integer"),
+    (["--hyperparams", "{gae_lambda: fast}"], "--hyperparams: gae_lambda must be a number"),
+    (["--hyperparams", "{learning_rate: lin_-1}"], "learning_rate 'lin_-1' is out of range"),
+    (["--hyperparams", "{ent_coef: auto}"], "ent_coef 'auto' (automatic entropy) is SAC's and TQC's, not PPO's"),
+    (["--env-kwargs", '{"torqe_limit": 3}'], "--env-kwargs: unknown pendubot env argument 'torqe_limit' "
+                                             "(did you mean 'torque_limit'"),
     (["--env-kwargs", "{torque_limit: -1}"], "--env-kwargs: torque_limit"),
     (["--env-kwargs", "{a: [1,"], "--env-kwargs: not valid YAML"),
     (["--config", "/nonexistent.yml"], "--config /nonexistent.yml"),
 ])
-def test_train_refuses_bad_input(capsys, tmp_path, argv, needle):
+def test_train_refuses_bad_input(capsys, tmp_path, argv, needle, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("the training started before the input was checked")
+
+    monkeypatch.setattr(train, "train", refuse)  # the training itself, after every check
     base = ["--algo", "ppo", "--env", "pendubot_gym/PendubotBalance-v0", "--out", str(tmp_path / "run")]
-    assert_one_line(*run_main(SCRIPTS["train"].main, base + argv, capsys), needle)
+    code, err = run_main(SCRIPTS["train"].main, base + argv, capsys)
+    assert_one_line(code, err, needle)
+    assert "was raised from the environment creator" not in err
     assert not (tmp_path / "run" / "model.zip").exists()
+
+
+def test_the_shipped_zoo_files_pass_the_range_checks():
+    for algo in ("ppo", "sac", "td3"):
+        for env_id, entry in yaml.safe_load(data.zoo_config(algo).read_text()).items():
+            zoo.check_values(entry, env_id, algo)
+    zoo.check_values({"ent_coef": "auto_0.1", "gamma": 1, "learning_rate": "lin_3e-4"}, "x", "sac")
 
 
 def test_train_refuses_an_out_file_an_unknown_env_and_algo(capsys, tmp_path):
@@ -237,6 +262,10 @@ def test_evaluate_refuses_bad_models_and_input(capsys, tmp_path, broken_models):
         ([f"hybrid:{broken_models['trunc_pkl']}", *env], "vecnormalize.pkl"),
         ([str(tmp_path / "none"), *env], "no SB3 model at"),
         ([str(tmp_path / "none")], "--env is required"),
+        (["reference", "--episodes", "2"], "--env is required: a reference policy (reference) does not name the env"),
+        (["reference:extended@dfki_c1"], "--env is required: a reference policy"),
+        (["reference", "--env", SWING_UP, "--env-kwargs", '{"torqe_limit": 3}'],
+         "unknown pendubot env argument 'torqe_limit' (did you mean 'torque_limit'"),
         (["reference", "--env", SWING_UP, "--episodes", "0"], "--episodes: must be >= 1, got 0"),
         (["reference", "--env", SWING_UP, "--env-kwargs", "{a: [1,"], "--env-kwargs: not valid YAML"),
         (["reference", "--env", SWING_UP, "--env-kwargs", "{delay: -2}"], "--env-kwargs: delay"),
@@ -246,7 +275,10 @@ def test_evaluate_refuses_bad_models_and_input(capsys, tmp_path, broken_models):
         (["reference:nope", "--env", SWING_UP], "policy 'reference:nope': unknown reference variant 'nope'; valid"),
     ]
     for argv, needle in cases:
-        assert_one_line(*run_main(evaluate, argv, capsys), needle)
+        code, err = run_main(evaluate, argv, capsys)
+        assert_one_line(code, err, needle)
+        assert "record.json" not in err or "none" in argv[0], err
+        assert "was raised from the environment creator" not in err
 
 
 def test_rollout_and_reproduce_refuse_bad_input(capsys, tmp_path, broken_models):
@@ -254,6 +286,9 @@ def test_rollout_and_reproduce_refuse_bad_input(capsys, tmp_path, broken_models)
     assert_one_line(*run_main(rollout, ["--seconds", "-1"], capsys), "--seconds: must be > 0, got -1")
     assert_one_line(*run_main(rollout, ["--frames", "0"], capsys), "--frames: must be >= 1, got 0")
     assert_one_line(*run_main(rollout, ["--out", str(tmp_path)], capsys), "is a folder, not a file")
+    # the format is checked before the episode runs, not by matplotlib after it
+    assert_one_line(*run_main(rollout_args.parse, ["--out", str(tmp_path / "r6.txt")], capsys),
+                    "r6.txt: the extension must be one of .png, .pdf, .svg, .jpg (got .txt)")
     assert_one_line(*run_main(rollout, ["--policy", str(broken_models["trunc_zip"]), "--out",
                                         str(tmp_path / "r.png")], capsys), "model.zip")
     assert not (tmp_path / "r.png").exists()
@@ -296,11 +331,15 @@ def test_compare_refuses_bad_input_before_any_policy_runs(capsys, tmp_path, brok
 
 def test_compare_lists_the_valid_policies_and_the_models_it_found(capsys, tmp_path, no_policy_runs):
     code, err = run_main(compare.main, ["--policies", "reference", "bogus", "--out", str(tmp_path)], capsys)
-    assert_one_line(code, err, "unknown policy 'bogus'", "reference, reference:lqr, reference:plain",
-                    "hybrid:<model folder>")
-    for spec in compare_args.default_policies("eom2015")[3:]:  # every shipped model and the hybrid
-        assert spec in err
-    assert "models/ppo_PendubotSwingUp-v0" in err
+    assert_one_line(code, err, "unknown policy 'bogus'", "on --plant eom2015 use reference, reference:lqr, "
+                    "reference:plain", "hybrid:<model folder>")
+    for spec in compare_args.default_policies("eom2015")[3:]:  # every shipped model (hybrids: by their form)
+        assert spec in err or spec.startswith("hybrid:")
+    # only what suits the plant, and short
+    assert "reference:extended" not in err and "extended-hybrid" not in err and len(err) < 400
+    code, err = run_main(compare.main, ["--plant", "dfki_c1", "--policies", "bogus", "--out", str(tmp_path)], capsys)
+    assert_one_line(code, err, "on --plant dfki_c1 use", "reference:extended", "extended-hybrid:<model folder>")
+    assert "models/ppo_PendubotSwingUp-v0" not in err
 
 
 # -- the real commands ------------------------------------------------------------------------------

@@ -33,6 +33,7 @@ import importlib
 import importlib.util
 import math
 import os
+import re
 import shlex
 import sys
 import tempfile
@@ -248,15 +249,23 @@ def probe_output_dir(path: str | Path, flag: str = "--out") -> None:
         folder.rmdir()
 
 
-def output_file(path: str | Path, flag: str) -> Path:
-    """``path`` as a file that can be written (its folder is created), else :class:`UsageError`."""
+def output_file(path: str | Path, flag: str, suffixes: Sequence[str] = ()) -> Path:
+    """``path`` as a file that can be written (its folder is created), else :class:`UsageError`;
+    with ``suffixes`` (e.g. ``(".png", ".pdf")``) its extension must be one of them, checked first
+    so that a picture's wrong format stops the command before the work, not after it."""
     path = Path(path)
     if path.is_dir():
         raise UsageError(f"{flag} {path} is a folder, not a file")
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise UsageError(f"{flag} {path}: the extension must be one of {', '.join(suffixes)}"
+                         f" (got {path.suffix or 'none'})")
     output_dir(path.parent if str(path.parent) else ".", flag=f"{flag}'s folder")
     if path.exists() and not os.access(path, os.W_OK):
         raise UsageError(f"{flag} {path} cannot be written: permission denied")
     return path
+
+
+_GYM_SUFFIX = re.compile(r" was raised from the environment creator for .*$")
 
 
 def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str = "--env-kwargs") -> None:
@@ -269,7 +278,10 @@ def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str =
         finally:
             env.close()
     except (ValueError, TypeError) as exc:
-        raise UsageError(f"{flag}: {one_line(exc)}") from exc
+        # gym.make re-raises a creator's TypeError with the id and every kwarg appended: the
+        # env's own message already names the bad argument
+        message = _GYM_SUFFIX.sub("", one_line(exc))
+        raise UsageError(f"{flag}: {message}") from exc
 
 
 @contextmanager

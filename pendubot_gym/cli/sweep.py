@@ -6,6 +6,7 @@ cells' table or the report (:mod:`pendubot_gym.reporting.sweep`). Its arguments 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import tempfile
 from collections.abc import Callable
@@ -19,10 +20,10 @@ from pendubot_gym.reporting.sweep import sweep_table, write_report
 from pendubot_gym.training import zoo
 from pendubot_gym.training.sweep import worker as wk
 from pendubot_gym.training.sweep.grid import Cell, Grid, load_grid
-from pendubot_gym.training.sweep.storage import describe_url, make_storage, supports_heartbeat
+from pendubot_gym.training.sweep.storage import describe_url, make_storage, storage_exists, supports_heartbeat
 from pendubot_gym.training.train import TrainOptions, prepare
 
-__all__ = ["cell_options", "check_grid", "main", "run"]
+__all__ = ["cell_options", "check_grid", "check_report_out", "main", "run"]
 
 
 def cell_options(grid: Grid) -> Callable[[Cell, Path], TrainOptions]:
@@ -71,20 +72,49 @@ def check_grid(grid: Grid) -> None:
 
 
 def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3,
-           check: bool = False):
+           check: bool = False, create: bool = True):
     """The grid (checked by :func:`check_grid` with ``check``), the artefact folder, the storage URL
-    and the storage, in that order: a bad grid is refused before the database is touched."""
+    and the storage, in that order: a bad grid is refused before the database is touched. Without
+    ``create`` (the read-only commands) nothing is created: the storage is None when it is not
+    there yet."""
     with cli.user_errors(ValueError):
         grid = load_grid(args.grid)
     if check:
         check_grid(grid)
     out = Path(args.out or f"runs/sweeps/{grid.study}")
     url = args.storage or f"sqlite:///{out / 'study.db'}"
+    if not create and not storage_exists(url):
+        return grid, out, url, None
     if url.startswith("sqlite:///") and args.storage is None:
         cli.output_dir(out)
     with cli.user_errors(ValueError, prefix="--storage: "):
         storage = make_storage(url, heartbeat=heartbeat, grace=grace, max_retry=max_retry)
     return grid, out, url, storage
+
+
+_REPORT_HEAD = re.compile(r"# Sweep `([^`]*)`\s+(\d+) of (\d+) cells complete")
+
+
+def check_report_out(folder: Path, study: str, complete: int, cells: int) -> None:
+    """Refuse a report that would replace a better one: none when no cell is complete, none over
+    the ``report.md`` of another study (or a file that is no sweep report), none over a report of
+    the same study with more complete cells (a shipped report is not lost to a fresh checkout's
+    empty study). :class:`pendubot_gym.cli.common.UsageError` naming the folder."""
+    if complete == 0:
+        raise cli.UsageError(f"sweep {study}: no cell is complete (0 of {cells}), nothing to report; "
+                             "run `pendubot sweep run GRID` first")
+    existing = folder / "report.md"
+    if not existing.exists():
+        return
+    head = _REPORT_HEAD.match(existing.read_text(errors="replace"))
+    if head is None:
+        raise cli.UsageError(f"--report-out {folder} holds a report.md that is not a sweep report; give another folder")
+    if head[1] != study:
+        raise cli.UsageError(f"--report-out {folder} holds the report of sweep {head[1]}, not {study}; "
+                             "give another folder")
+    if int(head[2]) > complete:
+        raise cli.UsageError(f"--report-out {folder} holds a report of {head[2]} of {head[3]} complete cells, this "
+                             f"study has {complete}; give another folder")
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
@@ -120,15 +150,18 @@ def run(args: argparse.Namespace, argv: list[str]) -> dict[str, Any]:
             raise cli.UsageError(f"cells {', '.join(result['failed'])} failed (their error is in the table's trials' "
                                  "user attr 'error'); run the command again to retry them")
         return result
-    grid, out, url, storage = _setup(args)
+    grid, out, url, storage = _setup(args, create=False)
     with cli.user_errors(ValueError):
-        study = wk.open_study(storage, grid)
+        study = None if storage is None else wk.find_study(storage, grid)
     rows = wk.cell_status(study, grid)
     if args.command == "status":
+        if study is None:
+            print(f"sweep {grid.study}: no study on {describe_url(url)} yet (`pendubot sweep run` creates it)")
         print_table(rows)
         return {"rows": rows}
-
-    report_out = cli.output_dir(args.report_out, "--report-out")
+    report_out = Path(args.report_out)
+    check_report_out(report_out, grid.study, sum(r["state"] == "done" for r in rows), len(rows))
+    cli.output_dir(report_out, "--report-out")
     path = write_report(study, grid, report_out, resamples=args.resamples, level=args.ci, seed=args.bootstrap_seed,
                         storage=describe_url(url))
     print(f"wrote {path}")

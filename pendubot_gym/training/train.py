@@ -37,6 +37,7 @@ from pendubot_gym.training.zoo import (
     ConfigError,
     algo_class,
     check_keys,
+    check_values,
     load_zoo_entry,
     resolve_config,
     split_hyperparams,
@@ -129,6 +130,8 @@ def prepare(options: TrainOptions) -> TrainPlan:
         _check_env(options.env, eval_env_kwargs, "--eval-env-kwargs")
     check_keys(file_entry, options.algo, f"--config {config} ({options.env})")
     check_keys(options.hyperparams or {}, options.algo, "--hyperparams")
+    check_values(file_entry, f"--config {config} ({options.env})", options.algo)
+    check_values(options.hyperparams or {}, "--hyperparams", options.algo)
     try:
         settings, algo_kwargs = split_hyperparams(entry)
     except (ValueError, TypeError, SyntaxError, NameError) as exc:

@@ -26,7 +26,7 @@ import yaml
 from pendubot_gym import data
 
 __all__ = ["ALGOS", "ZOO_KEYS", "ConfigError", "algo_class", "resolve_config", "load_zoo_entry", "check_keys",
-           "linear_schedule", "split_hyperparams"]
+           "check_values", "linear_schedule", "split_hyperparams"]
 
 #: The algorithms ``pendubot train`` runs (``tqc``: sb3_contrib).
 ALGOS = ("ppo", "sac", "td3", "a2c", "ddpg", "tqc")
@@ -93,6 +93,69 @@ def check_keys(entry: Mapping[str, Any], algo: str, source: str) -> None:
             hint = f" (did you mean {' or '.join(close)}?)" if close else ""
             raise ConfigError(f"{source}: {key!r} is neither an RL Zoo setting nor an argument of "
                               f"{algo.upper()}{hint}")
+
+
+#: The ranges of the common hyperparameters: ``name: (kind, low, high, inclusive low, what)``, kind
+#: ``"float"`` (a number; a ``lin_<x>`` schedule where the zoo takes one) or ``"int"``.
+_RANGES: dict[str, tuple[str, float, float, bool, str]] = {
+    "gamma": ("float", 0.0, 1.0, False, "a discount factor"),
+    "gae_lambda": ("float", 0.0, 1.0, True, "GAE's lambda"),
+    "tau": ("float", 0.0, 1.0, False, "the soft update coefficient"),
+    "learning_rate": ("float", 0.0, np.inf, False, "a step size"),
+    "clip_range": ("float", 0.0, np.inf, False, "PPO's clip range"),
+    "clip_range_vf": ("float", 0.0, np.inf, False, "the value clip range"),
+    "ent_coef": ("float", 0.0, np.inf, True, "the entropy coefficient"),
+    "vf_coef": ("float", 0.0, np.inf, True, "the value loss coefficient"),
+    "max_grad_norm": ("float", 0.0, np.inf, False, "the gradient clip"),
+    "target_kl": ("float", 0.0, np.inf, False, "the KL target"),
+    "target_policy_noise": ("float", 0.0, np.inf, True, "a noise scale"),
+    "target_noise_clip": ("float", 0.0, np.inf, True, "a noise clip"),
+    "noise_std": ("float", 0.0, np.inf, True, "a noise scale"),
+    "n_timesteps": ("float", 1.0, np.inf, True, "a number of steps"),
+    "n_envs": ("int", 1, np.inf, True, "a number of envs"),
+    "n_steps": ("int", 1, np.inf, True, "a number of steps"),
+    "batch_size": ("int", 1, np.inf, True, "a batch size"),
+    "n_epochs": ("int", 1, np.inf, True, "a number of epochs"),
+    "buffer_size": ("int", 1, np.inf, True, "a buffer size"),
+    "learning_starts": ("int", 0, np.inf, True, "a number of steps"),
+    "policy_delay": ("int", 1, np.inf, True, "a number of updates"),
+}
+#: Values of these that are no number but a valid setting (no clip, no KL target).
+_WORDS = {"clip_range_vf": (None,), "target_kl": (None,)}
+
+
+def check_values(entry: Mapping[str, Any], source: str, algo: str | None = None) -> None:
+    """The type and range of each common hyperparameter of ``entry`` (:data:`_RANGES`: a discount
+    in (0, 1], a positive batch size, ...), checked before anything is built: a value out of range
+    trains to NaN instead of failing. ``ent_coef: auto`` only for ``algo`` sac or tqc (any algo
+    when None). :class:`ConfigError` naming ``source``, the key and the range."""
+    for key, (kind, low, high, inclusive, what) in _RANGES.items():
+        if key not in entry:
+            continue
+        value = entry[key]
+        if key == "ent_coef" and isinstance(value, str) and (value == "auto" or value.startswith("auto_")):
+            if algo is not None and algo not in ("sac", "tqc"):
+                raise ConfigError(f"{source}: ent_coef {value!r} (automatic entropy) is SAC's and TQC's, not "
+                                  f"{algo.upper()}'s: give a number >= 0")
+            continue
+        if value in _WORDS.get(key, ()):
+            continue
+        number = value
+        if kind == "float" and isinstance(value, str) and value.startswith("lin_"):
+            number = value.split("_", 1)[1]
+        if isinstance(number, str) and kind == "float":
+            try:
+                number = float(number)
+            except ValueError:
+                number = None
+        ok_type = (isinstance(number, (int, float, np.integer, np.floating)) and not isinstance(number, bool)
+                   and (kind == "float" or float(number).is_integer()))
+        span = f"{'[' if inclusive else '('}{low:g}, {high:g}{']' if np.isfinite(high) else ')'}"
+        if not ok_type:
+            raise ConfigError(f"{source}: {key} must be {'an integer' if kind == 'int' else 'a number'} in {span} "
+                              f"({what}), got {value!r}")
+        if not (low <= number <= high if inclusive else low < number <= high) or not np.isfinite(number):
+            raise ConfigError(f"{source}: {key} {value!r} is out of range: {what} in {span}")
 
 
 def linear_schedule(initial: float) -> Callable[[float], float]:

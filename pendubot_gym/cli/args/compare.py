@@ -9,7 +9,7 @@ import argparse
 
 from pendubot_gym.cli import common as pcli
 from pendubot_gym.policies.grammar import PolicySpec, parse_spec
-from pendubot_gym.policies.search import ENV_VAR, candidates, locate, model_folders
+from pendubot_gym.policies.search import ENV_VAR, locate, model_folders
 
 __all__ = ["C1_MODELS", "DESCRIPTION", "HYBRID_LEARNER", "PLANT_NAMES", "PROTOCOLS", "REFERENCE_SPECS",
            "build_parser", "check", "default_policies", "parse"]
@@ -122,14 +122,12 @@ def _located(spec: str, plant: str) -> PolicySpec:
     try:
         return locate(parsed)
     except FileNotFoundError as exc:
-        found = sorted({s for pl in PLANT_NAMES for s in default_policies(pl)
-                        if s not in REFERENCE_SPECS and s != "reference:extended"})
-        looked = ", ".join(str(p) for p in candidates(parsed.folder))
+        # the hybrids of the models found are left to the forms: the line stays short
+        valid = [s for s in default_policies(plant) if "hybrid:" not in s]
+        kinds = "hybrid:<model folder>" + (", extended-hybrid:<model folder>" if plant == "dfki_c1" else "")
         raise pcli.UsageError(
-            f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, reference:extended, a model "
-            f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
-            f"{', '.join(found) or 'none'}; looked for {parsed.folder!r} in {looked} (add a directory to "
-            f"{ENV_VAR} or pass --models DIR)") from exc
+            f"unknown policy {spec!r}: on --plant {plant} use {', '.join(valid)}, another model folder or "
+            f"{kinds} (more folders: --models DIR or ${ENV_VAR})") from exc
 
 
 def check(args: argparse.Namespace) -> None:

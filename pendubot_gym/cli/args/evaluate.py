@@ -28,6 +28,7 @@ import argparse
 import json
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.policies.grammar import parse_spec
 from pendubot_gym.policies.search import record_file
 
 __all__ = ["build_parser", "parse"]
@@ -55,7 +56,10 @@ def build_parser() -> argparse.ArgumentParser:
 def _record_env_id(spec: str) -> str:
     """The env id in the record.json of the model folder ``spec`` names (found on the search path)."""
     with cli.user_errors(ValueError):
-        record = record_file(spec)
+        parsed = parse_spec(spec)
+        record = record_file(parsed)
+    if parsed.kind == "reference":
+        raise cli.UsageError(f"--env is required: a reference policy ({spec}) does not name the env it runs on")
     if record is None:
         raise cli.UsageError(f"--env is required (no record.json of {spec!r} to read it from)")
     try:

@@ -15,7 +15,10 @@ import os
 
 from pendubot_gym.cli import common as cli
 
-__all__ = ["build_parser", "parse"]
+__all__ = ["PICTURE_SUFFIXES", "build_parser", "parse"]
+
+#: The picture formats of ``--out`` (matplotlib writes each; checked before the episode runs).
+PICTURE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seconds", type=cli.positive_float, default=5.0, help="length of the rollout (s)")
     cli.add_seed(parser, help="seed of the episode")
     parser.add_argument("--frames", type=cli.positive_int, default=8, help="frames in the picture's strip")
-    cli.add_out(parser, "rollout.png", help="the picture (PNG)")
+    cli.add_out(parser, "rollout.png", help=f"the picture: {', '.join(PICTURE_SUFFIXES)}")
     cli.add_models(parser)
     return parser
 
@@ -41,5 +44,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     cli.available("pygame", "to render the frames")
     cli.available("matplotlib", "for the picture")
-    cli.output_file(args.out, "--out")
+    cli.output_file(args.out, "--out", PICTURE_SUFFIXES)
     return args

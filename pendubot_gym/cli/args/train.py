@@ -69,7 +69,7 @@ def build_parser(prog: str = "pendubot train") -> argparse.ArgumentParser:
 def parse(argv: list[str]) -> argparse.Namespace:
     """The arguments, checked before the training modules load (milliseconds, then the env built
     once): SB3 and torch installed, the out folder, the config file and its entry for ``--env``,
-    the env kwargs."""
+    the hyperparameters' types and ranges, the env kwargs."""
     args = build_parser().parse_args(argv)
     cli.available("stable_baselines3", "to train")
     cli.available("torch", "to train")
@@ -80,6 +80,8 @@ def parse(argv: list[str]) -> argparse.Namespace:
     with cli.user_errors(zoo.ConfigError):
         config = zoo.resolve_config(args.config, args.algo)
         entry = zoo.load_zoo_entry(config, args.env) if config else {}
+        zoo.check_values(entry, f"--config {config} ({args.env})", args.algo)
+        zoo.check_values(args.hyperparams or {}, "--hyperparams", args.algo)
     entry = {**entry, **(args.hyperparams or {})}
     env_kwargs = {**dict(entry.get("env_kwargs") or {}), **(args.env_kwargs or {})}
     cli.check_env(args.env, env_kwargs, "--env-kwargs" if args.env_kwargs else "env kwargs")

@@ -20,9 +20,10 @@ import time
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
-__all__ = ["make_storage", "describe_url", "supports_heartbeat", "JOURNAL_PREFIX"]
+__all__ = ["make_storage", "describe_url", "storage_exists", "supports_heartbeat", "JOURNAL_PREFIX"]
 
 JOURNAL_PREFIX = "journal:"
 
@@ -34,6 +35,23 @@ def describe_url(url: str) -> str:
     from sqlalchemy.engine import make_url
 
     return make_url(url).render_as_string(hide_password=True)
+
+
+def storage_exists(url: str) -> bool:
+    """Whether the storage of ``url`` is already there: its journal or SQLite file exists (a
+    server's database is taken to exist). Opening a storage creates it, so a read-only command
+    asks this first and creates nothing."""
+    if url.startswith(JOURNAL_PREFIX):
+        return Path(url[len(JOURNAL_PREFIX):]).exists()
+    from sqlalchemy.engine import make_url
+
+    try:
+        parsed = make_url(url)
+    except ValueError:
+        return True  # not a URL: make_storage names the problem
+    if parsed.get_backend_name() != "sqlite" or parsed.database in (None, "", ":memory:"):
+        return True
+    return Path(parsed.database).exists()
 
 
 def make_storage(url: str, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3) -> Any:

@@ -41,7 +41,7 @@ from pendubot_gym.training.sweep.grid import Cell, Grid
 from pendubot_gym.training.sweep.storage import _quiet
 from pendubot_gym.training.train import TrainOptions, train
 
-__all__ = ["open_study", "enqueue_missing", "cell_trials", "cell_status", "run_worker", "fail_running",
+__all__ = ["open_study", "find_study", "enqueue_missing", "cell_trials", "cell_status", "run_worker", "fail_running",
            "GRID_ATTR", "CellOptions"]
 
 #: study user attr holding the grid's canonical JSON
@@ -51,6 +51,18 @@ GRID_ATTR = "sweep_grid"
 CellOptions = Callable[[Cell, Path], TrainOptions]
 
 
+def _check_grid(study: Any, grid: Grid) -> str | None:
+    """The grid JSON the study holds (None if none); ``ValueError`` when it is another grid's."""
+    stored = study.user_attrs.get(GRID_ATTR)
+    mine = grid.to_json()
+    if stored is not None and stored != mine:
+        old, new = json.loads(stored), json.loads(mine)
+        diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        raise ValueError(f"study {grid.study!r} on this storage holds another grid (fields differ: {', '.join(diff)}); "
+                         "give the study another name or use the grid it was created with")
+    return stored
+
+
 def open_study(storage: Any, grid: Grid) -> Any:
     """The study of ``grid`` on ``storage`` (created when missing), holding the grid's JSON;
     ``ValueError`` when the study holds another grid."""
@@ -58,22 +70,29 @@ def open_study(storage: Any, grid: Grid) -> Any:
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(study_name=grid.study, storage=storage, direction="maximize", load_if_exists=True)
-    stored = study.user_attrs.get(GRID_ATTR)
-    mine = grid.to_json()
-    if stored is None:
-        study.set_user_attr(GRID_ATTR, mine)
-    elif stored != mine:
-        old, new = json.loads(stored), json.loads(mine)
-        diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
-        raise ValueError(f"study {grid.study!r} on this storage holds another grid (fields differ: {', '.join(diff)}); "
-                         "give the study another name or use the grid it was created with")
+    if _check_grid(study, grid) is None:
+        study.set_user_attr(GRID_ATTR, grid.to_json())
+    return study
+
+
+def find_study(storage: Any, grid: Grid) -> Any | None:
+    """The study of ``grid`` on ``storage`` read only: None when the storage has no study of that
+    name (nothing is created); ``ValueError`` when the study holds another grid."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if grid.study not in {s.study_name for s in optuna.get_all_study_summaries(storage, include_best_trial=False)}:
+        return None
+    study = optuna.load_study(study_name=grid.study, storage=storage)
+    _check_grid(study, grid)
     return study
 
 
 def cell_trials(study: Any, grid: Grid) -> dict[str, list[Any]]:
-    """``{cell key: its trials (FrozenTrial), in number order}`` for every cell of the grid."""
+    """``{cell key: its trials (FrozenTrial), in number order}`` for every cell of the grid
+    (``study`` None: a study not created yet, no trials)."""
     out: dict[str, list[Any]] = {c.key(): [] for c in grid.cells()}
-    for t in study.get_trials(deepcopy=False):
+    for t in study.get_trials(deepcopy=False) if study is not None else ():
         key = t.user_attrs.get("cell")
         if key in out:
             out[key].append(t)

@@ -22,7 +22,7 @@ import yaml
 
 from pendubot_gym import data
 from pendubot_gym.benchmarks import comparison, comparison_run
-from pendubot_gym.cli import benchmark, compare, evaluate, reproduce_paper, rollout, train
+from pendubot_gym.cli import benchmark, compare, evaluate, reproduce_paper, rollout, sweep, train
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli.args import benchmark as benchmark_args
 from pendubot_gym.cli.args import compare as compare_args
@@ -409,3 +409,28 @@ def test_probe_output_dir_checks_and_leaves_nothing(tmp_path):
         cli.probe_output_dir(afile)
     cli.probe_output_dir(tmp_path)
     assert tmp_path.is_dir()
+
+
+def test_sweep_status_and_report_on_a_fresh_out_create_nothing(capsys, tmp_path):
+    grid, out, report_out = str(ROOT / "configs" / "sweep" / "ppo_swingup.yml"), tmp_path / "fresh", tmp_path / "rep"
+    code, _ = run_main(sweep.main, ["status", grid, "--out", str(out)], capsys)
+    assert code == 0 and not out.exists()  # a read-only command: no study.db
+    assert_one_line(*run_main(sweep.main, ["report", grid, "--out", str(out), "--report-out", str(report_out)], capsys),
+                    "sweep ppo_swingup: no cell is complete (0 of 10), nothing to report")
+    assert not out.exists() and not (report_out / "report.md").exists()
+
+
+def test_a_sweep_report_never_replaces_a_better_or_another_studys_report(tmp_path):
+    shipped = (ROOT / "reports" / "sweep_ppo_swingup" / "report.md").read_text()
+    folder = tmp_path / "rep"
+    folder.mkdir()
+    sweep.check_report_out(folder, "ppo_swingup", 1, 10)  # an empty folder takes any report
+    (folder / "report.md").write_text(shipped)
+    sweep.check_report_out(folder, "ppo_swingup", 10, 10)  # the same study, as complete: replaced
+    for study, complete, needle in (("other", 10, "holds the report of sweep ppo_swingup, not other"),
+                                    ("ppo_swingup", 3, "holds a report of 10 of 10 complete cells, this study has 3")):
+        with pytest.raises(cli.UsageError, match=re.escape(needle)):
+            sweep.check_report_out(folder, study, complete, 10)
+    (folder / "report.md").write_text("# Notes\n")
+    with pytest.raises(cli.UsageError, match="not a sweep report"):
+        sweep.check_report_out(folder, "ppo_swingup", 10, 10)

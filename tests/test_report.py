@@ -269,3 +269,54 @@ def test_discussion_says_when_a_category_separates_nothing():
     assert "No policy succeeds in any run of `pulses`" in text and "`model`" not in text.split("No policy")[1]
     data.policies["b"].categories["pulses"] = category(1, 50, success=0.0, score=0.0)
     assert "No policy succeeds" not in " ".join(rp.discussion(data))
+
+
+def _expected_levels(rows: list[dict[str, str]]) -> str:
+    """A category's levels column from its levels.csv rows of one policy: ``n`` for one
+    quantity, ``k × n`` (``+``-joined by level count) for sub-parameters."""
+    per_sub: dict[str, set[str]] = {}
+    for r in rows:
+        per_sub.setdefault(r["sub"], set()).add(r["level"])
+    if list(per_sub) == [""]:
+        return str(len(per_sub[""]))
+    counts: dict[int, int] = {}
+    for levels in per_sub.values():
+        counts[len(levels)] = counts.get(len(levels), 0) + 1
+    return " + ".join(f"{k} × {n}" for n, k in sorted(counts.items(), reverse=True))
+
+
+def test_report_counts_agree_with_its_csv_files(run):
+    _, out, report = run
+    with open(out / "levels.csv") as f:
+        levels = list(csv.DictReader(f))
+    (_, head, body), = [t for t in _tables(report) if t[0] == "The categories"]
+    col = {name: head.index(name) for name in ("category", "levels", "runs")}
+    checked = 0
+    for row in body:
+        name = row[col["category"]]
+        mine = [r for r in levels if r["category"] == name and r["policy"] == levels[0]["policy"]]
+        if not mine:
+            continue
+        assert int(row[col["runs"]]) == sum(int(r["runs"]) for r in mine), name
+        if "random" not in row[col["levels"]]:
+            assert row[col["levels"]] == _expected_levels(mine), name
+            checked += 1
+    assert checked >= 8
+    friction = [r for r in levels if r["category"] == "friction" and r["policy"] == levels[0]["policy"]]
+    assert _expected_levels(friction) == "4 × 3 + 2 × 11"  # the quick budget's 3 shoulder levels, 11 on the elbow
+    # the count table: successes / runs per policy and category, as levels.csv sums them
+    (_, head, body), = [t for t in _tables(report) if t[1][:2] == ["policy", "model"] and t[1][-1] == "all"][:1]
+    for row in body:
+        for c, cell in zip(head[1:-1], row[1:-1], strict=True):
+            mine = [r for r in levels if r["category"] == c and r["policy"] == row[0]]
+            ok = sum(round(float(r["success"]) * int(r["runs"])) for r in mine)
+            assert cell == f"{ok}/{sum(int(r['runs']) for r in mine)}", (row[0], c)
+
+
+def test_a_tie_for_the_weakest_category_is_reported_as_a_tie():
+    scores = {"model": 0.8, "velocity_noise": 0.2, "torque_noise": 0.2, "torque_response": 0.5, "delay": 0.9,
+              "pulses": 0.6, "friction": 0.7}
+    data = results({"a": policy({"nominal": category(1, 1), **{c: category(1, 2, score=v) for c, v in scores.items()}},
+                                robustness_score=0.5)})
+    text = " ".join(rp.discussion(data))
+    assert "Weakest categories of `a`: `velocity_noise`, `torque_noise` (tied at 0.20)." in text

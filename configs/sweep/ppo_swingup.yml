@@ -4,7 +4,7 @@
 # coefficient scaled log-uniformly in [0.5, 2] per episode (the Randomized ids' draw). Run with
 # two workers (two shells, the same command):
 #   python scripts/sweep.py run configs/sweep/ppo_swingup.yml
-#   python scripts/sweep.py report configs/sweep/ppo_swingup.yml --report-out reports/sweep_ppo_swingup
+#   python scripts/sweep.py report configs/sweep/ppo_swingup.yml --report-out results/sweep_ppo_swingup
 study: ppo_swingup
 algos: [ppo]
 envs: [pendubot_gym/PendubotSwingUp-v0]

@@ -481,13 +481,17 @@ def describe_category(category: Category) -> CategoryDescription:
         score = "fraction of successful runs"
     else:
         score = "successes / runs"
-    n_levels = len(per_level) // max(len(subs), 1)
     if category.random_levels:
         levels = f"{len(per_level)} random draws"
     elif len(subs) > 1:
-        levels = f"{len(subs)} × {n_levels}"
+        # sub-parameters grouped by their number of levels: the friction category's shoulder
+        # sweeps have --levels values, its elbow sweeps a fixed number ("4 × 21 + 2 × 11")
+        per_sub = {sub: sum(1 for key in per_level if key[0] == sub) for sub in subs}
+        groups = sorted({n: sum(1 for v in per_sub.values() if v == n) for n in per_sub.values()}.items(),
+                        key=lambda item: -item[0])
+        levels = " + ".join(f"{count} × {n}" for n, count in groups)
     else:
-        levels = str(n_levels)
+        levels = str(len(per_level))
     return CategoryDescription(
         name=category.name, task=category.task.replace("_", "-"), description=category.description,
         sub_parameters=len(subs), levels=levels,

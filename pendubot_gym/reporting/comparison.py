@@ -34,7 +34,7 @@ from pendubot_gym.benchmarks.records import to_json_dict
 from pendubot_gym.policies.grammar import parse_spec
 from pendubot_gym.reporting.figures import pyplot, save
 from pendubot_gym.reporting.tables import columns_of, format_value, markdown_table, write_csv
-from pendubot_gym.rollout.metrics import V2_NORMALISATION, break_at_wraps
+from pendubot_gym.rollout.metrics import V2_NORMALISATION, break_at_wraps, limit_cycle_amplitude
 
 __all__ = ["write_report", "summary_rows", "robustness_rows", "balance_rows", "DEFINITIONS", "category_figure",
            "elbow_coulomb_figure", "trajectory_figure", "discussion"]
@@ -93,7 +93,8 @@ DEFINITIONS: dict[str, str] = {
     "task": "swing-up: from hanging, swing up and balance; balance: start upright and stay there.",
     "what is varied": "the perturbation and its range.",
     "levels": "the number of distinct values of the varied quantity; `5 × 21`: 21 values for each of 5 "
-              "sub-parameters varied one at a time; `random draws`: every run draws its own perturbation.",
+              "sub-parameters varied one at a time; `4 × 21 + 2 × 11`: 21 values for each of 4 and 11 for each of "
+              "2 others; `random draws`: every run draws its own perturbation.",
     "runs per level": "seeded episodes at each level; 1 means every plotted point and every table entry per level is "
                       "a single episode (pass or fail).",
     "runs": "episodes in the category (per policy).",
@@ -286,10 +287,12 @@ _PLOT_UNITS = {"delay": (1e3, "delay (ms)")}
 def category_figure(data: ComparisonResults, c: str) -> tuple[Any, str] | None:
     """The figure of robustness category ``c`` and its caption, or None when no policy ran it.
 
-    Categories with one run per level: pass/fail marks, one row per policy and one panel per
-    sub-parameter (no fraction is drawn from a single run). Categories with repeats: the success
-    fraction of each level, one panel per policy (small multiples, no offsets), with the number
-    of runs per point in the title."""
+    Categories with one run per level, and those with sub-parameters (the friction category: one
+    run per level on the shoulder, repeats on the elbow): pass/fail marks, one row per policy and
+    one panel per sub-parameter, a level's repeats side by side in the row (no fraction is drawn
+    from a single run, and no policy hides under another's line). Other categories with repeats:
+    the success fraction of each level, one panel per policy (small multiples, no offsets), with
+    the number of runs per point in the title."""
     plt = pyplot()
     specs = _policies_with(data, c)
     if not specs:
@@ -297,87 +300,71 @@ def category_figure(data: ComparisonResults, c: str) -> tuple[Any, str] | None:
     scale, label = _PLOT_UNITS.get(c, (1.0, data.labels.get(c, "level")))
     subs, per_policy = _category_levels(data, c, specs, scale)
     runs = sorted({lv.runs for levels in per_policy.values() for lv in levels})
-    if runs == [1]:
+    if runs == [1] or len(subs) > 1:
         return _pass_fail_figure(plt, data, c, specs, subs, per_policy, label)
-    if len(subs) > 1:
-        return _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label)
     return _fraction_figure(plt, data, c, specs, per_policy, label, runs)
-
-
-def _sub_fraction_figure(plt, data, c, specs, subs, per_policy, label):
-    """One panel per sub-parameter, the success fraction of each policy against the level; the
-    panel's title names its runs per level (the friction category: one run per level on the
-    shoulder, repeats on the elbow, whose levels are in their own units)."""
-
-    elbow_subs = {name for name, _, _ in ELBOW_SWEEPS}
-    ncol = min(3, len(subs))
-    nrow = -(-len(subs) // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.9 * ncol + 0.4, 2.6 * nrow + 1.2), squeeze=False, sharey=True,
-                             layout="constrained")
-    flat = list(axes.flat)
-    for ax in flat[len(subs):]:
-        ax.set_visible(False)
-    for ax, sub in zip(flat, subs, strict=False):
-        n = set()
-        for k, p in enumerate(specs):
-            lv = sorted((r for r in per_policy[p] if r.sub == sub), key=lambda r: r.level)
-            if not lv:
-                continue
-            n.update(r.runs for r in lv)
-            ax.plot([r.level for r in lv], [r.success for r in lv], "o-", color=f"C{k % 10}", ms=3.5, lw=1.0,
-                    label=p if sub == subs[0] else None)
-        ax.set_ylim(-0.05, 1.05)
-        runs = "-".join(str(v) for v in sorted(n))
-        ax.set_title(f"{sub} ({runs} run{'s' if runs != '1' else ''} per level)", fontsize=8)
-        ax.set_xlabel(sub if sub in elbow_subs else label, fontsize=8)
-        ax.grid(alpha=0.3)
-        ax.tick_params(labelsize=7)
-    for row in axes:
-        row[0].set_ylabel("fraction of the runs", fontsize=8)
-    fig.legend(loc="outside lower center", ncol=min(4, len(specs)), fontsize=7, frameon=False)
-    fig.suptitle(f"{c} ({data.plant}): success against each sub-parameter, every policy", fontsize=10)
-    caption = (f"Category `{c}`: the fraction of successful runs at each level of each sub-parameter (panels; runs "
-               f"per level in each title), one line per policy")
-    return fig, caption
 
 
 def elbow_coulomb_figure(data: ComparisonResults) -> tuple[Any, str] | None:
     """Success against the elbow's Coulomb friction (the friction category's elbow sweep), every
-    swing-up policy on one axes; None when no policy ran it."""
-
+    swing-up policy in its own row, each run a mark; None when no policy ran it."""
     sub = ELBOW_SWEEPS[0][0]
-    lines = {}
-    for p in _policies_with(data, "friction"):
-        lv = sorted((r for r in data.policies[p].categories["friction"].levels if r.sub == sub), key=lambda r: r.level)
-        if lv:
-            lines[p] = lv
-    if not lines:
+    specs = [p for p in _policies_with(data, "friction")
+             if any(r.sub == sub for r in data.policies[p].categories["friction"].levels)]
+    if not specs:
         return None
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
-    # policies often coincide (all succeed at 0, all fail beyond): open markers shrinking in the
-    # drawing order and distinct line styles keep every one of them visible where they overlap
-    markers, styles = "osD^vPX*", ("-", "--", "-.", ":")
-    n = len(lines)
-    for k, (p, lv) in enumerate(lines.items()):
-        ax.plot([r.level for r in lv], [r.success for r in lv], color=f"C{k % 10}",
-                marker=markers[k % len(markers)], ls=styles[k % len(styles)], mfc="none",
-                ms=4.0 + 6.0 * (n - 1 - k) / max(n - 1, 1), lw=1.2, label=p)
-    runs = "-".join(str(v) for v in sorted({r.runs for lv in lines.values() for r in lv}))
-    ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m; g5 = 200/pi; the plant's own friction kept)",
-                  fontsize=8)
-    ax.set_ylabel("fraction of the runs")
-    ax.set_ylim(-0.05, 1.05)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
-    ax.set_title(f"Success against friction on the passive joint ({data.plant}, {runs} runs per level)", fontsize=10)
-    caption = (f"Success against the elbow's Coulomb friction 0-0.3 N m for every swing-up policy ({runs} runs per "
-               "level; the friction category's elbow sweep; coinciding policies overlap, each with its own marker "
-               "and line style; `levels.csv` has every value)")
+    per_policy = {p: [r for r in data.policies[p].categories["friction"].levels if r.sub == sub] for p in specs}
+    fig, ax = plt.subplots(figsize=(9.5, 0.36 * len(specs) + 2.2), layout="constrained")
+    _marks(ax, specs, per_policy, sub)
+    runs = "-".join(str(v) for v in sorted({r.runs for lv in per_policy.values() for r in lv}))
+    ax.set_xlabel("Coulomb level g4 of the elbow's friction (N m), in the law g4 tanh(g5 v) with g5 = 200/π s/rad: "
+                  "within 5 % of g4 above 0.03 rad/s", fontsize=8)
+    fig.legend(handles=_mark_legend(plt), loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    ax.set_title(f"Success against friction on the passive joint ({data.plant}, {runs} runs per level, each mark "
+                 "one run)", fontsize=10)
+    caption = (f"Success against the elbow's Coulomb friction 0-0.3 N m for every swing-up policy (one row each; "
+               f"{runs} runs per level side by side, each mark one run: a dot a success, an open circle a failure with "
+               "the arm kept up, a cross a failure; the friction category's elbow sweep, the plant's own friction "
+               "kept; g5 = 200/π s/rad is the sharpness of the Coulomb term g4 tanh(g5 v) of law (7), within 5 % of "
+               "g4 above 0.03 rad/s)")
     return fig, caption
 
 
+def _marks(ax: Any, specs: list[str], per_policy: dict[str, list[Any]], sub: str) -> None:
+    """Pass/fail marks of ``sub``'s levels on ``ax``: one row per policy; a level's runs side by
+    side around its row (an offset in the mark's place, never in a value): its successes as dots,
+    then its failures that kept the arm up as open circles, then the other failures as crosses."""
+    for ip, p in enumerate(specs):
+        lv = sorted((r for r in per_policy[p] if r.sub == sub), key=lambda r: r.level)
+        pts: dict[str, list[tuple[float, float]]] = {"ok": [], "up": [], "fail": []}
+        for r in lv:
+            n_ok = int(round(r.success * r.runs))
+            n_up = max(int(round((r.held if r.held is not None else r.success) * r.runs)) - n_ok, 0)
+            kinds = ["ok"] * n_ok + ["up"] * n_up + ["fail"] * (r.runs - n_ok - n_up)
+            for j, kind in enumerate(kinds):
+                pts[kind].append((r.level, ip + 0.22 * (j - (r.runs - 1) / 2)))
+        for kind, style in (("ok", dict(marker="o", color=_OK)),
+                            ("up", dict(marker="o", mfc="white", mec=_UP, mew=1.3)),
+                            ("fail", dict(marker="x", color=_FAIL, mew=1.3))):
+            if pts[kind]:
+                xs, ys = zip(*pts[kind], strict=True)
+                ax.plot(xs, ys, ls="none", ms=4.5, **style)
+    ax.set_yticks(range(len(specs)), specs, fontsize=7)
+    ax.set_ylim(len(specs) - 0.5, -0.5)
+    ax.tick_params(axis="x", labelsize=7)
+    ax.grid(alpha=0.3, axis="x")
+
+
+def _mark_legend(plt: Any) -> list[Any]:
+    return [plt.Line2D([], [], marker="o", color=_OK, ls="none", label="success"),
+            plt.Line2D([], [], marker="o", mfc="white", mec=_UP, mew=1.3, ls="none",
+                       label="failure, arm kept up (a speed left the box)"),
+            plt.Line2D([], [], marker="x", color=_FAIL, ls="none", mew=1.3, label="failure")]
+
+
 def _pass_fail_figure(plt, data, c, specs, subs, per_policy, label):
+    elbow_subs = {name for name, _, _ in ELBOW_SWEEPS}
     ncol = min(3, len(subs))
     nrow = -(-len(subs) // ncol)
     width = max(3.6 * ncol, 6.0) + 3.2
@@ -386,32 +373,26 @@ def _pass_fail_figure(plt, data, c, specs, subs, per_policy, label):
     flat = list(axes.flat)
     for ax in flat[len(subs):]:
         ax.set_visible(False)
+    n_runs = sorted({r.runs for levels in per_policy.values() for r in levels})
     for ax, sub in zip(flat, subs, strict=False):
-        for ip, p in enumerate(specs):
-            lv = sorted((r for r in per_policy[p] if r.sub == sub), key=lambda r: r.level)
-            x = np.array([r.level for r in lv])
-            ok = np.array([r.success >= 1.0 for r in lv], dtype=bool)
-            up = np.array([(r.held or 0.0) >= 1.0 for r in lv], dtype=bool) & ~ok
-            y = np.full(x.size, float(ip))
-            ax.plot(x[ok], y[ok], "o", color=_OK, ms=5, ls="none")
-            ax.plot(x[up], y[up], "o", mfc="white", mec=_UP, mew=1.3, ms=5, ls="none")
-            ax.plot(x[~ok & ~up], y[~ok & ~up], "x", color=_FAIL, ms=5, mew=1.3, ls="none")
-        ax.set_yticks(range(len(specs)), specs, fontsize=7)
-        ax.set_ylim(len(specs) - 0.5, -0.5)
+        _marks(ax, specs, per_policy, sub)
         if len(subs) > 1:
-            ax.set_title(sub, fontsize=9)
-        ax.set_xlabel(label, fontsize=8)
-        ax.tick_params(axis="x", labelsize=7)
-        ax.grid(alpha=0.3, axis="x")
-    handles = [plt.Line2D([], [], marker="o", color=_OK, ls="none", label="success"),
-               plt.Line2D([], [], marker="o", mfc="white", mec=_UP, mew=1.3, ls="none",
-                          label="failure, arm kept up (a speed left the box)"),
-               plt.Line2D([], [], marker="x", color=_FAIL, ls="none", mew=1.3, label="failure")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
-    fig.suptitle(f"{c} ({data.plant}): one episode per level and policy, each mark one run", fontsize=10)
-    caption = (f"Category `{c}`: every mark is one episode (one run per level and policy): a dot where it "
-               "succeeded, an open circle where it failed with both angles in the success box for the final window "
-               f"(a speed left the box), a cross where it failed otherwise, against the {label}")
+            per = sorted({r.runs for p in specs for r in per_policy[p] if r.sub == sub})
+            runs = "-".join(str(v) for v in per)
+            ax.set_title(f"{sub} ({runs} run{'s' if runs != '1' else ''} per level)", fontsize=9)
+        ax.set_xlabel(sub if sub in elbow_subs else label, fontsize=8)
+    fig.legend(handles=_mark_legend(plt), loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    if n_runs == [1]:
+        fig.suptitle(f"{c} ({data.plant}): one episode per level and policy, each mark one run", fontsize=10)
+        caption = (f"Category `{c}`: every mark is one episode (one run per level and policy): a dot where it "
+                   "succeeded, an open circle where it failed with both angles in the success box for the final "
+                   f"window (a speed left the box), a cross where it failed otherwise, against the {label}")
+    else:
+        fig.suptitle(f"{c} ({data.plant}): every policy's runs at each level, each mark one run", fontsize=10)
+        caption = (f"Category `{c}`: every mark is one episode, one row per policy and one panel per sub-parameter "
+                   "(runs per level in each title; a level's runs side by side in the row): a dot where it succeeded, "
+                   "an open circle where it failed with both angles in the success box for the final window (a speed "
+                   "left the box), a cross where it failed otherwise")
     return fig, caption
 
 
@@ -465,10 +446,14 @@ def _fraction_figure(plt, data, c, specs, per_policy, label, runs):
     return fig, caption
 
 
-def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = False) -> Any:
-    """Angles from upright (wrapped to [−π, π), the line broken at each wrap) and the shoulder
-    torque of one episode per policy; the legend sits above the panels. ``mrad``: angles in mrad
-    on an automatic scale (balancing), else in rad on [−π, π]."""
+def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = False, hold: float = 2.0) -> Any:
+    """The angles and the shoulder torque of one episode per policy; the legend sits above the
+    panels. Swing-up (default): ``qa`` (from the horizontal) and ``qu`` (relative) wrapped to
+    [−π, π) by the one wrap (:func:`pendubot_gym.dynamics.angles.wrap`), the line broken at each
+    wrap; hanging is ``qa = −π/2`` and upright ``π/2``, both far from the wrap, so every hanging
+    start is drawn at the same place whichever side of hanging its noise puts it. ``mrad``
+    (balancing): the angles from upright in mrad on an automatic scale, the title giving the
+    verdict beside the limit cycle's amplitude (half the peak-to-peak over the last ``hold`` s)."""
     plt = pyplot()
     n = len(traj)
     fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.9), squeeze=False, sharex=True, layout="constrained")
@@ -477,16 +462,23 @@ def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = Fals
         x = np.asarray(tr.states)
         u = np.asarray(tr.torque)
         ax = axes[row][0]
-        for k, (angle, name) in enumerate(((x[:, 0] - np.pi / 2, "qa − π/2"), (x[:, 1], "qu"))):
+        verdict = "success" if tr.success else "failure"
+        if mrad:
+            series = ((x[:, 0] - np.pi / 2, "qa − π/2"), (x[:, 1], "qu"))
+            amp = 1e3 * limit_cycle_amplitude(t, x, hold)
+            verdict += f"; limit cycle ±{amp[0]:.3g} / ±{amp[1]:.3g} mrad in qa / qu over the last {hold:g} s"
+        else:
+            series = ((x[:, 0], "qa (from the horizontal)"), (x[:, 1], "qu (relative)"))
+        for k, (angle, name) in enumerate(series):
             tt, yy = break_at_wraps(t, angle)
             ax.plot(tt, 1e3 * yy if mrad else yy, color=f"C{k}", lw=1.0, label=name if row == 0 else None)
         if mrad:
             ax.set_ylabel("mrad")
         else:
             ax.set_ylim(-3.4, 3.4)
-            ax.set_yticks([-np.pi, 0, np.pi], ["−π", "0", "π"])
+            ax.set_yticks([-np.pi, -np.pi / 2, 0, np.pi / 2, np.pi], ["−π", "−π/2", "0", "π/2", "π"])
             ax.set_ylabel("rad")
-        ax.set_title(f"{spec}: angles (seed {tr.seed}, {'success' if tr.success else 'failure'})", fontsize=9)
+        ax.set_title(f"{spec}: angles (seed {tr.seed}, {verdict})", fontsize=9)
         ax.grid(alpha=0.3)
         ax = axes[row][1]
         ax.plot(t, u, color="C2", lw=0.8)
@@ -495,8 +487,8 @@ def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = Fals
         ax.grid(alpha=0.3)
     axes[-1][0].set_xlabel("time (s)")
     axes[-1][1].set_xlabel("time (s)")
-    fig.legend(loc="outside upper left", ncol=2, fontsize=8, frameon=False)
-    fig.suptitle(title, fontsize=10)
+    fig.legend(loc="outside upper center", ncol=2, fontsize=10, frameon=False)
+    fig.suptitle(title, fontsize=11)
     return fig
 
 
@@ -517,11 +509,14 @@ def _plot_all(data: ComparisonResults, out: Path) -> list[tuple[str, str]]:
         files.append(("success_elbow_coulomb.png", caption))
     for key, name, title, caption, mrad in (
         ("trajectories", "trajectories.png", "Swing-up: the first nominal episode of each policy",
-         "Swing-up: the first nominal episode (seed shown) of each swing-up policy: angles from upright wrapped to "
-         "[−π, π) (left; the line breaks where an angle wraps) and the applied shoulder torque (right)", False),
+         "Swing-up: the first nominal episode (seed shown) of each swing-up policy: qa from the horizontal and qu "
+         "relative to link 1, wrapped to [−π, π) (left: hanging is qa = −π/2, upright qa = π/2, qu = 0; the line "
+         "breaks where an angle wraps) and the applied shoulder torque (right)", False),
         ("balance_trajectories", "balance.png", "Balance: the first balance episode of each policy",
          "Balance task: the first balance episode (seed shown) of each policy: angles from upright in mrad (left, "
-         "each panel on its own scale) and the applied shoulder torque (right)", True),
+         "each panel on its own scale; its title gives the verdict and the limit cycle's amplitude, half the "
+         "peak-to-peak over the last 2 s: a success can still oscillate) and the applied shoulder torque (right)",
+         True),
     ):
         traj = getattr(data, key)
         if traj:
@@ -569,10 +564,14 @@ def discussion(data: ComparisonResults) -> list[str]:
             if not rob[p]:
                 continue
             cats = {c: pols[p].categories[c].score for c in ROBUSTNESS if c in pols[p].categories}
-            worst = min(cats, key=cats.get)
-            weakest.setdefault(f"`{worst}` ({cats[worst]:.2f})", []).append(f"`{p}`")
+            low = min(cats.values())
+            worst = [c for c in cats if cats[c] <= low + 1e-12]  # every category at the minimum: a tie
+            key = (f"`{worst[0]}` ({low:.2f})" if len(worst) == 1
+                   else f"{', '.join(f'`{c}`' for c in worst)} (tied at {low:.2f})")
+            weakest.setdefault(key, []).append(f"`{p}`")
         for w, ps in weakest.items():
-            out.append(f"Weakest category of {', '.join(ps)}: {w}.")
+            plural = "ies" if "tied at" in w else "y"
+            out.append(f"Weakest categor{plural} of {', '.join(ps)}: {w}.")
     groups: dict[str, list[str]] = {group: [] for group in _GROUPS.values()}
     for p in rob:
         groups[_GROUPS[_kind(p)]].append(p)

@@ -88,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "and hybrid:models/ppo_PendubotSwingUp-v0; the learners on eom2015 only; realaigym-v2: "
                         "reference, models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo)")
     pcli.add_episodes(p, help="episodes of the nominal and of the randomised-friction swing-up")
-    p.add_argument("--levels", type=pcli.int_at_least(2), default=21, help="levels per robustness sweep")
+    p.add_argument("--levels", type=pcli.int_at_least(2), default=21,
+                   help="levels per robustness sweep (the friction category's elbow sweeps have a fixed 11)")
     p.add_argument("--repeats", type=pcli.positive_int, default=10, help="runs per noise level")
     p.add_argument("--pulse-runs", type=pcli.positive_int, default=50, help="runs with random torque pulses")
     pcli.add_seed(p, help="seed of the first run of each category")

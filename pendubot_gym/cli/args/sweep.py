@@ -3,7 +3,7 @@ r"""Sweeps of seeds x algorithms x training randomisation x env ids on Optuna (p
   pendubot sweep run configs/sweep/ppo_swingup.yml                  # a worker (repeat in more shells)
   pendubot sweep run GRID --storage postgresql://user@db-host/sweeps --out /shared/sweeps
   pendubot sweep status GRID                                        # the cells' table
-  pendubot sweep report GRID --report-out reports/sweep_ppo_swingup # tables, plots, CSV
+  pendubot sweep report GRID --report-out results/sweep_ppo_swingup # tables, plots, CSV
 
 Every worker runs the same command: it enqueues the grid's cells once (as Optuna trials of the
 study named in the grid), then pulls cells until every cell is complete. A worker killed mid-cell
@@ -54,7 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("report", help="write report.md, tables (CSV) and plots of the finished cells",
                          formatter_class=cli.HelpFormatter, description="Aggregate the cells over seeds.")
     common(rep)
-    rep.add_argument("--report-out", required=True, help="folder of report.md, the CSV files and the PNGs")
+    rep.add_argument("--report-out", required=True,
+                     help="folder of report.md, the CSV files and the PNGs (refused when it holds the report of "
+                          "another study or one with more complete cells)")
     rep.add_argument("--resamples", type=cli.positive_int, default=10_000, help="bootstrap resamples")
     rep.add_argument("--ci", type=cli.float_above(0.0), default=0.95, help="confidence level of the intervals")
     rep.add_argument("--bootstrap-seed", type=cli.nonnegative_int, default=0, help="seed of the bootstrap")

@@ -279,10 +279,10 @@ def _expected_levels(rows: list[dict[str, str]]) -> str:
         per_sub.setdefault(r["sub"], set()).add(r["level"])
     if list(per_sub) == [""]:
         return str(len(per_sub[""]))
-    counts: dict[int, int] = {}
+    counts: dict[int, int] = {}  # in the order of the sub-parameters' first rows
     for levels in per_sub.values():
         counts[len(levels)] = counts.get(len(levels), 0) + 1
-    return " + ".join(f"{k} × {n}" for n, k in sorted(counts.items(), reverse=True))
+    return " + ".join(f"{k} × {n}" for n, k in counts.items())
 
 
 def test_report_counts_agree_with_its_csv_files(run):

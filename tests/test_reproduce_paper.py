@@ -31,4 +31,8 @@ def test_quick_run_writes_the_figures_and_results(tmp_path, capsys):
         data = (tmp_path / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert len(report["meta"]["figures"]) == 5
-    assert "headline:" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "headline:" in captured.out
+    # progress on stderr from the start: the plan first, then each experiment as it ends
+    lines = [ln for ln in captured.err.splitlines() if ln.startswith("reproduce-paper: ")]
+    assert "experiments" in lines[0] and lines[1].startswith("reproduce-paper: [1/") and "done" in lines[1]

@@ -486,10 +486,10 @@ def describe_category(category: Category) -> CategoryDescription:
     elif len(subs) > 1:
         # sub-parameters grouped by their number of levels: the friction category's shoulder
         # sweeps have --levels values, its elbow sweeps a fixed number ("4 × 21 + 2 × 11")
-        per_sub = {sub: sum(1 for key in per_level if key[0] == sub) for sub in subs}
-        groups = sorted({n: sum(1 for v in per_sub.values() if v == n) for n in per_sub.values()}.items(),
-                        key=lambda item: -item[0])
-        levels = " + ".join(f"{count} × {n}" for n, count in groups)
+        in_order = list(dict.fromkeys(r.sub for r in category.runs if r.sub))  # the runs' order
+        per_sub = [sum(1 for key in per_level if key[0] == sub) for sub in in_order]
+        groups = {n: per_sub.count(n) for n in per_sub}  # level counts in their first sub's order
+        levels = " + ".join(f"{count} × {n}" for n, count in groups.items())
     else:
         levels = str(len(per_level))
     return CategoryDescription(

@@ -50,13 +50,14 @@ class ComparisonRun:
     c1_models: tuple[str, ...] = ()
 
 
-def warm_up(spec: str, plant: Any, categories: list[Any]) -> None:
+def warm_up(spec: str, plant: Any, categories: list[Any], threads: bool = True) -> None:
     """Compile (or load from numba's on-disk cache) everything the protocol and the speed-up's loop
     run, untimed: the first and last run of every category for a few steps, batched serially and
-    threaded, and one run one env at a time. On a fresh machine this takes the compile time out of
-    the timed batches and the timed loop."""
+    (with ``threads``, when the run may use numba's threads) threaded, and one run one env at a
+    time. On a fresh machine this takes the compile time out of the timed batches and the timed
+    loop; a serial run (``threads`` False) does not compile the threaded steps at all."""
     mini = [proto.Category(c.name, c.label, c.runs[:1] + c.runs[-1:], c.randomize) for c in categories]
-    for parallel in (False, True):
+    for parallel in (False, True) if threads else (False,):
         proto.evaluate_policy(spec, plant, mini, n_steps=3, parallel=parallel)
     proto.run_loop(plant.policy(spec), mini[0], plant, [0], 3)
 
@@ -128,7 +129,7 @@ def run_comparison(run: ComparisonRun, log: Callable[[str], None] = print) -> Co
     tasks = {spec: proto.policy_tasks(spec) for spec in specs}
     if specs:
         try:
-            warm_up(specs[0], plant, [c for c in cats if c.task in tasks[specs[0]]])
+            warm_up(specs[0], plant, [c for c in cats if c.task in tasks[specs[0]]], threads=not run.serial)
         except (ValueError, FileNotFoundError):
             pass  # reported when the policy itself is run below
     summaries, trajectories, balance_trajectories, per_policy, raw = {}, {}, {}, {}, {}

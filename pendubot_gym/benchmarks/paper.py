@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from typing import Any
 
 import gymnasium as gym
@@ -346,20 +347,30 @@ def _cost(task: dict) -> float:
     return len(task["seeds"]) * task["seconds"] / task["dt"]
 
 
-def reproduce(quick: bool = False, workers: int = 1) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+def reproduce(quick: bool = False, workers: int = 1, log: Callable[[str], None] | None = None
+              ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
     """Every experiment of section V (:data:`FULL_COUNTS` episodes, or :data:`QUICK_COUNTS` of
     :data:`QUICK_SECONDS` with ``quick``) over ``workers`` processes, the largest first. Returns
     the raw results by task name (the figures' input, :mod:`pendubot_gym.reporting.paper`) and
-    the report (``results.json``'s content, numpy scalars in it; its ``meta`` has the wall time)."""
+    the report (``results.json``'s content, numpy scalars in it; its ``meta`` has the wall time).
+    ``log``: called with one line when the run starts and as each experiment ends (progress)."""
     counts, seconds = (QUICK_COUNTS, QUICK_SECONDS) if quick else (FULL_COUNTS, EPISODE_SECONDS)
     tasks = plan(periods=PERIODS, quick=quick, seconds=seconds, **counts)
     tasks.sort(key=_cost, reverse=True)
     t0 = time.perf_counter()
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            outputs = list(pool.map(run_task, tasks))
-    else:
-        outputs = [run_task(t) for t in tasks]
+    total_cost = sum(_cost(t) for t in tasks)
+    if log is not None:
+        log(f"{len(tasks)} experiments ({total_cost / 1e6:.1f}M control steps in all) over {workers} "
+            f"process{'es' if workers > 1 else ''}, the largest first")
+    outputs, done_cost = [], 0.0
+    with ProcessPoolExecutor(max_workers=workers) if workers > 1 else nullcontext() as pool:
+        results_iter = pool.map(run_task, tasks) if pool is not None else map(run_task, tasks)
+        for i, (task, output) in enumerate(zip(tasks, results_iter, strict=True)):
+            outputs.append(output)
+            done_cost += _cost(task)
+            if log is not None:
+                log(f"[{i + 1}/{len(tasks)}] {task['name']} done ({100 * done_cost / total_cost:.0f} % of the steps, "
+                    f"{time.perf_counter() - t0:.0f} s)")
     results = {o["name"]: o for o in outputs}
     report = summarize(results, PERIODS)
     report["meta"] = {"quick": quick, "episodes": dict(counts), "episode_seconds": seconds,

@@ -380,6 +380,27 @@ def debug_requested(argv: list[str]) -> bool:
     return "--debug" in argv or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
+_STATUS = {"shown": False}
+
+
+def status(text: str) -> None:
+    """A transient status line on stderr while a command checks its input (loading the policies):
+    on a terminal one line rewritten in place and erased before an error line (so that a mistake
+    still reads as one line), elsewhere nothing."""
+    if sys.stderr.isatty():
+        sys.stderr.write(f"\r\033[K{text}")
+        sys.stderr.flush()
+        _STATUS["shown"] = True
+
+
+def clear_status() -> None:
+    """Erase the line :func:`status` left, if any."""
+    if _STATUS["shown"]:
+        sys.stderr.write("\r\033[K")
+        sys.stderr.flush()
+        _STATUS["shown"] = False
+
+
 def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: str | None = None,
         invocation: Sequence[str] | None = None) -> int:
     """``main(argv)`` as a command: 0 when it returns, 2 and one line on stderr for a
@@ -392,6 +413,7 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
     try:
         main(argv)
     except UsageError as exc:
+        clear_status()
         if debug_requested(argv):
             raise
         print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)

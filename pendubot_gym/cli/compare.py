@@ -26,6 +26,7 @@ from pendubot_gym.benchmarks.realaigym import evaluation
 from pendubot_gym.benchmarks.realaigym.results import RealAIGymResults
 from pendubot_gym.cli import common as pcli
 from pendubot_gym.cli.args import compare as command_args
+from pendubot_gym.cli.compile_notice import compile_notice
 from pendubot_gym.reporting import realaigym as rr
 from pendubot_gym.reporting.comparison import write_report
 
@@ -40,6 +41,7 @@ def validate(args: argparse.Namespace) -> list[str]:
     :class:`pendubot_gym.cli.common.UsageError` with one line naming the problem."""
     if args.protocol == "realaigym-v2":
         specs = list(args.policies) if args.policies else list(evaluation.DEFAULT_POLICIES)
+        pcli.status(f"pendubot compare: loading {len(specs)} policies")
         with pcli.user_errors(FileNotFoundError, ValueError):
             args.built_policies = evaluation.build_policies(specs)
         pcli.output_dir(args.out)
@@ -48,7 +50,8 @@ def validate(args: argparse.Namespace) -> list[str]:
     if args.duration is not None and args.duration <= max(plant.hold, 0.3):
         raise pcli.UsageError(f"--duration must be longer than {max(plant.hold, 0.3):g} s (the success rule holds "
                               f"the last {plant.hold:g} s), got {args.duration:g}")
-    for spec, found in zip(args.specs, args.located, strict=True):
+    for i, (spec, found) in enumerate(zip(args.specs, args.located, strict=True)):
+        pcli.status(f"pendubot compare: loading policy {i + 1}/{len(args.specs)}, {spec}")
         with pcli.user_errors(FileNotFoundError, ValueError, prefix=f"policy {spec!r}: "):
             plant.policy(found)
     pcli.output_dir(args.out)
@@ -77,8 +80,19 @@ def run(args: argparse.Namespace, argv: list[str]) -> ComparisonResults | RealAI
     """The comparison (or ``--protocol realaigym-v2``) of checked ``args``
     (:func:`pendubot_gym.cli.args.compare.parse`), :func:`validate`-d first; writes the report and
     returns the results."""
+    with compile_notice():
+        return _run(args, argv)
+
+
+def _run(args: argparse.Namespace, argv: list[str]) -> ComparisonResults | RealAIGymResults:
+    t0 = time.perf_counter()
     specs = validate(args)
+    pcli.clear_status()
     pcli.one_torch_thread()  # two cores here: torch's threads fight the env's for them
+    print(f"pendubot compare: {len(specs)} policies loaded in {time.perf_counter() - t0:.0f} s "
+          f"({', '.join(specs)}); the {args.protocol} protocol"
+          f"{f' on {args.plant}' if args.protocol == 'project' else ''} runs now, the report goes to {args.out}",
+          file=sys.stderr, flush=True)
     if args.protocol == "realaigym-v2":
         return _run_realaigym(args, specs, argv)
     setup = ComparisonRun(
@@ -86,7 +100,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> ComparisonResults | RealAI
         pulse_runs=args.pulse_runs, seed=args.seed, duration=args.duration, loop_runs=args.loop_runs,
         serial=args.serial, progress=not args.no_progress,
         command=pcli.quoted(pcli.command_line("compare", argv)), c1_models=command_args.C1_MODELS)
-    data = run_comparison(setup, log=lambda line: print(line, flush=True))
+    data = run_comparison(setup, log=lambda line: print(line, file=sys.stderr, flush=True))  # progress: stderr
     path = write_report(data, args.out)
     print(f"wrote {path} ({data.timing.total_s:.1f} s)")
     return data

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 
 from pendubot_gym.benchmarks import paper
 from pendubot_gym.cli import common as cli
 from pendubot_gym.cli.args import reproduce_paper as command_args
+from pendubot_gym.cli.compile_notice import compile_notice
 from pendubot_gym.reporting.paper import make_figures
 
 __all__ = ["main", "run"]
@@ -19,7 +21,12 @@ __all__ = ["main", "run"]
 def run(args: argparse.Namespace, argv: list[str]) -> int:
     """The experiments of checked ``args`` (:func:`pendubot_gym.cli.args.reproduce_paper.parse`)."""
     t0 = time.perf_counter()
-    results, report = paper.reproduce(quick=args.quick, workers=args.workers)
+
+    def log(line: str) -> None:
+        print(f"reproduce-paper: {line}", file=sys.stderr, flush=True)
+
+    with compile_notice():
+        results, report = paper.reproduce(quick=args.quick, workers=args.workers, log=log)
     figures = make_figures(results, report, args.out)
     report["meta"]["figures"] = figures
     report["meta"]["wall_seconds"] = round(time.perf_counter() - t0, 1)

@@ -456,7 +456,8 @@ def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = Fals
     verdict beside the limit cycle's amplitude (half the peak-to-peak over the last ``hold`` s)."""
     plt = pyplot()
     n = len(traj)
-    fig, axes = plt.subplots(n, 2, figsize=(11, 1.9 * n + 0.9), squeeze=False, sharex=True, layout="constrained")
+    fig, axes = plt.subplots(n, 2, figsize=(11, (2.2 if mrad else 1.9) * n + 1.0), squeeze=False, sharex=True,
+                             layout="constrained")
     for row, (spec, tr) in enumerate(traj.items()):
         t = np.asarray(tr.t)
         x = np.asarray(tr.states)
@@ -466,7 +467,8 @@ def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = Fals
         if mrad:
             series = ((x[:, 0] - np.pi / 2, "qa − π/2"), (x[:, 1], "qu"))
             amp = 1e3 * limit_cycle_amplitude(t, x, hold)
-            verdict += f"; limit cycle ±{amp[0]:.3g} / ±{amp[1]:.3g} mrad in qa / qu over the last {hold:g} s"
+            # on its own line: the verdict beside the amplitude, whatever the length of the spec
+            verdict = f"\n{verdict}, limit cycle ±{amp[0]:.3g} / ±{amp[1]:.3g} mrad in qa / qu (last {hold:g} s)"
         else:
             series = ((x[:, 0], "qa (from the horizontal)"), (x[:, 1], "qu (relative)"))
         for k, (angle, name) in enumerate(series):
@@ -478,7 +480,8 @@ def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = Fals
             ax.set_ylim(-3.4, 3.4)
             ax.set_yticks([-np.pi, -np.pi / 2, 0, np.pi / 2, np.pi], ["−π", "−π/2", "0", "π/2", "π"])
             ax.set_ylabel("rad")
-        ax.set_title(f"{spec}: angles (seed {tr.seed}, {verdict})", fontsize=9)
+        ax.set_title(f"{spec}: angles (seed {tr.seed}){verdict}" if mrad
+                     else f"{spec}: angles (seed {tr.seed}, {verdict})", fontsize=9)
         ax.grid(alpha=0.3)
         ax = axes[row][1]
         ax.plot(t, u, color="C2", lw=0.8)
@@ -487,7 +490,7 @@ def trajectory_figure(traj: dict[str, Trajectory], title: str, mrad: bool = Fals
         ax.grid(alpha=0.3)
     axes[-1][0].set_xlabel("time (s)")
     axes[-1][1].set_xlabel("time (s)")
-    fig.legend(loc="outside upper center", ncol=2, fontsize=10, frameon=False)
+    fig.legend(loc="outside lower center", ncol=2, fontsize=10, frameon=False)
     fig.suptitle(title, fontsize=11)
     return fig
 

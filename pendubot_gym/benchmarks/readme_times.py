@@ -107,11 +107,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pendubot_gym.benchmarks.readme_times", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--only", nargs="+", metavar="NAME", choices=[c.name for c in COMMANDS], default=None,
-                        help="run only these commands (default: all of them)")
+                        help="run only these commands, in this order (default: all of them)")
     parser.add_argument("--timeout", type=float, default=3600.0, help="seconds per command (default: 3600)")
     parser.add_argument("--list", action="store_true", help="print the commands and exit (default: run them)")
     args = parser.parse_args(argv)
-    chosen = [c for c in COMMANDS if args.only is None or c.name in args.only]
+    by_name = {c.name: c for c in COMMANDS}
+    chosen = list(COMMANDS) if args.only is None else [by_name[name] for name in args.only]  # in the order given
     if args.list:
         for c in chosen:
             print(f"{c.name:20s} pendubot {' '.join(c.words) if c.words[0] != '-c' else '(python block)'}")

@@ -15,7 +15,7 @@ PROJECT = "pendubot-gym"
 HEADER = """\
 # Pins what CI and the README's commands install: every package of pendubot-gym's dependency tree
 # (its requirements and all its extras', transitively) at the version installed when this was made.
-# torch 2.13.0 is the CPU wheel on this machine's disk; any other torch request may pull a multi-GB
+# torch is pinned to 2.13.0, a CPU build; any other torch request may pull a multi-GB
 # CUDA build. Regenerate (in a venv with the project and every extra installed):
 #   python .ci/lock.py > constraints.txt
 """

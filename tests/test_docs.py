@@ -1,7 +1,8 @@
 """The docs as a newcomer meets them: a short README with a table of contents, every relative link
 and anchor of README.md, agents/README.md and docs/*.md resolving, every file under docs/ reachable
 from the README, no pointer from code or docs to a docs/ file that does not exist, and no issue
-numbers in code or docs."""
+numbers in code or docs, and no wording of the project's development where a user reads (the
+pages, constraints.txt, every command's --help)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from pendubot_gym.cli import main as cli_main
+from pendubot_gym.cli.main import COMMANDS
 from pendubot_gym.envs.settings import ARGUMENTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -216,3 +219,35 @@ def test_the_env_reference_lists_every_argument():
     documented = {name for row in re.findall(r"^\| ((?:`\w+`(?:, )?)+) \|", table, re.MULTILINE)
                   for name in re.findall(r"`(\w+)`", row)}
     assert documented == {*ARGUMENTS, "render_mode", "max_episode_steps"}
+
+
+#: Wording of the project's development, not of its use: a user reads none of it.
+DEVELOPMENT_WORDING = re.compile(
+    r"\bissues?\s?#?\d+|\(issue\b|\bthe issue'?s?\b|\bthe brief'?s?\b|\bthe seed's\b|\bthe seed paper\b|"
+    r"\bdone[- ]when\b|this machine'?s\b|\bthe review\b|\bitem \d+ of\b|\bthe coordinator\b|\bround two\b",
+    re.IGNORECASE)
+#: Every ``pendubot`` command line with its own --help (a subcommand's subcommands included).
+HELP_COMMANDS = [(name,) for name in COMMANDS] + [
+    ("sweep", "run"), ("sweep", "status"), ("sweep", "report"), ("realaigym", "score"), ("realaigym", "benchmark"),
+    ("benchmark", "env"), ("benchmark", "startup")]
+
+
+def test_no_development_wording_where_a_user_reads():
+    found = []
+    for path in [*PAGES, ROOT / "constraints.txt"]:
+        for i, line in enumerate(path.read_text().splitlines(), 1):
+            if DEVELOPMENT_WORDING.search(line):
+                found.append(f"{path.relative_to(ROOT)}:{i}: {line.strip()[:100]}")
+    assert not found, found
+    assert DEVELOPMENT_WORDING.search("the paper (issue 12)") and DEVELOPMENT_WORDING.search("the seed's code")
+    assert not DEVELOPMENT_WORDING.search("every run has its own seed; the seeds differ")
+
+
+@pytest.mark.parametrize("words", HELP_COMMANDS, ids=[" ".join(w) for w in HELP_COMMANDS])
+def test_no_development_wording_in_the_help(words, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli_main.run_command(words[0], [*words[1:], "--help"], prog=f"pendubot {words[0]}",
+                             invocation=("pendubot", words[0]))
+    text = capsys.readouterr().out
+    assert exit_.value.code == 0 and "usage:" in text
+    assert not DEVELOPMENT_WORDING.search(text), DEVELOPMENT_WORDING.search(text)[0]

@@ -89,3 +89,67 @@ def test_the_readmes_first_command_installs_what_the_report_needs():
     extras = set(re.search(r'"\.\[([^\]]*)\]"', first)[1].split(","))
     needed = {cli.EXTRAS[module] for module in ("stable_baselines3", "torch", "matplotlib")}
     assert needed == {"rl", "render"} and needed <= extras, needed - extras
+
+
+#: The command lines of the docs' bash blocks that run on the repository's own data, each with the
+#: exit code a fresh checkout gets (a sweep report of a study not run yet is refused: nothing to
+#: report, and no shipped report is touched).
+RUNNABLE = {
+    "python scripts/realaigym.py score tests/data/realaigym/": 0,
+    "python scripts/sweep.py status configs/sweep/ppo_swingup.yml": 0,
+    "python scripts/sweep.py report configs/sweep/ppo_swingup.yml --report-out results/": 2,
+    "pendubot identify tests/data/dfki_c1_excerpt/": 0,
+}
+
+
+def bash_commands() -> list[tuple[str, int, str]]:
+    """``(page, line, command)`` of every command of a ```bash block of the README and docs/, a
+    backslash-continued command joined and its trailing comment dropped."""
+    out = []
+    for path in READMES:
+        for start, code in fenced_blocks(path, "bash"):
+            joined, first = "", None
+            for k, line in enumerate(code.splitlines()):
+                first = start + k if first is None else first
+                joined += re.sub(r"\s+#.*$", "", line).rstrip()
+                if joined.endswith("\\"):
+                    joined = joined[:-1].rstrip() + " "
+                    continue
+                if joined.strip():
+                    out.append((path.relative_to(ROOT).as_posix(), first, " ".join(joined.split())))
+                joined, first = "", None
+    return out
+
+
+RUNNABLE_LINES = [(page, line, cmd) for page, line, cmd in bash_commands()
+                  if any(cmd.startswith(prefix) for prefix in RUNNABLE)]
+
+
+def test_the_docs_blocks_on_the_repositorys_data_are_there():
+    for prefix in RUNNABLE:
+        assert any(cmd.startswith(prefix) for _, _, cmd in RUNNABLE_LINES), prefix
+    # no block reads files beside the checkout, which a clone does not have
+    assert not [c for _, _, c in bash_commands() if "../" in c]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("page, line, cmd", RUNNABLE_LINES, ids=[f"{p}:{n}" for p, n, _ in RUNNABLE_LINES])
+def test_a_docs_block_runs_as_pasted_on_the_repositorys_data(tmp_path, page, line, cmd):
+    """Run from a folder holding the checkout's scripts, configs and test data (as a clone does),
+    so that what the command writes lands in that folder's results/, never in the repository."""
+    for name in ("scripts", "configs", "tests", "models"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    shipped = {p: p.read_bytes() for p in (ROOT / "reports").rglob("*") if p.is_file()}
+    env = dict(os.environ, SDL_VIDEODRIVER="dummy", MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep))
+    words = cmd.split()
+    words = ([sys.executable, *words[1:]] if words[0] == "python" else [sys.executable, "-m", "pendubot_gym", *words[1:]])
+    expanded = subprocess.run(["bash", "-c", 'printf "%s\\n" ' + " ".join(words[1:])], cwd=tmp_path,
+                              capture_output=True, text=True, check=True).stdout.splitlines()  # the shell's glob
+    result = subprocess.run([words[0], *expanded], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+    expected = next(code for prefix, code in RUNNABLE.items() if cmd.startswith(prefix))
+    assert result.returncode == expected, f"{page}:{line}: {cmd}\n{result.stderr[-2000:]}"
+    if expected == 2:
+        assert result.stderr.count("\n") == 1 and "nothing to report" in result.stderr
+    assert not (tmp_path / "runs").exists(), "a read-only command created a study"
+    assert {p: p.read_bytes() for p in (ROOT / "reports").rglob("*") if p.is_file()} == shipped

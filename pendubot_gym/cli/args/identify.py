@@ -1,7 +1,7 @@
 """Identify a pendubot from recordings of a real rig: a model file gym.make loads, and a report.
 
-    pendubot identify ../shared/data/dfki_c1_sysid/*.csv --splits \\
-        --compare dfki_c1_model_1.0 --out results/sysid
+    pendubot identify tests/data/dfki_c1_excerpt/*.csv --compare dfki_c1_model_1.0 \\
+        --out results/sysid_excerpt        # the excerpt a checkout ships (docs/identification.md)
     pendubot identify --benchmark
 
 Fits (pendubot_gym.sysid.identify) on the recordings given (minus --test ones) with the

@@ -143,7 +143,7 @@ def test_a_docs_block_runs_as_pasted_on_the_repositorys_data(tmp_path, page, lin
     env = dict(os.environ, SDL_VIDEODRIVER="dummy", MPLBACKEND="Agg",
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep))
     words = cmd.split()
-    words = ([sys.executable, *words[1:]] if words[0] == "python" else [sys.executable, "-m", "pendubot_gym", *words[1:]])
+    words = [sys.executable, *words[1:]] if words[0] == "python" else [sys.executable, "-m", "pendubot_gym", *words[1:]]
     expanded = subprocess.run(["bash", "-c", 'printf "%s\\n" ' + " ".join(words[1:])], cwd=tmp_path,
                               capture_output=True, text=True, check=True).stdout.splitlines()  # the shell's glob
     result = subprocess.run([words[0], *expanded], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)

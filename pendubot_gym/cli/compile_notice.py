@@ -18,6 +18,8 @@ from typing import IO
 
 from numba.core import event
 
+from pendubot_gym.cli.common import clear_status
+
 __all__ = ["MESSAGE", "compile_notice"]
 
 #: What the notice says (then the seconds elapsed).
@@ -73,6 +75,7 @@ def compile_notice(stream: IO[str] | None = None, after: float = 0.5, every: flo
                 continue
             if not state["shown"]:
                 state["shown"], state["last"], state["began"] = True, running, time.perf_counter() - running
+                clear_status()  # a command's transient status line gives way
                 out.write(f"{MESSAGE}: {running:.0f} s" if tty else f"{MESSAGE} ...\n")
                 out.flush()
             elif running - state["last"] >= (every if tty else 10.0):

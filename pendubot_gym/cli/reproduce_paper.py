@@ -23,6 +23,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
     t0 = time.perf_counter()
 
     def log(line: str) -> None:
+        cli.clear_status()
         print(f"reproduce-paper: {line}", file=sys.stderr, flush=True)
 
     with compile_notice():

@@ -166,4 +166,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
         args.duration = args.duration or 5.0
         args.loop_runs = min(args.loop_runs, 7)
     check(args)
+    pcli.status("pendubot compare: loading the protocol and the policies")  # the seconds before the work's first line
     return args

@@ -35,4 +35,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
     args = build_parser().parse_args(argv)
     cli.available("matplotlib", "for the figures")
     cli.output_dir(args.out)
+    cli.status("pendubot reproduce-paper: loading the experiments")  # the seconds before the work's first line
     return args

@@ -127,8 +127,8 @@ def _located(spec: str, plant: str) -> PolicySpec:
         valid = [s for s in default_policies(plant) if "hybrid:" not in s]
         kinds = "hybrid:<model folder>" + (", extended-hybrid:<model folder>" if plant == "dfki_c1" else "")
         raise pcli.UsageError(
-            f"unknown policy {spec!r} (no such folder): on --plant {plant} use {', '.join(valid)}, another model folder or "
-            f"{kinds} (more folders: --models DIR or ${ENV_VAR})") from exc
+            f"unknown policy {spec!r} (no such folder): on --plant {plant} use {', '.join(valid)}, another model "
+            f"folder or {kinds} (more folders: --models DIR or ${ENV_VAR})") from exc
 
 
 def check(args: argparse.Namespace) -> None:

@@ -362,6 +362,12 @@ def reproduce(quick: bool = False, workers: int = 1, log: Callable[[str], None] 
     if log is not None:
         log(f"{len(tasks)} experiments ({total_cost / 1e6:.1f}M control steps in all) over {workers} "
             f"process{'es' if workers > 1 else ''}, the largest first")
+    if workers > 1:
+        # the worker processes would each compile the simulator unseen (and at once): compile it
+        # here first, where the command can say so, with a few steps of the smallest task; numba's
+        # cache then serves the workers
+        smallest = min(tasks, key=_cost)
+        run_task({**smallest, "seeds": list(smallest["seeds"])[:1], "seconds": 0.05, "record": False})
     outputs, done_cost = [], 0.0
     with ProcessPoolExecutor(max_workers=workers) if workers > 1 else nullcontext() as pool:
         results_iter = pool.map(run_task, tasks) if pool is not None else map(run_task, tasks)

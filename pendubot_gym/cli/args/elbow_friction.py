@@ -1,6 +1,6 @@
 """Friction on the passive joint: the paper's controller and the extended reference.
 
-    pendubot elbow-friction --out results/elbow          # full run: 81 s (first run, 2 busy cores)
+    pendubot elbow-friction --out results/elbow          # full run: 46 s (first run, 2 cores)
     pendubot elbow-friction --out /tmp/elbow --quick     # smoke test
 
 Runs, on RealAIGym's pendubot C.1 (dfki_c1, 6 N m, 2 ms): the C.1 friction scenario (DFKI's

@@ -1,6 +1,6 @@
 """Reproduce the paper's section V on our env: five figures and results.json.
 
-  pendubot reproduce-paper --out results/paper          # full run: 3.2 min (first run, 2 busy cores)
+  pendubot reproduce-paper --out results/paper          # full run: 114 s (first run, 2 cores)
   pendubot reproduce-paper --out /tmp/paper --quick     # smoke test, a few episodes
 
 Claims (figures 1-4), the headline success rate of the reference policy on

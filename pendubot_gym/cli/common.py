@@ -33,6 +33,7 @@ import importlib
 import importlib.util
 import math
 import os
+import re
 import shlex
 import sys
 import tempfile
@@ -250,15 +251,23 @@ def probe_output_dir(path: str | Path, flag: str = "--out") -> None:
         folder.rmdir()
 
 
-def output_file(path: str | Path, flag: str) -> Path:
-    """``path`` as a file that can be written (its folder is created), else :class:`UsageError`."""
+def output_file(path: str | Path, flag: str, suffixes: Sequence[str] = ()) -> Path:
+    """``path`` as a file that can be written (its folder is created), else :class:`UsageError`;
+    with ``suffixes`` (e.g. ``(".png", ".pdf")``) its extension must be one of them, checked first
+    so that a picture's wrong format stops the command before the work, not after it."""
     path = Path(path)
     if path.is_dir():
         raise UsageError(f"{flag} {path} is a folder, not a file")
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise UsageError(f"{flag} {path}: the extension must be one of {', '.join(suffixes)}"
+                         f" (got {path.suffix or 'none'})")
     output_dir(path.parent if str(path.parent) else ".", flag=f"{flag}'s folder")
     if path.exists() and not os.access(path, os.W_OK):
         raise UsageError(f"{flag} {path} cannot be written: permission denied")
     return path
+
+
+_GYM_SUFFIX = re.compile(r" was raised from the environment creator for .*$")
 
 
 def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str = "--env-kwargs") -> None:
@@ -276,7 +285,10 @@ def check_env(env_id: str, env_kwargs: dict[str, Any] | None = None, flag: str =
         finally:
             env.close()
     except (ValueError, TypeError) as exc:
-        raise UsageError(f"{flag}: {one_line(exc)}") from exc
+        # gym.make re-raises a creator's TypeError with the id and every kwarg appended: the
+        # env's own message already names the bad argument
+        message = _GYM_SUFFIX.sub("", one_line(exc))
+        raise UsageError(f"{flag}: {message}") from exc
 
 
 @contextmanager
@@ -375,6 +387,27 @@ def debug_requested(argv: list[str]) -> bool:
     return "--debug" in argv or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
+_STATUS = {"shown": False}
+
+
+def status(text: str) -> None:
+    """A transient status line on stderr while a command checks its input (loading the policies):
+    on a terminal one line rewritten in place and erased before an error line (so that a mistake
+    still reads as one line), elsewhere nothing."""
+    if sys.stderr.isatty():
+        sys.stderr.write(f"\r\033[K{text}")
+        sys.stderr.flush()
+        _STATUS["shown"] = True
+
+
+def clear_status() -> None:
+    """Erase the line :func:`status` left, if any."""
+    if _STATUS["shown"]:
+        sys.stderr.write("\r\033[K")
+        sys.stderr.flush()
+        _STATUS["shown"] = False
+
+
 def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: str | None = None,
         invocation: Sequence[str] | None = None) -> int:
     """``main(argv)`` as a command: 0 when it returns (or the exit status it returns as an
@@ -388,6 +421,7 @@ def run(main: Callable[[list[str]], Any], argv: list[str] | None = None, prog: s
     try:
         result = main(argv)
     except UsageError as exc:
+        clear_status()
         if debug_requested(argv):
             raise
         print(f"{prog}: error: {one_line(exc)}", file=sys.stderr)

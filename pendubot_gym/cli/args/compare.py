@@ -9,7 +9,7 @@ import argparse
 
 from pendubot_gym.cli import common as pcli
 from pendubot_gym.policies.grammar import PolicySpec, parse_spec
-from pendubot_gym.policies.search import ENV_VAR, candidates, locate, model_folders
+from pendubot_gym.policies.search import ENV_VAR, locate, model_folders
 
 __all__ = ["C1_MODELS", "DESCRIPTION", "HYBRID_LEARNER", "PLANT_NAMES", "PROTOCOLS", "REFERENCE_SPECS",
            "build_parser", "check", "default_policies", "parse"]
@@ -88,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "and hybrid:models/ppo_PendubotSwingUp-v0; the learners on eom2015 only; realaigym-v2: "
                         "reference, models/realaigym_trajopt_tvlqr and models/realaigym_residual_ppo)")
     pcli.add_episodes(p, help="episodes of the nominal and of the randomised-friction swing-up")
-    p.add_argument("--levels", type=pcli.int_at_least(2), default=21, help="levels per robustness sweep")
+    p.add_argument("--levels", type=pcli.int_at_least(2), default=21,
+                   help="levels per robustness sweep (the friction category's elbow sweeps have a fixed 11)")
     p.add_argument("--repeats", type=pcli.positive_int, default=10, help="runs per noise level")
     p.add_argument("--pulse-runs", type=pcli.positive_int, default=50, help="runs with random torque pulses")
     pcli.add_seed(p, help="seed of the first run of each category")
@@ -122,14 +123,12 @@ def _located(spec: str, plant: str) -> PolicySpec:
     try:
         return locate(parsed)
     except FileNotFoundError as exc:
-        found = sorted({s for pl in PLANT_NAMES for s in default_policies(pl)
-                        if s not in REFERENCE_SPECS and s != "reference:extended"})
-        looked = ", ".join(str(p) for p in candidates(parsed.folder))
+        # the hybrids of the models found are left to the forms: the line stays short
+        valid = [s for s in default_policies(plant) if "hybrid:" not in s]
+        kinds = "hybrid:<model folder>" + (", extended-hybrid:<model folder>" if plant == "dfki_c1" else "")
         raise pcli.UsageError(
-            f"unknown policy {spec!r}: valid are {', '.join(REFERENCE_SPECS)}, reference:extended, a model "
-            f"folder, hybrid:<model folder> or extended-hybrid:<model folder>; models found: "
-            f"{', '.join(found) or 'none'}; looked for {parsed.folder!r} in {looked} (add a directory to "
-            f"{ENV_VAR} or pass --models DIR)") from exc
+            f"unknown policy {spec!r} (no such folder): on --plant {plant} use {', '.join(valid)}, another model "
+            f"folder or {kinds} (more folders: --models DIR or ${ENV_VAR})") from exc
 
 
 def check(args: argparse.Namespace) -> None:
@@ -167,4 +166,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
         args.duration = args.duration or 5.0
         args.loop_runs = min(args.loop_runs, 7)
     check(args)
+    pcli.status("pendubot compare: loading the protocol and the policies")  # the seconds before the work's first line
     return args

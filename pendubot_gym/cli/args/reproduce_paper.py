@@ -1,6 +1,6 @@
 """Reproduce the paper's section V on our env: five figures and results.json.
 
-  pendubot reproduce-paper --out results/paper          # full run, a few minutes on 2 cores
+  pendubot reproduce-paper --out results/paper          # full run: 114 s (first run, 2 cores)
   pendubot reproduce-paper --out /tmp/paper --quick     # smoke test, a few episodes
 
 Claims (figures 1-4), the headline success rate of the reference policy on
@@ -35,4 +35,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
     args = build_parser().parse_args(argv)
     cli.available("matplotlib", "for the figures")
     cli.output_dir(args.out)
+    cli.status("pendubot reproduce-paper: loading the experiments")  # the seconds before the work's first line
     return args

@@ -82,9 +82,11 @@ def test_report_draws_the_friction_category_per_sub_parameter_and_the_elbow_figu
     assert len(titles) == 4 and any("elbow Coulomb" in t and "5 runs" in t for t in titles)
     assert any("shoulder (all)" in t and "1 run per" in t for t in titles)
     fig2, caption2 = report.elbow_coulomb_figure(data)
-    lines = fig2.axes[0].get_lines()
-    assert [ln.get_label() for ln in lines] == ["reference", "reference:extended"]
-    assert np.allclose(lines[0].get_xdata(), np.linspace(0, 0.3, 4))
+    ax = fig2.axes[0]
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["reference", "reference:extended"]  # a row each
+    xs = np.concatenate([ln.get_xdata() for ln in ax.get_lines()])
+    assert len(xs) == 2 * 4 * 5  # a mark per run: 2 policies, 4 levels of 5 runs
+    assert np.allclose(np.unique(xs), np.linspace(0, 0.3, 4))  # at the levels' values, never offset in x
     assert "0-0.3 N m" in caption2
     assert report.elbow_coulomb_figure(results({}, plant="x")) is None
     row = report.summary_rows(results({"p": policy({"nominal": category(2, 2), "hardware_friction": category(1, 2)},

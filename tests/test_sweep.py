@@ -23,7 +23,7 @@ from pendubot_gym.reporting import stats
 from pendubot_gym.reporting.sweep import write_report
 from pendubot_gym.training.sweep import evaluation
 from pendubot_gym.training.sweep import worker as wk
-from pendubot_gym.training.sweep.evalset import LADDER, MAX_RUNS, EvalSet
+from pendubot_gym.training.sweep.evalset import LADDER, MAX_RUNS, EvalSet, check_plant
 from pendubot_gym.training.sweep.grid import Cell, grid_from_mapping, load_grid
 from pendubot_gym.training.sweep.storage import make_storage, supports_heartbeat
 
@@ -90,15 +90,32 @@ def test_a_bad_grid_field_is_named(changes, match):
 
 def test_the_evaluation_set_is_checked_against_the_plant_and_its_bounds_are_what_they_say():
     """An unknown plant and a ladder level whose friction needs too many RK4 substeps are refused
-    by evaluation.check (before any training); MAX_RUNS runs and a stiff level still inside the
+    by check_plant (when the grid is read, before any training); MAX_RUNS runs and a stiff level still inside the
     substep limit are accepted."""
     with pytest.raises(ValueError, match="evaluation.plant: unknown plant 'nope'"):
-        evaluation.check(EvalSet(plant="nope"))
+        check_plant(EvalSet(plant="nope"))
     with pytest.raises(ValueError, match=r"evaluation.friction_levels: level 1e\+09: the plant eom2015 refuses its "
                                          r"friction: .*too many RK4 substeps"):
-        evaluation.check(EvalSet(friction_levels=(1.0, 1e9)))
+        check_plant(EvalSet(friction_levels=(1.0, 1e9)))
     assert EvalSet.from_mapping({"episodes": MAX_RUNS - 120}).n_runs == MAX_RUNS
-    evaluation.check(EvalSet(friction_levels=(100.0,)))
+    check_plant(EvalSet(friction_levels=(100.0,)))
+
+
+def test_a_ladder_level_the_plant_refuses_is_answered_by_the_arguments_module(tmp_path):
+    """The plant check runs while the arguments are parsed, before the work module loads SB3 and
+    torch: the mistake is answered as fast as a bad --env-kwargs."""
+    grid = write(tmp_path, tiny(evaluation={"friction_levels": [1.0, 1e9]}))
+    code = ("import sys, json\n"
+            "from pendubot_gym.cli.args import sweep\n"
+            "from pendubot_gym.cli.common import UsageError\n"
+            f"try:\n    sweep.parse(['run', {str(grid)!r}, '--out', {str(tmp_path / 'out')!r}])\n"
+            "except UsageError as exc:\n"
+            "    print(json.dumps([str(exc), sorted(m.split('.')[0] for m in sys.modules)]))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    message, modules = json.loads(out.stdout)
+    assert "friction_levels: level 1e+09" in message and "too many RK4 substeps" in message
+    assert not {"stable_baselines3", "torch", "optuna"} & set(modules)
+    assert not (tmp_path / "out").exists()
 
 
 def test_the_evaluation_set_is_the_protocols_categories_with_a_friction_ladder():

@@ -74,8 +74,9 @@ import numpy as np
 
 from agents.policy import Policy
 from pendubot_gym.benchmarks.comparison_results import CategoryDescription, CategorySummary, LevelSummary, PolicySummary
+from pendubot_gym.benchmarks.plants import ELBOW_LEVELS, ELBOW_SWEEPS, PLANT_ENVS, friction_option
 from pendubot_gym.dynamics import kernel
-from pendubot_gym.dynamics.friction import PAPER_LIKE, atan_law_coefficients
+from pendubot_gym.dynamics.friction import atan_law_coefficients
 from pendubot_gym.dynamics.kernel import NP
 from pendubot_gym.dynamics.params import resolve_params
 from pendubot_gym.envs.env import observe_batch
@@ -186,28 +187,17 @@ class Plant:
 
 
 PLANTS: dict[str, Plant] = {
-    # Our paper's rig at the env defaults (10 ms control, 1 ms RK4). Success box: the paper's
-    # switching region in the angles (0.35, 0.4 rad) with RealAIGym's speed bounds (1 rad/s), held
-    # for the last 2 s. The switching region's own 0.3 rad/s would score the velocity jitter of a
-    # balanced arm under torque or sensor noise as a failure (0.055 N m of torque noise: angles
-    # within 2 mrad of upright, speeds to 0.2-0.5 rad/s).
+    # Success box of eom2015: the paper's switching region in the angles (0.35, 0.4 rad) with
+    # RealAIGym's speed bounds (1 rad/s), held for the last 2 s. The switching region's own 0.3 rad/s
+    # would score the velocity jitter of a balanced arm under torque or sensor noise as a failure
+    # (0.055 N m of torque noise: angles within 2 mrad of upright, speeds to 0.2-0.5 rad/s).
     # Delays: every policy here fails one control period (10 ms) of delay and passes up to 4-7 ms,
     # so the sweep stops at two periods (RealAIGym's 0-40 ms would be all failures past 8 ms).
-    "eom2015": Plant("eom2015", "pendubot_gym/PendubotSwingUp-v0", {"upright_region": (0.35, 0.4, 1.0, 1.0)},
-                     10.0, 2.0, delay_max=0.02),
-    # RealAIGym's pendubot C.1 model 1.0: 6 N m, 2 ms, one RK4 step per control step, 10 s, their
-    # success box on the final state, friction off (as on their leaderboards), start at rest.
-    "dfki_c1": Plant(
-        "dfki_c1",
-        "pendubot_gym/PendubotSwingUp-v0",
-        {"params": "dfki_c1", "torque_limit": 6.0, "control_dt": 0.002, "sim_dt": 0.002,
-         "upright_region": (0.35, 0.35, 1.0, 1.0), "friction": "none", "init_noise": 0.0},
-        10.0,
-        0.0,
-        # eom2015's gains break the KD / KE > 2 th1 (th4 + th5) = 0.436 bound here: the reference
-        # uses the design tuned for this plant (swing-up gains, hold prediction, supervisor).
-        {"design": "dfki_c1"},
-    ),
+    "eom2015": Plant("eom2015", *PLANT_ENVS["eom2015"], 10.0, 2.0, delay_max=0.02),
+    # RealAIGym's C.1: 10 s, their success box on the final state. eom2015's gains break the
+    # KD / KE > 2 th1 (th4 + th5) = 0.436 bound here: the reference uses the design tuned for this
+    # plant (swing-up gains, hold prediction, supervisor).
+    "dfki_c1": Plant("dfki_c1", *PLANT_ENVS["dfki_c1"], 10.0, 0.0, {"design": "dfki_c1"}),
 }
 
 
@@ -263,26 +253,6 @@ C1_FRICTION: dict[str, tuple[float, ...]] = {
     joint: tuple(float(v) for v in atan_law_coefficients(1e-3, cf))
     for joint, cf in (("actuated", 0.16), ("unactuated", 0.12))
 }
-#: The elbow sweeps of the ``friction`` category: sub-parameter, top of the range, what it sets.
-ELBOW_SWEEPS = (("elbow Coulomb g4 (N m)", 0.3, 3), ("elbow viscous g6 (N m s/rad)", 0.01, 5))
-ELBOW_LEVELS = 11
-
-
-def _friction_option(name: str, s: float) -> dict[str, Any]:
-    base = np.array(PAPER_LIKE)
-    for sub, _, index in ELBOW_SWEEPS:
-        if name == sub:  # added on the elbow, the shoulder keeps the plant's friction
-            g = np.zeros(6)
-            g[index] = s
-            if index == 3:
-                g[4] = 200 / math.pi  # DFKI's sharpness (C1_FRICTION)
-            return {"unactuated": tuple(float(v) for v in g)}
-    g = base.copy()
-    idx = {"shoulder (all)": [0, 3, 5], "Stribeck g1": [0], "Coulomb g4": [3], "viscous g6": [5]}[name]
-    g[idx] *= s
-    return {"actuated": tuple(g), "unactuated": None}
-
-
 #: RealAIGym's largest pulse (N m, on either joint of their pendubot C.1) and the arm it is meant for
 REALAIGYM_PULSE_MAX = 5.0
 REALAIGYM_ARM = "dfki_c1"
@@ -430,7 +400,7 @@ def build_categories(plant: Plant, episodes: int = 100, levels: int = 21, repeat
                          description=pulse_words, realaigym=differs, random_levels=True))
     runs = []
     for name, top in (("shoulder (all)", 2.0), ("Stribeck g1", 2.0), ("Coulomb g4", 2.0), ("viscous g6", 2.0)):
-        runs += [Run(float(s), base(8) + j, name, {"friction": _friction_option(name, float(s))})
+        runs += [Run(float(s), base(8) + j, name, {"friction": friction_option(name, float(s))})
                  for j, s in enumerate(np.linspace(0.0, top, levels))]
     # The elbow: Coulomb 0-0.3 N m and viscous 0-0.01 N m s/rad on top of the plant's
     # shoulder friction, `repeats` runs per level; on a plant that starts exactly at rest the runs
@@ -438,7 +408,7 @@ def build_categories(plant: Plant, episodes: int = 100, levels: int = 21, repeat
     noisy = {} if np.any(plant.env_kwargs.get("init_noise", 0.05)) else {"init_noise": 0.05}
     for k, (name, top, _) in enumerate(ELBOW_SWEEPS):
         runs += [Run(float(s), base(8) + 1000 * (k + 1) + r * ELBOW_LEVELS + j, name,
-                     {"friction": _friction_option(name, float(s))}, env_kwargs=dict(noisy))
+                     {"friction": friction_option(name, float(s))}, env_kwargs=dict(noisy))
                  for j, s in enumerate(np.linspace(0.0, top, ELBOW_LEVELS)) for r in range(repeats)]
     cats.append(Category("friction", "scale of the paper-like friction law", runs,
                          description="the paper-like friction law on the shoulder scaled 0-2 (all terms, or only "

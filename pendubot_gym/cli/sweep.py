@@ -18,7 +18,6 @@ from pendubot_gym.cli import train as train_cli
 from pendubot_gym.cli.args import sweep as command_args
 from pendubot_gym.reporting.sweep import sweep_table, write_report
 from pendubot_gym.training import zoo
-from pendubot_gym.training.sweep import evaluation
 from pendubot_gym.training.sweep import worker as wk
 from pendubot_gym.training.sweep.grid import Cell, Grid
 from pendubot_gym.training.sweep.storage import describe_url, make_storage, storage_exists, supports_heartbeat
@@ -74,13 +73,11 @@ def check_grid(grid: Grid) -> None:
 
 def _setup(args: argparse.Namespace, heartbeat: int = 30, grace: int = 120, max_retry: int | None = 3,
            check: bool = False, create: bool = True):
-    """The grid (read by the arguments module, its evaluation set checked against the plant's env,
-    and by :func:`check_grid` with ``check``), the artefact folder, the storage URL and the storage,
+    """The grid (read by the arguments module, its evaluation set checked against the plant's env
+    there too, and by :func:`check_grid` with ``check``), the artefact folder, the storage URL and the storage,
     in that order: a bad grid is refused before the database is touched. Without ``create`` (the
     read-only commands) nothing is created: the storage is None when it is not there yet."""
     grid = args.loaded_grid
-    with cli.user_errors(ValueError):
-        evaluation.check(grid.evaluation, f"grid {args.grid}: evaluation")
     if check:
         check_grid(grid)
     out = Path(args.out or f"runs/sweeps/{grid.study}")

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 
 from pendubot_gym.cli import common as cli
+from pendubot_gym.training.sweep.evalset import check_plant
 from pendubot_gym.training.sweep.grid import load_grid
 from pendubot_gym.training.sweep.storage import refuse_memory_sqlite
 
@@ -70,7 +71,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
     """The arguments, checked before the storage is opened: ``--grace`` against ``--heartbeat``,
     ``--storage`` not an in-memory SQLite database, optuna and SQLAlchemy installed (run: SB3 and
     torch too; report: matplotlib, ``--report-out`` writable); then the grid file is read and its
-    fields checked (``args.loaded_grid``), before the work module and its heavy layers load."""
+    fields checked (``args.loaded_grid``), its evaluation set against the plant's env
+    (:func:`pendubot_gym.training.sweep.evalset.check_plant`), before the work module and its heavy
+    layers load."""
     args = build_parser().parse_args(argv)
     if args.command == "run" and args.grace <= args.heartbeat:
         raise cli.UsageError(f"--grace {args.grace} must exceed --heartbeat {args.heartbeat}")
@@ -87,4 +90,5 @@ def parse(argv: list[str]) -> argparse.Namespace:
         cli.probe_output_dir(args.report_out, "--report-out")
     with cli.user_errors(ValueError):
         args.loaded_grid = load_grid(args.grid)
+        check_plant(args.loaded_grid.evaluation, f"grid {args.grid}: evaluation")
     return args

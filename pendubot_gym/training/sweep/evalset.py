@@ -1,8 +1,8 @@
 """A sweep's fixed evaluation set as the grid file gives it: its fields, checked when the file is
-read (types, ranges, at most :data:`MAX_RUNS` runs in all), with nothing heavier than the standard
-library imported, so that ``pendubot sweep`` refuses a bad grid before it loads its work. What the
-set runs, and the checks that need the plant's env (its name, every ladder level's friction), are
-in :mod:`pendubot_gym.training.sweep.evaluation`.
+read (types, ranges, at most :data:`MAX_RUNS` runs in all), and against the plant's env (its name,
+every ladder level's friction: :func:`check_plant`), with nothing heavier than gymnasium and the
+plants' table imported, so that ``pendubot sweep`` refuses a bad grid before it loads its work
+(SB3, torch). What the set runs is in :mod:`pendubot_gym.training.sweep.evaluation`.
 """
 
 from __future__ import annotations
@@ -11,10 +11,16 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["EvalSet", "LADDER", "MAX_RUNS", "FIELDS", "STEP_BYTES"]
+import gymnasium as gym
+
+from pendubot_gym.benchmarks.plants import PLANT_ENVS, friction_option
+
+__all__ = ["EvalSet", "LADDER", "LADDER_RUN", "MAX_RUNS", "FIELDS", "STEP_BYTES", "check_plant"]
 
 #: name of the friction ladder category
 LADDER = "shoulder_friction"
+#: the protocol's friction run the ladder's levels scale (the paper-like law's amplitudes on the shoulder)
+LADDER_RUN = "shoulder (all)"
 #: the fields of ``evaluation:`` in a grid file
 FIELDS = ("plant", "seed", "episodes", "randomized_episodes", "friction_levels", "runs_per_level")
 #: Most runs an evaluation set may hold: one cell's evaluation steps them all in one batch, which
@@ -39,8 +45,7 @@ class EvalSet:
     @classmethod
     def from_mapping(cls, data: Any, source: str = "evaluation") -> EvalSet:
         """The set of a grid's ``evaluation:`` mapping; ``ValueError`` naming the field (the plant's
-        name and the ladder's friction are checked by
-        :func:`pendubot_gym.training.sweep.evaluation.check`)."""
+        name and the ladder's friction are checked by :func:`check_plant`)."""
         if not isinstance(data, dict):
             raise ValueError(f"{source}: must be a mapping of {', '.join(FIELDS)}")
         unknown = sorted(map(str, set(data) - set(FIELDS)))
@@ -72,7 +77,31 @@ class EvalSet:
                 f"{out.n_runs * 1000 * STEP_BYTES / 2**30:.3g} GiB for episodes of 1000 steps)")
         return out
 
+    def ladder_seed(self, level_index: int, run: int) -> int:
+        """Seed of the ladder's run ``run`` of level ``level_index``: ``seed + 200000 + ...``, away from
+        every protocol category's seeds."""
+        return self.seed + 200_000 + level_index * self.runs_per_level + run
+
     @property
     def n_runs(self) -> int:
         """Runs of one cell's evaluation: ``episodes + randomized_episodes + levels x runs_per_level``."""
         return self.episodes + self.randomized_episodes + len(self.friction_levels) * self.runs_per_level
+
+
+def check_plant(evalset: EvalSet, source: str = "evaluation") -> None:
+    """``ValueError`` naming the field when the set cannot run: an unknown plant, or a ladder level
+    whose friction the plant's env refuses (an env of the plant reset with each level's friction
+    and its first run's seed, the evaluation's own path; the env's modules load, nothing more)."""
+    if evalset.plant not in PLANT_ENVS:
+        raise ValueError(f"{source}.plant: unknown plant {evalset.plant!r}; the plants are {', '.join(PLANT_ENVS)}")
+    env_id, env_kwargs = PLANT_ENVS[evalset.plant]
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        for j, level in enumerate(evalset.friction_levels):
+            try:
+                env.reset(seed=evalset.ladder_seed(j, 0), options={"friction": friction_option(LADDER_RUN, level)})
+            except ValueError as exc:
+                raise ValueError(f"{source}.friction_levels: level {level:g}: the plant {evalset.plant} "
+                                 f"refuses its friction: {' '.join(str(exc).split())}") from None
+    finally:
+        env.close()

@@ -12,43 +12,22 @@ Categories (each optional but the ladder, sizes from :class:`EvalSet`):
 
 Success is the protocol's rule for the plant (eom2015: upright box held for the last 2 s).
 
-The set's fields are checked when the grid is read (:mod:`pendubot_gym.training.sweep.evalset`);
-:func:`check`, before any cell trains, checks the plant's name and that every ladder level is a
-plant the env accepts (its friction needs at most ``kernel.MAX_SUBSTEPS`` RK4 substeps per
-control step).
+The set is checked when the grid is read (:mod:`pendubot_gym.training.sweep.evalset`): its fields,
+the plant's name and that every ladder level is a plant the env accepts (its friction needs at
+most ``kernel.MAX_SUBSTEPS`` RK4 substeps per control step), before any cell trains.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from pendubot_gym.benchmarks import comparison as pr
-from pendubot_gym.benchmarks.comparison import PLANTS
-from pendubot_gym.training.sweep.evalset import LADDER, EvalSet
+from pendubot_gym.benchmarks.plants import friction_option
+from pendubot_gym.training.sweep.evalset import LADDER, LADDER_RUN, EvalSet
 
-__all__ = ["LADDER", "categories", "check", "describe", "evaluate_model"]
-
-
-def check(evalset: EvalSet, source: str = "evaluation") -> None:
-    """``ValueError`` naming the field when the set cannot run: an unknown plant, or a ladder level
-    whose friction the plant's env refuses (an env reset with each level's friction, the
-    evaluation's own path)."""
-    if evalset.plant not in PLANTS:
-        raise ValueError(f"{source}.plant: unknown plant {evalset.plant!r}; the plants are {', '.join(PLANTS)}")
-    plant = PLANTS[evalset.plant]
-    env = gym.make(plant.env_id, **plant.env_kwargs)
-    try:
-        for run in categories(evalset)[-1].runs[:: evalset.runs_per_level]:
-            try:
-                env.reset(seed=run.seed, options=run.options)
-            except ValueError as exc:
-                raise ValueError(f"{source}.friction_levels: level {run.level:g}: the plant {evalset.plant} "
-                                 f"refuses its friction: {' '.join(str(exc).split())}") from None
-    finally:
-        env.close()
+__all__ = ["LADDER", "categories", "describe", "evaluate_model"]
 
 
 def categories(evalset: EvalSet) -> list[Any]:
@@ -67,9 +46,8 @@ def categories(evalset: EvalSet) -> list[Any]:
                 cats.append(pr.Category(c.name, c.label, c.runs[:n], c.randomize, c.task, c.description))
     runs = []
     for j, s in enumerate(e.friction_levels):
-        option = {"friction": pr._friction_option("shoulder (all)", s)}
-        runs += [pr.Run(s, e.seed + 200_000 + j * e.runs_per_level + r, "shoulder (all)", option)
-                 for r in range(e.runs_per_level)]
+        option = {"friction": friction_option(LADDER_RUN, s)}
+        runs += [pr.Run(s, e.ladder_seed(j, r), LADDER_RUN, option) for r in range(e.runs_per_level)]
     cats.append(pr.Category(
         LADDER, "shoulder friction scale (paper-like law, g1 g4 g6 x level)", runs,
         description=f"the paper-like friction law on the shoulder with its amplitudes g1, g4, g6 scaled by "

@@ -12,7 +12,7 @@ import yaml
 import pendubot_gym  # noqa: F401
 from agents import ReferencePolicy
 from pendubot_gym import data
-from pendubot_gym.dynamics import model_file
+from pendubot_gym.dynamics import model_file, yaml_file
 from pendubot_gym.dynamics.friction import (
     atan_law,
     atan_law_coefficients,
@@ -201,7 +201,7 @@ def test_a_model_file_is_read_within_bounds(tmp_path, monkeypatch):
     """Too large a file is refused before parsing; too many values, and aliases, while parsing;
     libyaml parses when PyYAML has it."""
     if yaml.__with_libyaml__:
-        assert issubclass(model_file._Loader, yaml.CSafeLoader)
+        assert issubclass(yaml_file._Loader, yaml.CSafeLoader)
     path = tmp_path / "rig.yaml"
     path.write_text("params: dfki_c1\nfriction: none\nnotes: '" + "a" * model_file.MAX_MODEL_BYTES + "'\n")
     with monkeypatch.context() as patch:

@@ -161,9 +161,11 @@ def test_bad_inputs_one_line_exit_2_before_the_fit(tmp_path, capsys):
     (tmp_path / "gap.csv").write_text("\n".join([*lines[:-1], "1e6" + lines[-1][lines[-1].index(","):]]) + "\n")
     out = str(tmp_path / "out")
     cases = [
-        ([str(EXCERPT), "--prior", str(tmp_path / "bad.yaml")], "bad.yaml: not valid YAML"),
-        ([str(EXCERPT), "--compare", str(tmp_path / "bad.yaml")], "bad.yaml: not valid YAML"),
-        ([str(EXCERPT), "--compare", str(tmp_path / "binary.yaml")], "binary.yaml: not a UTF-8 text file"),
+        # a --prior or --compare file's YAML is read by the arguments module, before the simulator loads
+        ([str(EXCERPT), "--prior", str(tmp_path / "bad.yaml")], "--prior: model file"),
+        ([str(EXCERPT), "--prior", str(tmp_path / "bad.yaml")], "bad.yaml is not valid YAML"),
+        ([str(EXCERPT), "--compare", str(tmp_path / "bad.yaml")], "bad.yaml is not valid YAML"),
+        ([str(EXCERPT), "--compare", str(tmp_path / "binary.yaml")], "binary.yaml is not UTF-8 text"),
         ([str(tmp_path / "fake.csv.gz")], "fake.csv.gz: not a gzip file"),
         ([str(tmp_path / "latin.csv")], "latin.csv: not a UTF-8 text file"),
         ([str(tmp_path / "long.csv")], "long.csv: not a readable CSV"),

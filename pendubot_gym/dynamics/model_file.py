@@ -20,12 +20,12 @@ Layout (keys other than ``params`` and ``friction`` are optional)::
     identification: {...}    # provenance and uncertainty, free-form
     notes: ...               # free-form
 
-Reading (:func:`read_yaml`, which :func:`load_model` and :func:`model_from_dfki_yaml` share):
-UTF-8 text of at most :data:`MAX_MODEL_BYTES` bytes and :data:`MAX_MODEL_NODES` YAML nodes, with
-libyaml's parser when PyYAML has it, so that ``gym.make`` never spends seconds in a model file; no
-anchors or aliases; a number with an exponent and no dot (``6e-5``) is a float, as in YAML 1.2
-(YAML 1.1 reads it as a string). Every error a file's contents cause is a ``ValueError`` naming
-the file (and the field).
+Reading (:func:`pendubot_gym.dynamics.yaml_file.read_yaml`, which :func:`load_model` and
+:func:`model_from_dfki_yaml` share): UTF-8 text of at most :data:`MAX_MODEL_BYTES` bytes and
+:data:`MAX_MODEL_NODES` YAML nodes, with libyaml's parser when PyYAML has it, so that ``gym.make``
+never spends seconds in a model file; no anchors or aliases; a number with an exponent and no dot
+(``6e-5``) is a float, as in YAML 1.2 (YAML 1.1 reads it as a string). Every error a file's
+contents cause is a ``ValueError`` naming the file (and the field).
 
 :func:`model_from_dfki_yaml` reads RealAIGym's ``model_parameters.yml`` (their plant: inertias
 about the joints, one motor type with ``Ir`` and ``gr`` at both joints, friction
@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -59,6 +58,7 @@ from pendubot_gym.dynamics.friction import (
     validate_coulomb,
 )
 from pendubot_gym.dynamics.params import PendubotParams, plant_problem, resolve_params
+from pendubot_gym.dynamics.yaml_file import MAX_MODEL_BYTES, MAX_MODEL_NODES, read_yaml
 
 __all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_dfki_yaml", "read_yaml", "FORMAT",
            "MAX_MODEL_BYTES", "MAX_MODEL_NODES"]
@@ -66,81 +66,6 @@ __all__ = ["ModelFile", "load_model", "model_path", "save_model", "model_from_df
 FORMAT = "pendubot_gym.model/1"
 _KEYS = {"format", "name", "params", "friction", "coulomb", "actuation_delay", "torque_lag", "torque_input",
          "identification", "notes"}
-#: Largest model file read (bytes, 256 KiB); a rig's model is a few kB. With the node budget below,
-#: the densest file of this size (every value explicitly tagged, which the parser builds before any
-#: check can run) loads or is refused in under 0.4 s at a load of 19 on 2 cores.
-MAX_MODEL_BYTES = 1 << 18
-#: Most YAML nodes (scalars, lists, mappings) read from one file, each costing some Python time
-#: (about 10 us under load); a rig's model has a few hundred.
-MAX_MODEL_NODES = 10_000
-
-#: A float with an exponent and no dot (``6e-5``, ``1E+3``): YAML 1.2 reads it as a number, YAML 1.1
-#: (PyYAML) as a string.
-_EXPONENT_FLOAT = re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
-_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser when PyYAML was built with it
-
-
-class _TooLarge(yaml.YAMLError):
-    """A file with more than :data:`MAX_MODEL_NODES` nodes."""
-
-
-class _Loader(_BaseLoader):
-    """PyYAML's safe loader with exponent floats, a node budget and no aliases."""
-
-    def __init__(self, stream: Any) -> None:
-        super().__init__(stream)
-        self.resolved = self.built = 0
-
-    def resolve(self, kind: Any, value: Any, implicit: Any) -> Any:
-        # called for each node without an explicit tag as the parser builds it: a huge file stops early
-        self.resolved += 1
-        if self.resolved > MAX_MODEL_NODES:
-            raise _TooLarge(f"more than {MAX_MODEL_NODES} YAML values")
-        return super().resolve(kind, value, implicit)
-
-    def construct_object(self, node: Any, deep: bool = False) -> Any:
-        # a node met twice is an alias: walking the data would repeat it (exponentially, nested)
-        if node in self.constructed_objects:
-            raise yaml.constructor.ConstructorError(None, None, "anchors and aliases (*name) are not supported",
-                                                    node.start_mark)
-        self.built += 1  # every node, those with an explicit tag (which resolve never sees) too
-        if self.built > MAX_MODEL_NODES:
-            raise _TooLarge(f"more than {MAX_MODEL_NODES} YAML values")
-        return super().construct_object(node, deep)
-
-
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT_FLOAT, list("-+0123456789"))
-
-
-def read_yaml(path: str | os.PathLike, what: str = "model file") -> Any:
-    """The YAML document of the file ``path`` (see the module docstring for the limits); a
-    ``ValueError`` starting ``"{what} {path}"`` when it cannot be read or parsed."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            raw = f.read(MAX_MODEL_BYTES + 1)
-    except FileNotFoundError:
-        raise ValueError(f"{what} {path} does not exist") from None
-    except IsADirectoryError:
-        raise ValueError(f"{what} {path} is a directory, not a file") from None
-    except OSError as exc:
-        raise ValueError(f"{what} {path} cannot be read: {exc.strerror or exc}") from None
-    if len(raw) > MAX_MODEL_BYTES:
-        raise ValueError(f"{what} {path} is larger than {MAX_MODEL_BYTES} bytes (a rig's model is a few kB)")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{what} {path} is not UTF-8 text (byte {exc.start}: {raw[exc.start:exc.start + 1]!r})"
-                         ) from None
-    try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 (a safe loader)
-    except _TooLarge as exc:
-        raise ValueError(f"{what} {path} holds {exc}") from None
-    except RecursionError:
-        raise ValueError(f"{what} {path} is nested too deeply") from None
-    except Exception as exc:  # noqa: BLE001 - PyYAML's constructors raise more than YAMLError (int digits, dates)
-        message = " ".join(str(exc).split())
-        raise ValueError(f"{what} {path} is not valid YAML: {message}") from None
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,11 @@ model files, RealAIGym model_parameters.yml files, or a shipped model's name (df
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from pendubot_gym.cli import common as cli
 from pendubot_gym.dynamics.params import PRESETS
+from pendubot_gym.dynamics.yaml_file import read_yaml
 from pendubot_gym.sysid.recordings import find_recordings, resolve_layout
 
 __all__ = ["build_parser", "parse"]
@@ -71,7 +73,8 @@ def build_parser() -> argparse.ArgumentParser:
 def parse(argv: list[str]) -> argparse.Namespace:
     """The arguments, checked before the fits (none for ``--benchmark``): recordings given and
     found (``train_files``, ``test_files``: the CSV files, those of ``--test`` left out of the
-    fit), the layout known, ``--out`` writable (made later, after every check)."""
+    fit), the layout known, the YAML of ``--prior`` and ``--compare`` files readable, ``--out``
+    writable (made later, after every check)."""
     args = build_parser().parse_args(argv)
     if args.benchmark:
         return args
@@ -88,5 +91,10 @@ def parse(argv: list[str]) -> argparse.Namespace:
     if args.splits and len(args.train_files) < 2:
         raise cli.UsageError(f"--splits holds out each recording in turn: it needs at least two to fit on, "
                              f"got {len(args.train_files)}")
+    for flag, values in (("--prior", [args.prior]), ("--compare", args.compare)):
+        for value in values:  # a file's YAML read now (presets and shipped names are checked with the models)
+            if value and Path(value).is_file():
+                with cli.user_errors(ValueError, prefix=f"{flag}: "):
+                    read_yaml(value, "model file")
     cli.probe_output_dir(args.out)
     return args

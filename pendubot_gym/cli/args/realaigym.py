@@ -20,7 +20,7 @@ from pathlib import Path
 
 from pendubot_gym.cli import common as cli
 
-__all__ = ["build_parser", "parse"]
+__all__ = ["build_parser", "parse", "work_module"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,3 +59,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
         cli.use_models(args)
         cli.check_policy(args.policy, prefix=f"cannot load policy {args.policy!r}: ")
     return args
+
+
+def work_module(args: argparse.Namespace) -> str:
+    """The work module of checked ``args``: ``realaigym_score`` scores files (the scoring alone),
+    ``realaigym`` runs the leaderboards on a policy."""
+    return "realaigym_score" if args.command == "score" else "realaigym"

@@ -24,8 +24,13 @@ from pendubot_gym import PendubotEnv, PendubotVectorEnv
 #: ``PENDUBOT_FUZZ_EXAMPLES=5000 python -m pytest tests/test_fuzz.py`` explores further, with random
 #: cases (CI runs the fixed 250 per property, about ten seconds each).
 _EXPLORE = os.environ.get("PENDUBOT_FUZZ_EXAMPLES")
+#: longest a generated case may take when exploring (ms)
+DEADLINE = 2000
 FUZZ = settings(
-    max_examples=int(_EXPLORE) if _EXPLORE else 250, deadline=None, derandomize=not _EXPLORE, database=None,
+    # exploring, a case over 2 s fails (DEADLINE: a call of the library must answer within it); CI's
+    # fixed cases are not timed (its machines' load varies, and the first case loads the simulator)
+    max_examples=int(_EXPLORE) if _EXPLORE else 250, deadline=DEADLINE if _EXPLORE else None,
+    derandomize=not _EXPLORE, database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 

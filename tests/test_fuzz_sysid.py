@@ -38,8 +38,13 @@ from pendubot_gym.sysid.recordings import MAX_GAP, ROUND_TRIP_ULPS, resolve_layo
 from pendubot_gym.sysid.replay import simulate
 
 _EXPLORE = os.environ.get("PENDUBOT_FUZZ_EXAMPLES")
+#: longest a generated case may take when exploring (ms)
+DEADLINE = 2000
 FUZZ = settings(
-    max_examples=int(_EXPLORE) if _EXPLORE else 250, deadline=None, derandomize=not _EXPLORE, database=None,
+    # exploring, a case over 2 s fails (DEADLINE: a call of the library must answer within it); CI's
+    # fixed cases are not timed (its machines' load varies, and the first case loads the simulator)
+    max_examples=int(_EXPLORE) if _EXPLORE else 250, deadline=DEADLINE if _EXPLORE else None,
+    derandomize=not _EXPLORE, database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
 )
 

@@ -130,7 +130,8 @@ if __name__ == "__main__":
         import golden_numbers
 
         values = outputs()
-        golden_numbers.write(NUMBERS, values, "fingerprints of the old code's traces: python tests/golden_policies.py "
+        golden_numbers.write(NUMBERS, values, "fingerprints of the old code's traces (of a model shipped since, "
+                             "such as ppo_fast_PendubotSwingUp-v0: today's code's): python tests/golden_policies.py "
                              "--numbers", {k: digest(v) for k, v in values.items()}, json.loads(GOLDEN.read_text()))
         print(f"wrote {NUMBERS}")
         sys.exit(0)

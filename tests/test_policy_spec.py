@@ -300,7 +300,7 @@ ACROSS_COMMANDS = {
     "hybrid:<AT>/model.zip@dfki_c1": (None, None),
     "reference@nosuch": ("unknown reference design 'nosuch'",) * 2,
     f"hybrid:models/{SWING}@nosuch": ("unknown reference design 'nosuch'",) * 2,
-    "hybrid:models/nowhere@dfki_c1": ("'models/nowhere'",) * 2,
+    "hybrid:models/nowhere@dfki_c1": ("models/nowhere",) * 2,  # the folder named, with or without quotes
     "reference:nope": ("unknown reference variant 'nope'",) * 2,
 }
 #: The commands of each plant: (command, compare's arguments or evaluate's env id).

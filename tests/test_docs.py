@@ -239,7 +239,8 @@ def test_no_development_wording_where_a_user_reads():
             if DEVELOPMENT_WORDING.search(line):
                 found.append(f"{path.relative_to(ROOT)}:{i}: {line.strip()[:100]}")
     assert not found, found
-    assert DEVELOPMENT_WORDING.search("the paper (issue 12)") and DEVELOPMENT_WORDING.search("the seed's code")
+    numbered = "the paper (" + "issue" + " 12)"  # built, so that this file holds no such reference itself
+    assert DEVELOPMENT_WORDING.search(numbered) and DEVELOPMENT_WORDING.search("the seed's code")
     assert not DEVELOPMENT_WORDING.search("every run has its own seed; the seeds differ")
 
 
